@@ -2,9 +2,21 @@
 //!
 //! The engine of a Discrete Element Method (DEM) code for packing of spherical powders.
 //! The pipeline of one step, in its fixed order, lives in [`simulation`]; the stages are
-//! the modules below, each named after what it holds.
+//! the modules below, each named after what it holds:
+//! [`neighbor`] (broad phase), [`contact`] (laws), [`walls`], [`integrator`], [`effects`].
 #![warn(missing_docs)]
 
+pub mod contact;
+pub mod effects;
+pub mod error;
+pub mod integrator;
+pub mod material;
 pub mod math;
+pub mod neighbor;
+pub mod particles;
+pub mod simulation;
+pub mod timestep;
+pub mod walls;
 
+pub use error::{DemError, Result};
 pub use math::{Aabb, Vec3};

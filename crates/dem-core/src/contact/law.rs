@@ -1,0 +1,152 @@
+//! [`Law`]: a contact law composed of a normal, a damping and a tangential part, and the
+//! named compositions of the paper.
+
+use super::{
+    ContactForce, ContactGeometry, Damping, Frictionless, Hertz, Jkr, LinearSpring, LinearTangential, Mindlin,
+    NormalModel, Tangential, Viscous, damping,
+    restitution::{ImpactLaw, solve_eta},
+};
+use crate::material::{DampingMapping, PairParams, beta};
+use crate::math::Vec3;
+use std::marker::PhantomData;
+
+/// A complete contact law, as the force loop sees it.
+pub trait ContactLaw: Copy + Send + Sync + Default + 'static {
+    /// Per-contact history (a zero-sized type when no part keeps any).
+    type History: Copy + Default + Send + Sync + PartialEq + std::fmt::Debug;
+    /// Whether contacts exert torques (a tangential part is on).
+    const ROTATES: bool;
+    /// Whether contacts act beyond touch (adhesion).
+    const ADHESIVE: bool;
+
+    /// Name for results and messages, e.g. `hertz+viscous-no-tension+mindlin`.
+    fn name() -> String;
+    /// Separation beyond touch (m, >= 0) within which a pair may feel a force.
+    fn reach(p: &PairParams, r_eff: f64) -> f64;
+    /// Force of one contact, or `None` (and a reset history) when the bodies do not touch.
+    fn evaluate(p: &PairParams, g: &ContactGeometry, h: &mut Self::History, dt: f64) -> Option<ContactForce>;
+    /// Energy stored in a contact (normal and tangential springs, surface), J.
+    fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64;
+    /// Damping factors (eta_n, eta_t) for restitution `e` under `mapping`.
+    fn damping_factors(e: f64, mapping: DampingMapping) -> (f64, f64);
+}
+
+/// Composition of a normal part `N`, a damping part `D` and a tangential part `T`.
+#[derive(Clone, Copy, Debug)]
+pub struct Law<N, D, T>(PhantomData<(N, D, T)>);
+
+impl<N, D, T> Default for Law<N, D, T> {
+    fn default() -> Self {
+        Law(PhantomData)
+    }
+}
+
+/// Which 1-D impact calibrates a normal part's damping, and the paper's closed form.
+pub trait ImpactCalibration {
+    /// Elastic law of the calibration impact.
+    const IMPACT: ImpactLaw;
+    /// The paper's closed-form eta_n over |beta| (eq 7: 2; eq 8: 2 sqrt(5/6)).
+    const PAPER_FACTOR: f64;
+}
+
+impl ImpactCalibration for LinearSpring {
+    const IMPACT: ImpactLaw = ImpactLaw::Linear;
+    const PAPER_FACTOR: f64 = 2.0;
+}
+impl ImpactCalibration for Hertz {
+    const IMPACT: ImpactLaw = ImpactLaw::Hertz;
+    const PAPER_FACTOR: f64 = 1.825_741_858_350_553_8; // 2 sqrt(5/6)
+}
+impl ImpactCalibration for Jkr {
+    // The dashpot of the JKR law is Hertz-Mindlin's (SPEC 2.3); calibrated without
+    // adhesion, since with it the rebound depends on the impact velocity.
+    const IMPACT: ImpactLaw = ImpactLaw::Hertz;
+    const PAPER_FACTOR: f64 = 1.825_741_858_350_553_8;
+}
+
+impl<N, D, T> ContactLaw for Law<N, D, T>
+where
+    N: NormalModel + ImpactCalibration,
+    D: Damping,
+    T: Tangential,
+{
+    type History = (N::History, T::History);
+    const ROTATES: bool = T::ON;
+    const ADHESIVE: bool = N::ADHESIVE;
+
+    fn name() -> String {
+        let d = match (D::ON, D::NO_TENSION) {
+            (false, _) => "elastic",
+            (true, true) => "viscous-no-tension",
+            (true, false) => "viscous",
+        };
+        let t = if T::ON { std::any::type_name::<T>().rsplit("::").next().unwrap_or("?") } else { "frictionless" };
+        format!("{}+{}+{}", N::NAME, d, t.to_lowercase())
+    }
+
+    #[inline(always)]
+    fn reach(p: &PairParams, r_eff: f64) -> f64 {
+        N::reach(p, r_eff)
+    }
+
+    #[inline(always)]
+    fn evaluate(p: &PairParams, g: &ContactGeometry, h: &mut Self::History, dt: f64) -> Option<ContactForce> {
+        let vn = g.v_rel.dot(&g.normal);
+        // Half the overlap change of one step: the window the normal part averages over.
+        let half_window = 0.5 * vn.abs() * dt;
+        let Some(ne) = N::eval(p, g.overlap, half_window, g.r_eff, g.m_eff, &mut h.0) else {
+            *h = Default::default();
+            return None;
+        };
+        let f_d = if D::ON { D::coefficient(p, ne.sqrt_damping_stiffness, g.m_eff) * vn } else { 0.0 };
+        let fn_total = damping::total::<D>(&ne, f_d);
+        let mut force = -fn_total * g.normal;
+        let mut torque_dir = Vec3::zeros();
+        if T::ON && !N::ADHESIVE && g.overlap <= 0.0 {
+            // Edge window before touch or after separation: no tangential spring.
+            h.1 = Default::default();
+        } else if T::ON {
+            let v_t = g.v_rel - vn * g.normal;
+            let ft = T::force(p, &ne, fn_total, g.m_eff, &g.normal, &v_t, &mut h.1, dt);
+            force += ft;
+            torque_dir = g.normal.cross(&ft);
+        }
+        Some(ContactForce { force, torque_dir, normal_force: fn_total })
+    }
+
+    fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64 {
+        let mut hn = h.0;
+        let mut e = N::energy(p, overlap, r_eff, m_eff, &h.0);
+        if T::ON {
+            if let Some(ne) = N::eval(p, overlap, 0.0, r_eff, m_eff, &mut hn) {
+                e += T::energy(p, &ne, &h.1);
+            }
+        }
+        e
+    }
+
+    fn damping_factors(e: f64, mapping: DampingMapping) -> (f64, f64) {
+        if !D::ON {
+            return (0.0, 0.0);
+        }
+        let paper = -N::PAPER_FACTOR * beta(e);
+        let eta_t = -Hertz::PAPER_FACTOR * beta(e);
+        match mapping {
+            DampingMapping::Paper => (paper, eta_t),
+            DampingMapping::RestitutionExact => (solve_eta(N::IMPACT, e, D::NO_TENSION), eta_t),
+        }
+    }
+}
+
+/// Linear spring-dashpot with Coulomb friction (paper eq 4-7).
+pub type LinearLaw = Law<LinearSpring, Viscous<false>, LinearTangential>;
+/// Hertz-Mindlin with the paper's damping (eq 8-9).
+pub type HertzLaw = Law<Hertz, Viscous<true>, Mindlin>;
+/// Hertz-Mindlin + JKR adhesion (eq 10).
+pub type JkrLaw = Law<Jkr, Viscous<true>, Mindlin>;
+/// Linear spring-dashpot without friction.
+pub type FrictionlessLinearLaw = Law<LinearSpring, Viscous<false>, Frictionless>;
+/// Hertz without friction.
+pub type FrictionlessHertzLaw = Law<Hertz, Viscous<true>, Frictionless>;
+/// JKR without friction.
+pub type FrictionlessJkrLaw = Law<Jkr, Viscous<true>, Frictionless>;

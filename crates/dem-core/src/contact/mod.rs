@@ -1,0 +1,50 @@
+//! Contact laws, LAMMPS-GRANULAR style: a contact is a fixed sequence of slots (normal,
+//! damping, tangential; rolling resistance would be a fourth), each filled by one part
+//! chosen at setup. [`Law`] composes the parts as type parameters, so the per-pair code is
+//! monomorphised: no dynamic dispatch, and a part that is off ([`NoDamping`],
+//! [`Frictionless`]) compiles to nothing and stores nothing in the contact history.
+//!
+//! Conventions of every kernel: quantities are seen from particle i of the pair (i, j);
+//! `normal` points from i to j; the overlap is positive when the bodies interpenetrate; a
+//! positive normal force is repulsive; the force returned acts on i (j receives its
+//! opposite).
+
+pub mod damping;
+pub mod law;
+pub mod normal;
+pub mod restitution;
+pub mod tangential;
+
+pub use damping::{Damping, NoDamping, Viscous};
+pub use law::{ContactLaw, Law, LinearLaw, HertzLaw, JkrLaw, FrictionlessHertzLaw, FrictionlessLinearLaw, FrictionlessJkrLaw};
+pub use normal::{Hertz, Jkr, LinearSpring, NormalEval, NormalModel};
+pub use tangential::{Frictionless, LinearTangential, Mindlin, Tangential, TangentialHistory};
+
+use crate::math::Vec3;
+
+/// Geometry and kinematics of one contact, as the kernels see it.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactGeometry {
+    /// Overlap delta = r_i + r_j - |x_j - x_i| (for a wall: r_i - distance to the wall), m.
+    pub overlap: f64,
+    /// Unit vector from i towards j (towards the wall).
+    pub normal: Vec3,
+    /// Effective radius R*, m.
+    pub r_eff: f64,
+    /// Effective mass m*, kg.
+    pub m_eff: f64,
+    /// Velocity of i relative to j at the contact point, m/s.
+    pub v_rel: Vec3,
+}
+
+/// What a contact exerts on particle i.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactForce {
+    /// Total force on i, N.
+    pub force: Vec3,
+    /// `normal x F_t` (F_t the tangential force on i): the torque on i is `l_i` times it and
+    /// on j `l_j` times it, with l the distance from a centre to the contact point.
+    pub torque_dir: Vec3,
+    /// Total normal force, positive repulsive, N (for diagnostics and friction checks).
+    pub normal_force: f64,
+}

@@ -1,0 +1,138 @@
+//! Johnson-Kendall-Roberts adhesive contact (paper eq 10, SPEC section 2.3).
+//!
+//! With work of adhesion w (= 2 gamma for identical surfaces) and contact radius a:
+//!   F(a)     = 4 E* a^3 / (3 R*) - sqrt(8 pi w E* a^3)       (positive repulsive)
+//!   delta(a) = a^2 / R* - sqrt(2 pi w a / E*)
+//! For w = 2 gamma these are the paper's sqrt(16 pi gamma E* a^3) and sqrt(4 pi gamma a/E*).
+//! Hysteresis: an approaching pair feels nothing until the surfaces touch (delta = 0), where
+//! the neck jumps to a(0); the neck then holds under tension and breaks only at the
+//! displacement-controlled limit delta_c < 0, where d delta / d a = 0. The largest tensile
+//! force along the curve is the pull-off force 1.5 pi w R*; the zero-load radius is
+//! a0 = (9 pi w R*^2 / (2 E*))^(1/3).
+//!
+//! The contact radius is the largest root of x^4 - c R x - R delta = 0 with x = sqrt(a),
+//! c = sqrt(2 pi w / E*). The polynomial is convex for x > 0, so Newton's method started
+//! at an upper bound decreases monotonically onto that root: no bracketing failure, no
+//! jump to the unstable branch.
+
+use super::{NormalEval, NormalModel};
+use crate::material::PairParams;
+use std::f64::consts::PI;
+
+/// JKR normal law with the displacement-controlled break.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Jkr;
+
+/// Per-contact JKR state: whether the neck exists.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JkrHistory {
+    /// True from touch-down until the neck breaks at delta_c.
+    pub engaged: bool,
+}
+
+impl Jkr {
+    #[inline(always)]
+    fn c(p: &PairParams) -> f64 {
+        (2.0 * PI * p.work_of_adhesion / p.e_star).sqrt()
+    }
+
+    /// Overlap at which the neck breaks (negative), m.
+    pub fn break_overlap(p: &PairParams, r_eff: f64) -> f64 {
+        // At d delta/d a = 0: x^3 = c R / 4, delta_c = -3/4 c x.
+        let c = Self::c(p);
+        let x = (c * r_eff / 4.0).cbrt();
+        -0.75 * c * x
+    }
+
+    /// Contact radius on the stable branch for `overlap` >= the break overlap, m.
+    #[inline]
+    pub fn contact_radius(p: &PairParams, overlap: f64, r_eff: f64) -> f64 {
+        let c = Self::c(p);
+        let cr = c * r_eff;
+        let rd = r_eff * overlap;
+        // x0 is an upper bound: x0^4 >= 2 c R x0 and x0^4 >= 2 R delta, so f(x0) >= 0.
+        let mut x = (2.0 * cr).cbrt().max((2.0 * rd.max(0.0)).sqrt().sqrt());
+        if x == 0.0 {
+            return 0.0;
+        }
+        for _ in 0..100 {
+            let x3 = x * x * x;
+            let f = x3 * x - cr * x - rd;
+            let df = 4.0 * x3 - cr;
+            if df <= 0.0 || f <= 0.0 {
+                break; // at (or a rounding step past) the fold or the root
+            }
+            let dx = f / df;
+            x -= dx;
+            if dx <= 1e-15 * x {
+                break;
+            }
+        }
+        x * x
+    }
+
+    /// Force of a contact with radius `a`, positive repulsive, N.
+    #[inline(always)]
+    pub fn force_at_radius(p: &PairParams, a: f64, r_eff: f64) -> f64 {
+        let a3 = a * a * a;
+        4.0 * p.e_star * a3 / (3.0 * r_eff) - (8.0 * PI * p.work_of_adhesion * p.e_star * a3).sqrt()
+    }
+
+    /// Overlap of a contact with radius `a`, m.
+    pub fn overlap_at_radius(p: &PairParams, a: f64, r_eff: f64) -> f64 {
+        a * a / r_eff - Self::c(p) * a.sqrt()
+    }
+
+    /// Pull-off force 1.5 pi w R*, N (magnitude of the largest tension).
+    pub fn pull_off_force(p: &PairParams, r_eff: f64) -> f64 {
+        1.5 * PI * p.work_of_adhesion * r_eff
+    }
+}
+
+impl NormalModel for Jkr {
+    type History = JkrHistory;
+    const ADHESIVE: bool = true;
+    const NAME: &'static str = "jkr";
+
+    fn reach(p: &PairParams, r_eff: f64) -> f64 {
+        -Self::break_overlap(p, r_eff)
+    }
+
+    #[inline]
+    fn eval(p: &PairParams, overlap: f64, _: f64, r_eff: f64, _: f64, h: &mut JkrHistory) -> Option<NormalEval> {
+        // The neck snaps on at touch and off at delta_c: real jumps, sampled as they come.
+        if !h.engaged {
+            if overlap < 0.0 {
+                return None;
+            }
+            h.engaged = true;
+        } else if overlap < Self::break_overlap(p, r_eff) {
+            h.engaged = false;
+            return None;
+        }
+        let a = Self::contact_radius(p, overlap, r_eff);
+        let s = 2.0 * p.e_star * a;
+        Some(NormalEval {
+            force: Self::force_at_radius(p, a, r_eff),
+            stiffness: s,
+            sqrt_damping_stiffness: s.sqrt(),
+            contact_radius: a,
+        })
+    }
+
+    fn energy(p: &PairParams, overlap: f64, r_eff: f64, _: f64, h: &JkrHistory) -> f64 {
+        if !h.engaged {
+            return 0.0;
+        }
+        // Superposition at fixed contact radius a: the Hertz field (load P1, approach
+        // d1 = a^2/R*) plus a flat punch of stiffness 2 E* a carrying the rest of the
+        // approach. U_e = 8/15 E* a^5/R*^2 + P1 (delta - d1) + E* a (delta - d1)^2, and the
+        // adhered area stores -pi a^2 w.
+        let a = Self::contact_radius(p, overlap, r_eff);
+        let es = p.e_star;
+        let p1 = 4.0 * es * a * a * a / (3.0 * r_eff);
+        let dd = overlap - a * a / r_eff;
+        8.0 / 15.0 * es * a.powi(5) / (r_eff * r_eff) + p1 * dd + es * a * dd * dd
+            - PI * a * a * p.work_of_adhesion
+    }
+}

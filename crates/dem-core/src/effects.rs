@@ -1,0 +1,125 @@
+//! Effects a scene switches on or off: body forces (gravity) and particle growth. Each is a
+//! type; the "off" variants are zero-sized and their `ON` constant is false, so the step
+//! compiled for them contains no code, no branch and no memory for the effect.
+//!
+//! The protocol passes the effects into each [`crate::simulation::Simulation::step`] call,
+//! so one simulation can run a stage without gravity and the next with it (paper GP2).
+
+use crate::math::Vec3;
+use crate::particles::Particles;
+use serde::{Deserialize, Serialize};
+
+/// A uniform acceleration of every particle.
+pub trait BodyForce: Sync {
+    /// Whether the effect is on.
+    const ON: bool;
+    /// The acceleration, m/s2.
+    fn acceleration(&self) -> Vec3;
+}
+
+/// No body force.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoGravity;
+
+impl BodyForce for NoGravity {
+    const ON: bool = false;
+    #[inline(always)]
+    fn acceleration(&self) -> Vec3 {
+        Vec3::zeros()
+    }
+}
+
+/// Gravity: a constant acceleration (SPEC: 9.81 m/s2 along -z).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gravity(pub Vec3);
+
+impl Gravity {
+    /// Earth gravity along -z.
+    pub fn earth() -> Self {
+        Gravity(Vec3::new(0.0, 0.0, -9.81))
+    }
+}
+
+impl BodyForce for Gravity {
+    const ON: bool = true;
+    #[inline(always)]
+    fn acceleration(&self) -> Vec3 {
+        self.0
+    }
+}
+
+/// A change of particle sizes with time, applied before the forces of each step.
+pub trait Growth {
+    /// Whether the effect is on.
+    const ON: bool;
+    /// Sets the radii (and, through [`Particles::set_radius`], masses) for time `time`.
+    fn apply(&mut self, time: f64, particles: &mut Particles);
+    /// Whether every particle has reached its final size.
+    fn done(&self) -> bool;
+}
+
+/// Sizes stay as they are.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoGrowth;
+
+impl Growth for NoGrowth {
+    const ON: bool = false;
+    #[inline(always)]
+    fn apply(&mut self, _: f64, _: &mut Particles) {}
+    fn done(&self) -> bool {
+        true
+    }
+}
+
+/// The paper's growth law (eq 12): r = r_target min(1, 1 + xi - exp(-(t - t0) / T)).
+///
+/// The paper writes the exponent as t / (xi tau); SPEC section 3 explains why its cases use
+/// T fitted to the paper's snapshots (8 ms) rather than xi tau = 1 ms. Both are just a T.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExponentialGrowth {
+    /// Final radius of each particle, m.
+    pub target: Vec<f64>,
+    /// Initial size ratio xi (paper: 0.01).
+    pub xi: f64,
+    /// Time constant T, s.
+    pub time_constant: f64,
+    /// Time at which growth starts, s.
+    pub t_start: f64,
+    finished: bool,
+}
+
+impl ExponentialGrowth {
+    /// Growth towards `target` radii from `xi` times them, starting at `t_start`.
+    pub fn new(target: Vec<f64>, xi: f64, time_constant: f64, t_start: f64) -> Self {
+        ExponentialGrowth { target, xi, time_constant, t_start, finished: false }
+    }
+
+    /// Size ratio r / r_target at time `t`.
+    #[inline]
+    pub fn factor(&self, t: f64) -> f64 {
+        let s = (t - self.t_start).max(0.0) / self.time_constant;
+        (1.0 + self.xi - (-s).exp()).min(1.0)
+    }
+
+    /// Time at which every particle is full-size: t0 + T ln(1 / xi).
+    pub fn completion_time(&self) -> f64 {
+        self.t_start + self.time_constant * (1.0 / self.xi).ln()
+    }
+}
+
+impl Growth for ExponentialGrowth {
+    const ON: bool = true;
+    fn apply(&mut self, time: f64, particles: &mut Particles) {
+        if self.finished {
+            return;
+        }
+        let f = self.factor(time);
+        for (i, &rt) in self.target.iter().enumerate() {
+            particles.set_radius(i, rt * f);
+        }
+        self.finished = f >= 1.0;
+    }
+    fn done(&self) -> bool {
+        self.finished
+    }
+}
