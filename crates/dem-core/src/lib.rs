@@ -5,6 +5,7 @@
 //! the modules below, each named after what it holds.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod math;
 
 pub use math::{Aabb, Vec3};
