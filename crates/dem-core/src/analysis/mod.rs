@@ -8,9 +8,14 @@
 //! clipped by boxes, lens volumes); the one approximation, a lens cut by a wall or cell face,
 //! comes with a computed error bound (see [`lens`]).
 
+pub mod cuboid_grid;
+pub mod grid_search;
+pub mod lens;
 pub mod sphere_box;
 
 
+pub use cuboid_grid::CuboidGrid;
+pub use lens::lens_volume;
 pub use sphere_box::{sphere_box_volume, sphere_orthant_volume};
 
 use crate::math::{Aabb, Vec3};
