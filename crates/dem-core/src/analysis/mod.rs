@@ -11,11 +11,18 @@
 pub mod cuboid_grid;
 pub mod grid_search;
 pub mod lens;
+pub mod porosity;
+pub mod spatial_porosity;
 pub mod sphere_box;
+
+#[cfg(test)]
+pub(crate) mod test_lattices;
 
 
 pub use cuboid_grid::CuboidGrid;
 pub use lens::lens_volume;
+pub use porosity::{PorosityResult, porosity};
+pub use spatial_porosity::{SpatialPorosity, spatial_porosity};
 pub use sphere_box::{sphere_box_volume, sphere_orthant_volume};
 
 use crate::math::{Aabb, Vec3};

@@ -1,0 +1,221 @@
+//! Global porosity: `1 - (solid volume inside the container) / (container volume)`.
+//!
+//! Solid volume = sum over spheres of the sphere clipped by the six walls (exact, closed form,
+//! any number of walls cutting one sphere, see [`super::sphere_box`]) minus the sum of the
+//! pairwise overlap lenses inside the container. Lenses wholly inside are exact; a lens cut by
+//! a wall is apportioned by quadrature (see [`super::lens`]) and the total volume of such
+//! lenses, divided by the container volume, is returned as a rigorous bound on the porosity
+//! error (`lens_error_bound`, 0 when no lens touches a wall). Assumes no point lies in three
+//! spheres. The per-cell engine here is shared with [`super::spatial_porosity`]; the global
+//! value is the same computation on a 1 x 1 x 1 grid.
+
+use super::cuboid_grid::CuboidGrid;
+use super::lens::{Overlap, overlapping_pairs};
+use super::Packing;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Global porosity and its parts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PorosityResult {
+    /// `1 - solid_volume / container_volume`.
+    pub porosity: f64,
+    /// Solid volume inside the container.
+    pub solid_volume: f64,
+    /// Container volume.
+    pub container_volume: f64,
+    /// Sum of sphere volumes clipped by the walls.
+    pub sphere_volume: f64,
+    /// Sum of overlap lens volumes inside the container.
+    pub lens_volume: f64,
+    /// Number of overlapping pairs.
+    pub n_overlaps: usize,
+    /// Upper bound on the porosity error from lenses cut by walls.
+    pub lens_error_bound: f64,
+}
+
+/// Per-cell solid volume with its parts (flat, indexed like [`CuboidGrid::flat`]).
+pub(crate) struct SolidCells {
+    pub sphere: Vec<f64>,
+    pub lens: Vec<f64>,
+    pub bound: Vec<f64>,
+    pub n_overlaps: usize,
+}
+
+impl SolidCells {
+    pub fn solid(&self) -> Vec<f64> {
+        self.sphere.iter().zip(&self.lens).map(|(s, l)| s - l).collect()
+    }
+}
+
+/// Parallel accumulation into `n_cells` bins with a fixed chunking and an in-order final sum,
+/// so the result does not depend on thread scheduling.
+pub(crate) fn accumulate<F>(n_items: usize, n_cells: usize, f: F) -> Vec<f64>
+where
+    F: Fn(usize, &mut Vec<f64>) + Sync,
+{
+    const CHUNK: usize = 2048;
+    let parts: Vec<Vec<f64>> = (0..n_items.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut acc = vec![0.0; n_cells];
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n_items) {
+                f(i, &mut acc);
+            }
+            acc
+        })
+        .collect();
+    let mut out = vec![0.0; n_cells];
+    for p in parts {
+        for (o, v) in out.iter_mut().zip(p) {
+            *o += v;
+        }
+    }
+    out
+}
+
+pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid) -> SolidCells {
+    let (pos, rad) = (p.positions(), p.radii());
+    let n_cells = grid.len();
+    let sphere = accumulate(pos.len(), n_cells, |i, acc| grid.split_sphere(&pos[i], rad[i], |c, v| acc[c] += v));
+    let pairs = overlapping_pairs(pos, rad);
+    let overlap = |k: usize| {
+        let (i, j) = pairs[k];
+        Overlap::between(&pos[i], rad[i], &pos[j], rad[j])
+    };
+    let lens = accumulate(pairs.len(), n_cells, |k, acc| {
+        if let Some(o) = overlap(k) {
+            o.split(grid, |c, v| acc[c] += v, |_, _| {});
+        }
+    });
+    let bound = accumulate(pairs.len(), n_cells, |k, acc| {
+        if let Some(o) = overlap(k) {
+            o.split(grid, |_, _| {}, |c, v| acc[c] += v);
+        }
+    });
+    SolidCells { sphere, lens, bound, n_overlaps: pairs.len() }
+}
+
+/// Exact global porosity of the packing (see the module docs for the one approximation).
+pub fn porosity(p: &Packing) -> PorosityResult {
+    let grid = CuboidGrid::new(p.container(), [1, 1, 1]).expect("1x1x1 grid is valid");
+    let cells = solid_by_cell(p, &grid);
+    let container_volume = p.container().volume();
+    let solid_volume = cells.sphere[0] - cells.lens[0];
+    PorosityResult {
+        porosity: 1.0 - solid_volume / container_volume,
+        solid_volume,
+        container_volume,
+        sphere_volume: cells.sphere[0],
+        lens_volume: cells.lens[0],
+        n_overlaps: cells.n_overlaps,
+        lens_error_bound: cells.bound[0] / container_volume,
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::analysis::sphere_box::sphere_volume;
+    use crate::analysis::test_lattices::{Lattice, lattice_packing};
+    use crate::math::{Aabb, Vec3};
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn simple_cubic_filling_the_box_exactly() {
+        // Offset 1/2: spheres touch the walls and each other, nothing is cut.
+        let (pos, rad, c) = lattice_packing(Lattice::SimpleCubic, 1.0, [5, 4, 3], [0.5, 0.5, 0.5]);
+        let p = Packing::new(&pos, &rad, c).unwrap();
+        let r = porosity(&p);
+        assert!((r.porosity - (1.0 - std::f64::consts::PI / 6.0)).abs() < 1e-12, "{}", r.porosity);
+        assert!(r.lens_volume.abs() < 1e-12);
+    }
+
+    #[test]
+    fn sphere_cut_by_three_walls() {
+        // One sphere in a corner: exactly one eighth is inside.
+        let pos = [Vec3::zeros()];
+        let c = Aabb::from_size(2.0, 2.0, 2.0);
+        let r = porosity(&Packing::new(&pos, &[0.7], c).unwrap());
+        assert!((r.solid_volume - sphere_volume(0.7) / 8.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn two_overlapping_spheres_subtract_the_lens() {
+        let pos = [Vec3::new(1.0, 1.0, 1.0), Vec3::new(1.6, 1.1, 0.9)];
+        let rad = [0.4, 0.3];
+        let c = Aabb::from_size(3.0, 3.0, 3.0);
+        let r = porosity(&Packing::new(&pos, &rad, c).unwrap());
+        let d = (pos[1] - pos[0]).norm();
+        let want = sphere_volume(0.4) + sphere_volume(0.3) - crate::analysis::lens_volume(0.4, 0.3, d);
+        assert!((r.solid_volume - want).abs() < 1e-14);
+        assert_eq!(r.n_overlaps, 1);
+        assert_eq!(r.lens_error_bound, 0.0);
+    }
+
+    /// Random dimers of overlapping spheres, dimers kept apart so that no point is in three
+    /// spheres, some cut by walls (and some of their lenses too), one sphere inside another.
+    pub(crate) fn random_dimers(seed: u64) -> (Vec<Vec3>, Vec<f64>, Aabb) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let c = Aabb::from_size(6.0, 5.0, 4.0);
+        let mut pos = Vec::new();
+        let mut rad = Vec::new();
+        let mut hulls: Vec<(Vec3, f64)> = Vec::new();
+        let mut tries = 0;
+        while hulls.len() < 30 && tries < 100_000 {
+            tries += 1;
+            let m = Vec3::new(rng.random_range(-0.3..6.3), rng.random_range(-0.3..5.3), rng.random_range(-0.3..4.3));
+            let r1: f64 = rng.random_range(0.25..0.6);
+            let r2: f64 = if hulls.len() == 0 { 0.1 } else { rng.random_range(0.25..0.6) };
+            let d = if hulls.len() == 0 { 0.2 } else { rng.random_range(0.5..0.95) * (r1 + r2) };
+            let u = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            if u.norm() < 0.1 {
+                continue;
+            }
+            let u = u.normalize();
+            let hull = d / 2.0 + r1.max(r2);
+            if hulls.iter().any(|(q, h)| (q - m).norm() < h + hull) {
+                continue;
+            }
+            hulls.push((m, hull));
+            pos.push(m - u * (d / 2.0));
+            pos.push(m + u * (d / 2.0));
+            rad.push(r1);
+            rad.push(r2);
+        }
+        (pos, rad, c)
+    }
+
+    #[test]
+    fn random_overlaps_match_monte_carlo() {
+        let (pos, rad, c) = random_dimers(42);
+        let p = Packing::new(&pos, &rad, c).unwrap();
+        let r = porosity(&p);
+        assert!(r.n_overlaps >= 25);
+        assert!(r.lens_error_bound > 0.0, "some lens must be cut by a wall");
+        let mut rng = StdRng::seed_from_u64(4242);
+        let m = 1_000_000;
+        let mut hits = 0usize;
+        for _ in 0..m {
+            let q = Vec3::new(rng.random_range(0.0..6.0), rng.random_range(0.0..5.0), rng.random_range(0.0..4.0));
+            if pos.iter().zip(&rad).any(|(x, &s)| (q - x).norm_squared() <= s * s) {
+                hits += 1;
+            }
+        }
+        let phi = 1.0 - hits as f64 / m as f64;
+        let se = (phi * (1.0 - phi) / m as f64).sqrt();
+        assert!(
+            // The wall-cut lenses are apportioned far better than their (loose) bound, so
+            // the plain 4-standard-error criterion is used.
+            (r.porosity - phi).abs() < 4.0 * se,
+            "exact {} vs MC {phi} (se {se}, bound {})",
+            r.porosity,
+            r.lens_error_bound
+        );
+        eprintln!("porosity {} MC {phi} se {se} lens bound {} overlaps {}", r.porosity, r.lens_error_bound, r.n_overlaps);
+        // Ignoring the lenses would be detectably wrong: the test can fail.
+        let no_lens = 1.0 - r.sphere_volume / r.container_volume;
+        assert!((no_lens - phi).abs() > 4.0 * se);
+    }
+}
