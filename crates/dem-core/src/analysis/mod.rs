@@ -8,6 +8,7 @@
 //! clipped by boxes, lens volumes); the one approximation, a lens cut by a wall or cell face,
 //! comes with a computed error bound (see [`lens`]).
 
+pub mod coordination;
 pub mod cuboid_grid;
 pub mod grid_search;
 pub mod lens;
@@ -19,6 +20,7 @@ pub mod sphere_box;
 pub(crate) mod test_lattices;
 
 
+pub use coordination::{CoordinationOptions, CoordinationResult, coordination, coordination_brute_force};
 pub use cuboid_grid::CuboidGrid;
 pub use lens::lens_volume;
 pub use porosity::{PorosityResult, porosity};
