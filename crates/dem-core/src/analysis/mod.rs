@@ -14,6 +14,7 @@ pub mod grid_search;
 pub mod lens;
 pub mod porosity;
 pub mod rdf;
+pub mod spatial_coordination;
 pub mod spatial_porosity;
 pub mod sphere_box;
 
@@ -26,6 +27,7 @@ pub use cuboid_grid::CuboidGrid;
 pub use lens::lens_volume;
 pub use porosity::{PorosityResult, porosity};
 pub use rdf::{RdfOptions, RdfPeak, RdfResult, rdf};
+pub use spatial_coordination::{SpatialCoordination, spatial_coordination};
 pub use spatial_porosity::{SpatialPorosity, spatial_porosity};
 pub use sphere_box::{sphere_box_volume, sphere_orthant_volume};
 
