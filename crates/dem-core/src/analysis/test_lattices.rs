@@ -4,6 +4,7 @@
 use crate::math::{Aabb, Vec3};
 
 /// Cubic lattices.
+#[allow(clippy::enum_variant_names)]
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Lattice {
     SimpleCubic,
@@ -16,7 +17,12 @@ impl Lattice {
         match self {
             Lattice::SimpleCubic => vec![[0.0, 0.0, 0.0]],
             Lattice::BodyCentredCubic => vec![[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]],
-            Lattice::FaceCentredCubic => vec![[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]],
+            Lattice::FaceCentredCubic => vec![
+                [0.0, 0.0, 0.0],
+                [0.5, 0.5, 0.0],
+                [0.5, 0.0, 0.5],
+                [0.0, 0.5, 0.5],
+            ],
         }
     }
 
@@ -50,9 +56,18 @@ impl Lattice {
 
 /// Spheres of diameter `d` on `lattice`, box of `cells` unit cells, lattice shifted by
 /// `offset` (in lattice constants); every site with its centre inside the box is kept.
-pub(crate) fn lattice_packing(lattice: Lattice, d: f64, cells: [usize; 3], offset: [f64; 3]) -> (Vec<Vec3>, Vec<f64>, Aabb) {
+pub(crate) fn lattice_packing(
+    lattice: Lattice,
+    d: f64,
+    cells: [usize; 3],
+    offset: [f64; 3],
+) -> (Vec<Vec3>, Vec<f64>, Aabb) {
     let a = lattice.constant(d);
-    let size = Vec3::new(cells[0] as f64 * a, cells[1] as f64 * a, cells[2] as f64 * a);
+    let size = Vec3::new(
+        cells[0] as f64 * a,
+        cells[1] as f64 * a,
+        cells[2] as f64 * a,
+    );
     let container = Aabb::new(Vec3::zeros(), size);
     let mut pos = Vec::new();
     for i in -1..=cells[0] as i64 {
