@@ -3,9 +3,11 @@
 //! The engine of a Discrete Element Method (DEM) code for packing of spherical powders.
 //! The pipeline of one step, in its fixed order, lives in [`simulation`]; the stages are
 //! the modules below, each named after what it holds:
-//! [`neighbor`] (broad phase), [`contact`] (laws), [`walls`], [`integrator`], [`effects`].
+//! [`neighbor`] (broad phase), [`contact`] (laws), [`walls`], [`integrator`], [`effects`];
+//! [`analysis`] measures a packing (coordination, porosity, RDF).
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod contact;
 pub mod effects;
 pub mod error;
