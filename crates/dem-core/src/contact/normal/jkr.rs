@@ -83,6 +83,12 @@ impl Jkr {
         a * a / r_eff - Self::c(p) * a.sqrt()
     }
 
+    /// Energy of a formed contact at `overlap` (elastic minus surface), J; its derivative
+    /// in the overlap is the force, so the energy a contact cycle dissipates follows.
+    pub fn energy_engaged(p: &PairParams, overlap: f64, r_eff: f64) -> f64 {
+        <Self as NormalModel>::energy(p, overlap, r_eff, 0.0, &JkrHistory { engaged: true })
+    }
+
     /// Pull-off force 1.5 pi w R*, N (magnitude of the largest tension).
     pub fn pull_off_force(p: &PairParams, r_eff: f64) -> f64 {
         1.5 * PI * p.work_of_adhesion * r_eff
