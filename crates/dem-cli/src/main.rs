@@ -1,1 +1,103 @@
-fn main(){}
+//! `dem`: run, check and analyse DEM packing cases from the command line.
+//!
+//! Exit codes: 0 success, 2 bad input (case, arguments, files), 1 a run that failed
+//! (numerically unstable, I/O), 130 interrupted.
+
+mod check;
+mod progress;
+mod readers;
+mod run;
+
+use clap::{Parser, Subcommand};
+use dem_core::DemError;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "dem", version, about = "Fast, validated DEM packing of spherical powders")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case: simulate, analyse the final packing, print the summary.
+    Run {
+        /// The TOML case.
+        case: PathBuf,
+        /// Result file (default: out/<case name>.h5).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override a case field, e.g. --set time.rayleigh_fraction=0.1 (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a case and print its derived quantities.
+    Check {
+        /// The TOML case.
+        case: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Override a case field (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+/// An error of the command line: what to print and the exit code.
+pub struct CliError {
+    message: String,
+    code: u8,
+}
+
+impl From<DemError> for CliError {
+    fn from(e: DemError) -> Self {
+        let code = match e {
+            DemError::InvalidParameter { .. } => 2,
+            DemError::Unstable { .. } => 1,
+            DemError::Interrupted { .. } => 130,
+        };
+        CliError { message: e.to_string(), code }
+    }
+}
+
+impl CliError {
+    /// A failure with exit code 1.
+    pub fn failure(message: impl Into<String>) -> Self {
+        CliError { message: message.into(), code: 1 }
+    }
+    /// Bad input, exit code 2.
+    pub fn input(message: impl Into<String>) -> Self {
+        CliError { message: message.into(), code: 2 }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Run { case, output, threads, set, quiet } => run::run(&case, output, threads, &set, quiet),
+        Command::Check { case, json, set } => check::check(&case, json, &set),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
+        }
+    }
+}

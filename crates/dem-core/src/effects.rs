@@ -30,7 +30,7 @@ impl BodyForce for NoGravity {
 }
 
 /// Gravity: a constant acceleration (SPEC: 9.81 m/s2 along -z).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Gravity(pub Vec3);
 
 impl Gravity {

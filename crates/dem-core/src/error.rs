@@ -22,6 +22,14 @@ pub enum DemError {
         /// What was detected, naming the particle where one is to blame.
         reason: String,
     },
+    /// The run was stopped from outside (Ctrl-C, SIGTERM).
+    #[error("interrupted at step {step} in stage {stage}")]
+    Interrupted {
+        /// Step at which it stopped.
+        step: u64,
+        /// Stage it was in.
+        stage: String,
+    },
 }
 
 impl DemError {

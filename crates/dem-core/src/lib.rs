@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod case;
 pub mod contact;
 pub mod effects;
 pub mod error;
@@ -16,6 +17,7 @@ pub mod material;
 pub mod math;
 pub mod neighbor;
 pub mod particles;
+pub mod protocol;
 pub mod simulation;
 pub mod timestep;
 pub mod walls;

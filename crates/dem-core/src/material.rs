@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 /// Bulk properties of a particle material (SI units).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Material {
     /// Density, kg/m3.
     pub density: f64,
@@ -20,9 +21,11 @@ pub struct Material {
     /// Coefficient of restitution e, in (0, 1].
     pub restitution: f64,
     /// Coulomb friction coefficient against the same material.
+    #[serde(default)]
     pub friction: f64,
     /// Surface energy gamma, J/m2 (0 = no adhesion). Identical surfaces adhere with the
     /// work of adhesion w = 2 gamma (Dupré), which is the reading of the paper's eq 10.
+    #[serde(default)]
     pub surface_energy: f64,
 }
 
@@ -73,6 +76,7 @@ pub(crate) fn validate_restitution(field: &str, e: f64) -> Result<()> {
 /// How a wall face behaves in contact. A wall is a body of infinite radius and mass; by
 /// default it has the elastic constants of the particle it touches.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct WallMaterial {
     /// Young's modulus, Pa; `None` = that of the particle.
     pub youngs_modulus: Option<f64>,

@@ -1,0 +1,31 @@
+//! `dem check`: validate a case and print what follows from it.
+
+use crate::CliError;
+use crate::readers::readers;
+use dem_core::case::{Resolved, load_case_file};
+use std::path::Path;
+
+pub fn check(path: &Path, json: bool, set: &[String]) -> Result<(), CliError> {
+    let lc = load_case_file(path, set)?;
+    let res = Resolved::new(&lc, &readers())?;
+    let r = res.check_report();
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r).map_err(|e| CliError::failure(e.to_string()))?);
+        return Ok(());
+    }
+    println!("case              {} ({})", r.name, path.display());
+    println!("particles         {} (radius {:.4e} .. {:.4e} m, mass {:.4e} kg)", r.n_particles, r.radius_min, r.radius_max, r.particle_mass);
+    println!("container         {:.4e} x {:.4e} x {:.4e} m (final solid fraction {:.3})", r.container[0], r.container[1], r.container[2], r.solid_fraction_final_box);
+    println!("contact law       {} (damping: {})", r.contact_law, r.damping);
+    println!("protocol          {}", r.protocol);
+    println!("effects on        {}", r.effects.join(", "));
+    println!("Rayleigh step     {:.4e} s", r.rayleigh_dt);
+    println!("time step         {:.4e} s = {:.3} of the Rayleigh step", r.dt, r.dt_fraction);
+    println!(
+        "contact duration  {:.4e} s at {} m/s ({:.1} steps per contact)",
+        r.contact_duration, r.contact_duration_velocity, r.steps_per_contact
+    );
+    println!("skin              {:.4e} m", r.skin);
+    println!("steps to t_end    {} (t_end {} s; stages may end earlier at rest)", r.expected_steps, r.t_end);
+    Ok(())
+}

@@ -1,0 +1,435 @@
+//! From a parsed [`Case`] to the resolved quantities a run needs (sizes, box, time step,
+//! effects), with every check that can be made before the run, and the derived figures
+//! `dem check` prints.
+
+use super::schema::{Case, LawKind, ProtocolSpec, SizeDistribution};
+use super::LoadedCase;
+use crate::effects::Gravity;
+use crate::error::{DemError, Result, require_positive};
+use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, effective_modulus};
+use crate::math::{Aabb, Vec3};
+use crate::protocol::MAX_RSA_FILL;
+use crate::timestep::{hertz_contact_duration, linear_contact_duration, rayleigh_time_step};
+use rand::{RngExt, SeedableRng, rngs::StdRng};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Particles given by a file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GivenState {
+    /// Positions, m.
+    pub positions: Vec<Vec3>,
+    /// Velocities, m/s, if the file has them.
+    pub velocities: Option<Vec<Vec3>>,
+}
+
+/// Everything a run needs, resolved and checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resolved {
+    /// Run name.
+    pub name: String,
+    /// The contact law actually used (JKR without adhesion is Hertz).
+    pub law: LawKind,
+    /// Friction on.
+    pub friction: bool,
+    /// Gravity, if on.
+    pub gravity: Option<Gravity>,
+    /// Particle material.
+    pub material: Material,
+    /// Wall materials, faces -x, +x, -y, +y, floor, top.
+    pub walls: [WallMaterial; 6],
+    /// Options entering the pair constants.
+    pub mixing: MixingOptions,
+    /// Damping mapping.
+    pub damping: DampingMapping,
+    /// The container.
+    pub bounds: Aabb,
+    /// Final radius of every particle, m.
+    pub radii: Vec<f64>,
+    /// Positions (and velocities) from a file; None: generated at random.
+    pub given: Option<GivenState>,
+    /// Time step, s.
+    pub dt: f64,
+    /// Rayleigh step of the smallest final particle, s.
+    pub rayleigh_dt: f64,
+    /// Neighbour skin, m.
+    pub skin: f64,
+    /// The protocol.
+    pub protocol: ProtocolSpec,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// Reads an initial-state file (CSV or LAMMPS data) into positions, radii and velocities.
+pub type StateReader = fn(&std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)>;
+/// Reads the final plate height of a result file, m.
+pub type HeightReader = fn(&std::path::Path) -> Result<f64>;
+
+/// File readers the resolution may need (provided by the I/O layer).
+#[derive(Clone, Copy)]
+pub struct Readers {
+    /// Initial states.
+    pub state: StateReader,
+    /// Heights of earlier runs.
+    pub height: HeightReader,
+}
+
+impl Resolved {
+    /// Resolves `lc`, reading files with `readers`.
+    pub fn new(lc: &LoadedCase, readers: &Readers) -> Result<Self> {
+        let case: &Case = &lc.case;
+        case.material.validate("material")?;
+        let e = &case.effects;
+        let law = match (case.contact.law, e.adhesion) {
+            (LawKind::Jkr, false) => LawKind::Hertz,
+            (l, _) => l,
+        };
+        if law == LawKind::Jkr && case.material.surface_energy <= 0.0 {
+            return Err(DemError::invalid("material.surface_energy", "contact.law = \"jkr\" needs a surface energy > 0"));
+        }
+        let gravity = if e.gravity {
+            let g = Vec3::from(e.gravity_acceleration);
+            if !g.iter().all(|c| c.is_finite()) {
+                return Err(DemError::invalid("effects.gravity_acceleration", "must be finite"));
+            }
+            Some(Gravity(g))
+        } else {
+            None
+        };
+        // Container.
+        let c = &case.container;
+        let mut size = Vec3::from(c.size);
+        if let Some(h) = &c.height_from {
+            size.z = (readers.height)(&lc.dir.join(h)).map_err(|err| DemError::invalid("container.height_from", err.to_string()))?
+                - c.origin[2];
+        }
+        for (k, axis) in ["L", "W", "H"].iter().enumerate() {
+            require_positive(&format!("container.size ({axis})"), size[k])?;
+        }
+        if !c.origin.iter().all(|v| v.is_finite()) {
+            return Err(DemError::invalid("container.origin", "must be finite"));
+        }
+        let lo = Vec3::from(c.origin);
+        let bounds = Aabb::new(lo, lo + size);
+        let base = WallMaterial { friction: c.wall_friction, ..WallMaterial::default() };
+        let f = &c.faces;
+        let walls = [f.x_min, f.x_max, f.y_min, f.y_max, f.floor, f.top].map(|w| w.unwrap_or(base));
+        for (k, w) in walls.iter().enumerate() {
+            w.validate(&format!("container.faces.{}", ["x_min", "x_max", "y_min", "y_max", "floor", "top"][k]))?;
+        }
+        crate::error::require_non_negative("container.wall_friction", c.wall_friction)?;
+        // Particles.
+        let p = &case.particles;
+        let mut rng = StdRng::seed_from_u64(case.seed);
+        let (radii, given) = if let Some(file) = &p.initial_state {
+            if p.count.is_some() || p.radius.is_some() || p.diameter.is_some() || p.distribution.is_some() {
+                return Err(DemError::invalid(
+                    "particles",
+                    "give either initial_state or count with radius/diameter/distribution, not both",
+                ));
+            }
+            let (pos, r, vel) = (readers.state)(&lc.dir.join(file))
+                .map_err(|err| DemError::invalid("particles.initial_state", err.to_string()))?;
+            // A GP state file holds the seeds: their final size is 1/xi times theirs.
+            let scale = match case.protocol {
+                ProtocolSpec::GrowInPlace { xi, .. } if xi > 0.0 => 1.0 / xi,
+                _ => 1.0,
+            };
+            (r.iter().map(|r| r * scale).collect(), Some(GivenState { positions: pos, velocities: vel }))
+        } else {
+            let n = p.count.ok_or_else(|| DemError::invalid("particles.count", "is missing (or give initial_state)"))?;
+            if n == 0 {
+                return Err(DemError::invalid("particles.count", "must be at least 1"));
+            }
+            let radii = match (p.radius, p.diameter, p.distribution) {
+                (Some(r), None, None) => {
+                    require_positive("particles.radius", r)?;
+                    vec![r; n]
+                }
+                (None, Some(d), None) => {
+                    require_positive("particles.diameter", d)?;
+                    vec![0.5 * d; n]
+                }
+                (None, None, Some(dist)) => sample_sizes(&dist, n, &mut rng)?,
+                (None, None, None) => {
+                    return Err(DemError::invalid("particles", "give radius, diameter or distribution"));
+                }
+                _ => return Err(DemError::invalid("particles", "give only one of radius, diameter, distribution")),
+            };
+            (radii, None)
+        };
+        if radii.is_empty() {
+            return Err(DemError::invalid("particles", "no particles"));
+        }
+        let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
+        let r_max = radii.iter().copied().fold(0.0, f64::max);
+        // Time step.
+        let rayleigh_dt = rayleigh_time_step(r_min, &case.material);
+        let t = &case.time;
+        let dt = match (t.step, t.rayleigh_fraction) {
+            (Some(dt), None) => {
+                require_positive("time.step", dt)?;
+                dt
+            }
+            (None, Some(f)) => {
+                require_positive("time.rayleigh_fraction", f)?;
+                f * rayleigh_dt
+            }
+            _ => return Err(DemError::invalid("time", "give exactly one of step and rayleigh_fraction")),
+        };
+        if dt > rayleigh_dt && !t.allow_beyond_critical {
+            return Err(DemError::invalid(
+                "time.step",
+                format!(
+                    "{dt:e} s is {:.2} times the Rayleigh step {rayleigh_dt:e} s of the smallest particle: contacts \
+                     would be unstable; lower it, or set time.allow_beyond_critical = true",
+                    dt / rayleigh_dt
+                ),
+            ));
+        }
+        let skin = match case.neighbor.skin {
+            Some(s) => {
+                require_positive("neighbor.skin", s)?;
+                s
+            }
+            None => {
+                require_positive("neighbor.skin_factor", case.neighbor.skin_factor)?;
+                case.neighbor.skin_factor * 2.0 * r_max
+            }
+        };
+        // Protocol.
+        let protocol = case.protocol;
+        let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
+        match protocol {
+            ProtocolSpec::FreeFall { t_end, fill_height, .. } => {
+                require_positive("protocol.t_end", t_end)?;
+                if let Some(h) = fill_height {
+                    require_positive("protocol.fill_height", h)?;
+                }
+                let region = fill_height.unwrap_or(size.z).min(size.z) * size.x * size.y;
+                if given.is_none() && solid / region > MAX_RSA_FILL {
+                    return Err(DemError::invalid(
+                        "particles.count",
+                        format!(
+                            "{} particles fill {:.3} of the generation region; random placement without overlap \
+                             jams near 0.38 and at most {MAX_RSA_FILL} is attempted: use a taller container or fill_height",
+                            radii.len(),
+                            solid / region
+                        ),
+                    ));
+                }
+            }
+            ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, .. } => {
+                require_positive("protocol.t_end", t_end)?;
+                require_positive("protocol.growth_time_constant", growth_time_constant)?;
+                if !(xi > 0.0 && xi <= 1.0) {
+                    return Err(DemError::invalid("protocol.xi", format!("must lie in (0, 1], got {xi}")));
+                }
+                if solid / bounds.volume() >= 0.74 {
+                    return Err(DemError::invalid(
+                        "particles.count",
+                        format!("the grown particles would fill {:.3} of the box, beyond any sphere packing", solid / bounds.volume()),
+                    ));
+                }
+            }
+        }
+        if let Some(g) = &given {
+            if g.positions.len() != radii.len() {
+                return Err(DemError::invalid("particles.initial_state", "positions and radii differ in number"));
+            }
+        }
+        let mixing = MixingOptions {
+            impact_velocity: case.contact.impact_velocity,
+            kt_ratio: case.contact.kt_ratio,
+            ct_ratio: case.contact.ct_ratio,
+        };
+        Ok(Resolved {
+            name: case.name.clone().unwrap_or_else(|| "case".into()),
+            law,
+            friction: e.friction,
+            gravity,
+            material: case.material,
+            walls,
+            mixing,
+            damping: case.contact.damping,
+            bounds,
+            radii,
+            given,
+            dt,
+            rayleigh_dt,
+            skin,
+            protocol,
+            seed: case.seed,
+        })
+    }
+
+    /// The effects switched on, by name.
+    pub fn effects(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if self.gravity.is_some() {
+            v.push("gravity".to_string());
+        }
+        if self.friction {
+            v.push("friction".into());
+        }
+        if self.law == LawKind::Jkr {
+            v.push("adhesion".into());
+        }
+        if self.material.restitution < 1.0 {
+            v.push("damping".into());
+        }
+        match self.protocol {
+            ProtocolSpec::FreeFall { .. } => v.push("moving_plate".into()),
+            ProtocolSpec::GrowInPlace { gravity_during_growth, .. } => {
+                v.push("growth".into());
+                if !gravity_during_growth && self.gravity.is_some() {
+                    v.push("gravity_after_growth".into());
+                }
+            }
+        }
+        v
+    }
+
+    /// The figures `dem check` reports.
+    pub fn check_report(&self) -> CheckReport {
+        let m = &self.material;
+        let r_max = self.radii.iter().copied().fold(0.0, f64::max);
+        let mass = m.density * 4.0 / 3.0 * PI * r_max.powi(3);
+        let (r_eff, m_eff) = (r_max / 2.0, mass / 2.0);
+        let es = effective_modulus(m.youngs_modulus, m.poisson_ratio, m.youngs_modulus, m.poisson_ratio);
+        let v = self.mixing.impact_velocity;
+        let duration = match self.law {
+            LawKind::Linear => {
+                let p = crate::material::PairParams {
+                    e_star: es,
+                    g_star: 0.0,
+                    restitution: m.restitution,
+                    eta_n: 0.0,
+                    eta_t: 0.0,
+                    friction: 0.0,
+                    work_of_adhesion: 0.0,
+                    impact_velocity: v,
+                    kt_ratio: 1.0,
+                    ct_ratio: 1.0,
+                };
+                let k = crate::contact::LinearSpring::stiffness(&p, r_eff, m_eff);
+                let c = -2.0 * crate::material::beta(m.restitution) * (k * m_eff).sqrt();
+                linear_contact_duration(k, c, m_eff)
+            }
+            _ => hertz_contact_duration(es, r_eff, m_eff, v),
+        };
+        let t_end = match self.protocol {
+            ProtocolSpec::FreeFall { t_end, .. } | ProtocolSpec::GrowInPlace { t_end, .. } => t_end,
+        };
+        let protocol = match self.protocol {
+            ProtocolSpec::FreeFall { .. } => "free_fall",
+            ProtocolSpec::GrowInPlace { gravity_during_growth: true, .. } => "grow_in_place (GP1: gravity during growth)",
+            ProtocolSpec::GrowInPlace { .. } => "grow_in_place (GP2: gravity after growth)",
+        };
+        let solid: f64 = self.radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
+        CheckReport {
+            name: self.name.clone(),
+            n_particles: self.radii.len(),
+            radius_min: self.radii.iter().copied().fold(f64::INFINITY, f64::min),
+            radius_max: r_max,
+            particle_mass: mass,
+            rayleigh_dt: self.rayleigh_dt,
+            dt: self.dt,
+            dt_fraction: self.dt / self.rayleigh_dt,
+            contact_duration: duration,
+            contact_duration_velocity: v,
+            steps_per_contact: duration / self.dt,
+            expected_steps: (t_end / self.dt).ceil() as u64,
+            t_end,
+            contact_law: format!("{:?}", self.law).to_lowercase(),
+            damping: format!("{:?}", self.damping),
+            effects: self.effects(),
+            protocol: protocol.into(),
+            container: [0, 1, 2].map(|k| self.bounds.size()[k]),
+            solid_fraction_final_box: solid / self.bounds.volume(),
+            skin: self.skin,
+        }
+    }
+}
+
+fn sample_sizes(d: &SizeDistribution, n: usize, rng: &mut StdRng) -> Result<Vec<f64>> {
+    match *d {
+        SizeDistribution::Uniform { min_radius, max_radius } => {
+            require_positive("particles.distribution.min_radius", min_radius)?;
+            if !(max_radius >= min_radius && max_radius.is_finite()) {
+                return Err(DemError::invalid("particles.distribution.max_radius", "must be >= min_radius"));
+            }
+            Ok((0..n).map(|_| if max_radius > min_radius { rng.random_range(min_radius..max_radius) } else { min_radius }).collect())
+        }
+        SizeDistribution::Lognormal { median_radius, geometric_std, min_radius, max_radius } => {
+            require_positive("particles.distribution.median_radius", median_radius)?;
+            require_positive("particles.distribution.min_radius", min_radius)?;
+            if !(geometric_std > 1.0 && geometric_std.is_finite()) {
+                return Err(DemError::invalid("particles.distribution.geometric_std", "must be > 1"));
+            }
+            if !(max_radius > min_radius && median_radius >= min_radius && median_radius <= max_radius) {
+                return Err(DemError::invalid(
+                    "particles.distribution",
+                    "need min_radius <= median_radius <= max_radius and min_radius < max_radius",
+                ));
+            }
+            let s = geometric_std.ln();
+            let mut out = Vec::with_capacity(n);
+            while out.len() < n {
+                // Box-Muller; rejection keeps the cut distribution exact.
+                let (u1, u2): (f64, f64) = (rng.random_range(f64::EPSILON..1.0), rng.random_range(0.0..1.0));
+                let z = (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos();
+                let r = median_radius * (s * z).exp();
+                if r >= min_radius && r <= max_radius {
+                    out.push(r);
+                }
+            }
+            Ok(out)
+        }
+    }
+}
+
+/// Derived figures of a case (`dem check`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CheckReport {
+    /// Run name.
+    pub name: String,
+    /// Number of particles.
+    pub n_particles: usize,
+    /// Smallest final radius, m.
+    pub radius_min: f64,
+    /// Largest final radius, m.
+    pub radius_max: f64,
+    /// Mass of the largest particle, kg.
+    pub particle_mass: f64,
+    /// Rayleigh step of the smallest particle (eq 11), s.
+    pub rayleigh_dt: f64,
+    /// Time step, s.
+    pub dt: f64,
+    /// dt / Rayleigh step.
+    pub dt_fraction: f64,
+    /// Duration of a head-on contact of two of the largest particles, s.
+    pub contact_duration: f64,
+    /// Impact speed of that estimate, m/s.
+    pub contact_duration_velocity: f64,
+    /// Steps per contact at that speed.
+    pub steps_per_contact: f64,
+    /// Steps to t_end (an upper bound: stages may end at quiescence).
+    pub expected_steps: u64,
+    /// End time, s.
+    pub t_end: f64,
+    /// Contact law used.
+    pub contact_law: String,
+    /// Damping mapping.
+    pub damping: String,
+    /// Effects switched on.
+    pub effects: Vec<String>,
+    /// The protocol.
+    pub protocol: String,
+    /// Container edge lengths, m.
+    pub container: [f64; 3],
+    /// Solid fraction of the final-size particles in the box.
+    pub solid_fraction_final_box: f64,
+    /// Neighbour skin, m.
+    pub skin: f64,
+}

@@ -1,0 +1,207 @@
+//! Running a resolved case: the scene is matched once to a concrete, monomorphised
+//! simulation type (contact law x friction), then the protocol drives it. This match is
+//! the only place where a case's choices become types.
+
+use super::resolve::Resolved;
+use super::schema::{LawKind, OutputSpec, ProtocolSpec};
+use crate::contact::{
+    ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, LinearLaw,
+};
+use crate::error::Result;
+use crate::material::PairTable;
+use crate::math::{Aabb, Vec3};
+use crate::particles::Particles;
+use crate::protocol::{
+    FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, Observer, Schedule, StageRecord, place_random, run,
+};
+use crate::simulation::{Settings, Simulation};
+use crate::walls::BoxWalls;
+use rand::{SeedableRng, rngs::StdRng};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// The final state of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FinalState {
+    /// Positions, m.
+    pub positions: Vec<Vec3>,
+    /// Radii, m.
+    pub radii: Vec<f64>,
+    /// Velocities, m/s.
+    pub velocities: Vec<Vec3>,
+    /// Angular velocities, rad/s.
+    pub angular_velocities: Vec<Vec3>,
+    /// Material indices.
+    pub materials: Vec<u16>,
+    /// Container at the end (the plate where it stopped).
+    pub bounds: Aabb,
+}
+
+impl FinalState {
+    /// Copies the state of `p` in `bounds`.
+    pub fn of(p: &Particles, bounds: Aabb) -> Self {
+        FinalState {
+            positions: p.pos.clone(),
+            radii: p.radius.clone(),
+            velocities: p.vel.clone(),
+            angular_velocities: p.omega.clone(),
+            materials: p.material.clone(),
+            bounds,
+        }
+    }
+}
+
+/// What a run produced besides what the observer received.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunOutcome {
+    /// Every stage, Generate or Seed first.
+    pub stages: Vec<StageRecord>,
+    /// Name of the monomorphised contact law.
+    pub contact_law: String,
+    /// Final state.
+    pub final_state: FinalState,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Wall seconds of the whole run.
+    pub wall_seconds: f64,
+    /// FF: settled bed height, m.
+    pub settled_height: Option<f64>,
+    /// Neighbour-list builds.
+    pub neighbor_builds: u64,
+}
+
+/// Runs `res` to its end, reporting to `obs`. Call it inside a rayon pool to choose the
+/// number of threads; results do not depend on it.
+pub fn run_resolved(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer) -> Result<RunOutcome> {
+    match (res.law, res.friction) {
+        (LawKind::Linear, true) => run_law::<LinearLaw>(res, output, obs),
+        (LawKind::Linear, false) => run_law::<FrictionlessLinearLaw>(res, output, obs),
+        (LawKind::Hertz, true) => run_law::<HertzLaw>(res, output, obs),
+        (LawKind::Hertz, false) => run_law::<FrictionlessHertzLaw>(res, output, obs),
+        (LawKind::Jkr, true) => run_law::<JkrLaw>(res, output, obs),
+        (LawKind::Jkr, false) => run_law::<FrictionlessJkrLaw>(res, output, obs),
+    }
+}
+
+/// Name of the law a resolved case runs with.
+pub fn law_name(res: &Resolved) -> String {
+    match (res.law, res.friction) {
+        (LawKind::Linear, true) => LinearLaw::name(),
+        (LawKind::Linear, false) => FrictionlessLinearLaw::name(),
+        (LawKind::Hertz, true) => HertzLaw::name(),
+        (LawKind::Hertz, false) => FrictionlessHertzLaw::name(),
+        (LawKind::Jkr, true) => JkrLaw::name(),
+        (LawKind::Jkr, false) => FrictionlessJkrLaw::name(),
+    }
+}
+
+fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer) -> Result<RunOutcome> {
+    let t0 = Instant::now();
+    let table = PairTable::new(&[res.material], &res.walls, res.mixing, |e| L::damping_factors(e, res.damping))?;
+    let mut rng = StdRng::seed_from_u64(res.seed);
+    let n = res.radii.len();
+    let r_max = res.radii.iter().copied().fold(0.0, f64::max);
+    let schedule = Schedule {
+        sample_interval: output.sample_interval,
+        snapshot_interval: output.snapshot_interval,
+        max_chunk: 20_000,
+    };
+    crate::error::require_positive("output.sample_interval", output.sample_interval)?;
+    if let Some(s) = output.snapshot_interval {
+        crate::error::require_positive("output.snapshot_interval", s)?;
+    }
+    let settings = Settings { dt: res.dt, skin: res.skin, max_radius: r_max };
+    let place = |radii: &[f64], region: &Aabb, rng: &mut StdRng| -> Result<(Vec<Vec3>, String)> {
+        match &res.given {
+            Some(g) => Ok((g.positions.clone(), format!("read {n} particles from the initial state"))),
+            None => Ok((place_random(radii, region, rng, "particles.count")?, format!("placed {n} particles at random without overlap"))),
+        }
+    };
+    let mut stages = Vec::new();
+    let (mut sim, records, settled) = match res.protocol {
+        ProtocolSpec::FreeFall {
+            t_end,
+            plate_velocity,
+            compaction_ratio,
+            plate_gap,
+            relax_until_quiescent,
+            fill_height,
+            quiescence,
+        } => {
+            let mut region = res.bounds;
+            if let Some(h) = fill_height {
+                region.hi.z = (region.lo.z + h).min(region.hi.z);
+            }
+            let (pos, why) = place(&res.radii, &region, &mut rng)?;
+            let mut particles = Particles::new(pos, res.radii.clone(), vec![0; n], &[res.material])?;
+            if let Some(v) = res.given.as_ref().and_then(|g| g.velocities.clone()) {
+                particles.vel = v;
+            }
+            let mut sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
+            let generated = StageRecord {
+                name: "generate".into(),
+                steps: 0,
+                sim_time: 0.0,
+                wall_seconds: t0.elapsed().as_secs_f64(),
+                end_reason: why,
+            };
+            obs.stage_done(&sim, &generated)?;
+            stages.push(generated);
+            let params = FreeFallParams {
+                plate_velocity,
+                compaction_ratio,
+                plate_gap: plate_gap.unwrap_or(0.1 * r_max),
+                quiescence,
+                relax_until_quiescent,
+                t_end,
+                gravity: res.gravity,
+            };
+            let mut ff = FreeFall::new(params, &sim)?;
+            let records = run(&mut sim, &mut ff, &schedule, obs)?;
+            (sim, records, ff.settled_height)
+        }
+        ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, gravity_during_growth, quiescence } => {
+            let seeds: Vec<f64> = res.radii.iter().map(|r| r * xi).collect();
+            let (pos, why) = place(&seeds, &res.bounds, &mut rng)?;
+            let mut particles = Particles::new(pos, seeds, vec![0; n], &[res.material])?;
+            if let Some(v) = res.given.as_ref().and_then(|g| g.velocities.clone()) {
+                particles.vel = v;
+            }
+            let mut sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
+            let seed = StageRecord {
+                name: "seed".into(),
+                steps: 0,
+                sim_time: 0.0,
+                wall_seconds: t0.elapsed().as_secs_f64(),
+                end_reason: why,
+            };
+            obs.stage_done(&sim, &seed)?;
+            stages.push(seed);
+            let params = GrowInPlaceParams {
+                xi,
+                time_constant: growth_time_constant,
+                gravity_during_growth,
+                quiescence,
+                t_end,
+                gravity: res.gravity,
+            };
+            let mut gp = GrowInPlace::new(params, res.radii.clone(), &sim)?;
+            let records = run(&mut sim, &mut gp, &schedule, obs)?;
+            (sim, records, None)
+        }
+    };
+    stages.extend(records);
+    sim.particles.sync_predicted();
+    Ok(RunOutcome {
+        stages,
+        contact_law: L::name(),
+        final_state: FinalState::of(&sim.particles, sim.walls.bounds),
+        steps: sim.steps,
+        time: sim.time,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        settled_height: settled,
+        neighbor_builds: sim.neighbors().builds(),
+    })
+}

@@ -1,0 +1,307 @@
+//! The TOML case: every field, its unit (SI throughout) and its default. Parsed with serde
+//! and `deny_unknown_fields`, so a misspelt key is an error, never silently ignored.
+//! README.md documents the same fields for users.
+
+use crate::material::{DampingMapping, Material, WallMaterial};
+use crate::protocol::Quiescence;
+use serde::{Deserialize, Serialize};
+
+/// A complete case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Name of the run (default: the file name).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Seed of the random placement.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// The particle material.
+    pub material: Material,
+    /// Number and sizes of the particles, or a file with their initial state.
+    pub particles: ParticlesSpec,
+    /// The box.
+    pub container: ContainerSpec,
+    /// The contact law.
+    pub contact: ContactSpec,
+    /// Effects switched on or off.
+    #[serde(default)]
+    pub effects: EffectsSpec,
+    /// The time step.
+    pub time: TimeSpec,
+    /// Neighbour search.
+    #[serde(default)]
+    pub neighbor: NeighborSpec,
+    /// The packing protocol.
+    pub protocol: ProtocolSpec,
+    /// What is written.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// Particles: either generated (`count` with `radius`, `diameter` or `distribution`) or
+/// read (`initial_state`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSpec {
+    /// Number of particles to generate.
+    #[serde(default)]
+    pub count: Option<usize>,
+    /// Radius of every particle, m.
+    #[serde(default)]
+    pub radius: Option<f64>,
+    /// Diameter of every particle, m (alternative to `radius`).
+    #[serde(default)]
+    pub diameter: Option<f64>,
+    /// A size distribution (alternative to `radius`).
+    #[serde(default)]
+    pub distribution: Option<SizeDistribution>,
+    /// A file with the initial state: CSV `x,y,z,r[,vx,vy,vz]` or a LAMMPS data file
+    /// (`.data`, atom style sphere); relative to the case file.
+    #[serde(default)]
+    pub initial_state: Option<String>,
+}
+
+/// Distribution of particle radii.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum SizeDistribution {
+    /// Radii uniform in [min_radius, max_radius].
+    Uniform {
+        /// Smallest radius, m.
+        min_radius: f64,
+        /// Largest radius, m.
+        max_radius: f64,
+    },
+    /// Log-normal radii with the given median and geometric standard deviation, cut to
+    /// [min_radius, max_radius].
+    Lognormal {
+        /// Median radius, m.
+        median_radius: f64,
+        /// Geometric standard deviation (> 1).
+        geometric_std: f64,
+        /// Smallest radius kept, m.
+        min_radius: f64,
+        /// Largest radius kept, m.
+        max_radius: f64,
+    },
+}
+
+/// The container: an axis-aligned box with six walls.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContainerSpec {
+    /// Edge lengths L, W, H (x, y, z), m.
+    pub size: [f64; 3],
+    /// Lower corner, m.
+    #[serde(default)]
+    pub origin: [f64; 3],
+    /// Take the height from the final plate position of this result file (a GP box from
+    /// its FF run); relative to the case file. Overrides `size[2]`.
+    #[serde(default)]
+    pub height_from: Option<String>,
+    /// Friction coefficient of every wall (unless set per face).
+    #[serde(default)]
+    pub wall_friction: f64,
+    /// Per-face wall materials; a face not given gets `wall_friction` and the particle's
+    /// elastic constants.
+    #[serde(default)]
+    pub faces: FacesSpec,
+}
+
+/// Optional per-face wall materials.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FacesSpec {
+    /// Face x = origin.x.
+    pub x_min: Option<WallMaterial>,
+    /// Face x = origin.x + L.
+    pub x_max: Option<WallMaterial>,
+    /// Face y = origin.y.
+    pub y_min: Option<WallMaterial>,
+    /// Face y = origin.y + W.
+    pub y_max: Option<WallMaterial>,
+    /// The floor, z = origin.z.
+    pub floor: Option<WallMaterial>,
+    /// The top plate.
+    pub top: Option<WallMaterial>,
+}
+
+/// Which contact law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LawKind {
+    /// Linear spring-dashpot (paper eq 4-7).
+    Linear,
+    /// Hertz-Mindlin (eq 8-9).
+    Hertz,
+    /// Hertz-Mindlin + JKR (eq 10).
+    Jkr,
+}
+
+/// The contact law and its options.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// `linear`, `hertz` or `jkr`.
+    pub law: LawKind,
+    /// `paper` (the paper's closed forms) or `restitution_exact`.
+    #[serde(default)]
+    pub damping: DampingMapping,
+    /// Characteristic impact velocity of the linear law's stiffness (eq 6), m/s.
+    #[serde(default = "default_impact_velocity")]
+    pub impact_velocity: f64,
+    /// Linear law: tangential over normal stiffness.
+    #[serde(default = "one")]
+    pub kt_ratio: f64,
+    /// Linear law: tangential over normal damping.
+    #[serde(default = "one")]
+    pub ct_ratio: f64,
+}
+
+fn default_impact_velocity() -> f64 {
+    0.1
+}
+fn one() -> f64 {
+    1.0
+}
+
+/// Effects a case switches on or off; what is off is compiled out of the step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EffectsSpec {
+    /// Gravity on.
+    pub gravity: bool,
+    /// Gravitational acceleration, m/s2.
+    pub gravity_acceleration: [f64; 3],
+    /// Tangential forces (friction) on; off gives frictionless contacts and no rotation.
+    pub friction: bool,
+    /// Adhesion on (JKR law only; off turns `jkr` into `hertz`).
+    pub adhesion: bool,
+}
+
+impl Default for EffectsSpec {
+    fn default() -> Self {
+        EffectsSpec { gravity: true, gravity_acceleration: [0.0, 0.0, -9.81], friction: true, adhesion: true }
+    }
+}
+
+/// The time step: `step` or `rayleigh_fraction`, exactly one.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Time step, s.
+    #[serde(default)]
+    pub step: Option<f64>,
+    /// Time step as a fraction of the Rayleigh step of the smallest particle (eq 11).
+    #[serde(default)]
+    pub rayleigh_fraction: Option<f64>,
+    /// Allow a step beyond the Rayleigh step (otherwise refused).
+    #[serde(default)]
+    pub allow_beyond_critical: bool,
+}
+
+/// Neighbour search.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSpec {
+    /// Skin, m (default `skin_factor` x the largest diameter).
+    #[serde(default)]
+    pub skin: Option<f64>,
+    /// Skin as a fraction of the largest diameter.
+    #[serde(default = "default_skin_factor")]
+    pub skin_factor: f64,
+}
+
+fn default_skin_factor() -> f64 {
+    0.1
+}
+
+impl Default for NeighborSpec {
+    fn default() -> Self {
+        NeighborSpec { skin: None, skin_factor: default_skin_factor() }
+    }
+}
+
+/// The packing protocol.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum ProtocolSpec {
+    /// FF: generate, settle, compress with the top plate, relax.
+    FreeFall {
+        /// End of the run, s.
+        t_end: f64,
+        /// Plate velocity, m/s (negative: down).
+        #[serde(default = "default_plate_velocity")]
+        plate_velocity: f64,
+        /// Final over settled bed height.
+        #[serde(default = "default_compaction")]
+        compaction_ratio: f64,
+        /// Gap above the bed where the plate starts, m (default 0.05 largest diameter).
+        #[serde(default)]
+        plate_gap: Option<f64>,
+        /// Relax ends at quiescence (true) or runs to t_end (false).
+        #[serde(default = "yes")]
+        relax_until_quiescent: bool,
+        /// Height of the region the particles are generated in, m (default: the box).
+        #[serde(default)]
+        fill_height: Option<f64>,
+        /// Quiescence criterion.
+        #[serde(default)]
+        quiescence: Quiescence,
+    },
+    /// GP: seed small particles in the final box and grow them (GP1: gravity during
+    /// growth; GP2: not).
+    GrowInPlace {
+        /// End of the run, s.
+        t_end: f64,
+        /// Initial over final radius.
+        #[serde(default = "default_xi")]
+        xi: f64,
+        /// Growth time constant T of eq 12, s (the paper's snapshots fit 8 ms; its text
+        /// reads xi tau = 1 ms).
+        growth_time_constant: f64,
+        /// Gravity during growth (GP1) or only after it (GP2).
+        #[serde(default = "yes")]
+        gravity_during_growth: bool,
+        /// Quiescence criterion.
+        #[serde(default)]
+        quiescence: Quiescence,
+    },
+}
+
+fn default_plate_velocity() -> f64 {
+    -2e-3
+}
+fn default_compaction() -> f64 {
+    0.943
+}
+fn default_xi() -> f64 {
+    0.01
+}
+fn yes() -> bool {
+    true
+}
+
+/// What is written to the result.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Simulated time between snapshots, s (absent: the final state only).
+    pub snapshot_interval: Option<f64>,
+    /// Simulated time between time-series samples, s.
+    pub sample_interval: f64,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec { snapshot_interval: None, sample_interval: 1e-4 }
+    }
+}

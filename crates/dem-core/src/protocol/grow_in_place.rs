@@ -1,0 +1,116 @@
+//! GP, "grow in place" (paper sections 4.4-4.5, SPEC section 3): GP1 with gravity during
+//! growth, GP2 without it until every particle is full-size.
+//!
+//! Transitions:
+//! - Seed -> Grow: particles placed at xi times their final radius in the final box
+//!   (done before the simulation starts).
+//! - Grow -> Settle: every radius has reached its target (eq 12 reaches it at
+//!   t0 + T ln(1/xi)).
+//! - Settle -> Done: quiescent (see [`Quiescence`]), or t_end.
+
+use super::{Protocol, Quiescence, Stage, StageClock, StageRecord, steps, steps_until};
+use crate::contact::ContactLaw;
+use crate::effects::{ExponentialGrowth, Gravity, Growth, NoGrowth};
+use crate::error::{DemError, Result, require_positive};
+use crate::simulation::Simulation;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of GP.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GrowInPlaceParams {
+    /// Initial over final radius (paper: 0.01).
+    pub xi: f64,
+    /// Growth time constant T, s.
+    pub time_constant: f64,
+    /// Gravity during growth (GP1: true; GP2: false).
+    pub gravity_during_growth: bool,
+    /// Quiescence criterion of Settle.
+    pub quiescence: Quiescence,
+    /// End of the run, s.
+    pub t_end: f64,
+    /// Gravity (None: off in every stage).
+    pub gravity: Option<Gravity>,
+}
+
+impl GrowInPlaceParams {
+    /// Refuses non-physical values.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.xi > 0.0 && self.xi <= 1.0) {
+            return Err(DemError::invalid("protocol.xi", format!("must lie in (0, 1], got {}", self.xi)));
+        }
+        require_positive("protocol.growth_time_constant", self.time_constant)?;
+        require_positive("protocol.t_end", self.t_end)?;
+        self.quiescence.validate("protocol.quiescence")
+    }
+}
+
+/// The GP state machine.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GrowInPlace {
+    /// Parameters.
+    pub params: GrowInPlaceParams,
+    /// Current stage and its clock.
+    pub clock: StageClock,
+    /// The growth law (targets and progress).
+    pub growth: ExponentialGrowth,
+}
+
+impl GrowInPlace {
+    /// Starts in Grow; `target` holds the final radii (the simulation's particles are at
+    /// xi times them).
+    pub fn new<L: ContactLaw>(params: GrowInPlaceParams, target: Vec<f64>, sim: &Simulation<L>) -> Result<Self> {
+        params.validate()?;
+        if target.len() != sim.particles.len() {
+            return Err(DemError::invalid("particles", "one target radius per particle is needed"));
+        }
+        let growth = ExponentialGrowth::new(target, params.xi, params.time_constant, sim.time);
+        Ok(GrowInPlace { params, clock: StageClock::begin(Stage::Grow, sim, params.quiescence.check_interval), growth })
+    }
+
+    fn to<L: ContactLaw>(&mut self, next: Stage, sim: &Simulation<L>, reason: impl Into<String>) -> StageRecord {
+        let rec = self.clock.finish(sim, reason);
+        self.clock = StageClock::begin(next, sim, self.params.quiescence.check_interval);
+        rec
+    }
+}
+
+impl Protocol for GrowInPlace {
+    fn stage(&self) -> Stage {
+        self.clock.stage
+    }
+
+    fn t_end(&self) -> f64 {
+        self.params.t_end
+    }
+
+    fn advance<L: ContactLaw>(&mut self, sim: &mut Simulation<L>, max_steps: u64) -> Result<Option<StageRecord>> {
+        let t0 = std::time::Instant::now();
+        let stage = self.clock.stage;
+        let t_end = self.params.t_end;
+        let rec = match stage {
+            Stage::Grow => {
+                let g = if self.params.gravity_during_growth { self.params.gravity } else { None };
+                let n = steps_until(sim, self.growth.completion_time().min(t_end), max_steps);
+                steps(sim, n, g, &mut self.growth);
+                self.clock.wall_seconds += t0.elapsed().as_secs_f64();
+                self.growth.done().then(|| self.to(Stage::Settle, sim, "full size"))
+            }
+            Stage::Settle => {
+                let n = steps_until(sim, self.clock.next_check.min(t_end), max_steps);
+                steps(sim, n, self.params.gravity, &mut NoGrowth);
+                self.clock.wall_seconds += t0.elapsed().as_secs_f64();
+                let q = self.params.quiescence;
+                let quiet = sim.time >= self.clock.next_check - 0.5 * sim.dt && {
+                    self.clock.next_check += q.check_interval;
+                    self.clock.quiet.check(&q, &sim.particles)
+                };
+                quiet.then(|| self.to(Stage::Done, sim, "quiescent"))
+            }
+            _ => None,
+        };
+        if rec.is_none() && stage != Stage::Done && sim.time >= t_end - 0.5 * sim.dt {
+            return Ok(Some(self.to(Stage::Done, sim, "t_end")));
+        }
+        Ok(rec)
+    }
+}

@@ -1,0 +1,154 @@
+//! Packing protocols as explicit state machines (SPEC section 3).
+//!
+//! - [`FreeFall`] (FF): Generate -> Settle -> Compress -> Relax -> Done.
+//! - [`GrowInPlace`] (GP1, GP2): Seed -> Grow -> Settle -> Done.
+//!
+//! Each protocol is a serialisable value holding its current [`Stage`] and that stage's
+//! state (start time, quiescence count, growth law...), so a run can be checkpointed
+//! between any two calls of [`Protocol::advance`]. Transitions are taken only inside
+//! `advance`, each with a stated criterion recorded as the stage's `end_reason`.
+//! The effects of each stage (gravity on or off, growth) are chosen per stage and passed to
+//! the monomorphised step, so an effect that is off costs nothing in that stage.
+
+mod free_fall;
+mod grow_in_place;
+mod placement;
+mod quiescence;
+mod runner;
+
+pub use free_fall::{FreeFall, FreeFallParams};
+pub use grow_in_place::{GrowInPlace, GrowInPlaceParams};
+pub use placement::{MAX_RSA_FILL, place_random};
+pub use quiescence::{Quiescence, QuietTracker};
+pub use runner::{Observer, Schedule, SimView, run};
+
+use crate::contact::ContactLaw;
+use crate::effects::{BodyForce, Gravity, Growth, NoGravity};
+use crate::error::Result;
+use crate::simulation::Simulation;
+use serde::{Deserialize, Serialize};
+
+/// A stage of a protocol.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// FF: random placement in the full container, at rest.
+    Generate,
+    /// Fall (FF) or settle after growth (GP) under gravity until quiescent.
+    Settle,
+    /// FF: the plate descends until the bed is at the compaction ratio.
+    Compress,
+    /// FF: the plate stands still; until quiescent or t_end.
+    Relax,
+    /// GP: random placement of small particles in the final box.
+    Seed,
+    /// GP: radii grow by the paper's eq 12.
+    Grow,
+    /// Finished.
+    Done,
+}
+
+impl Stage {
+    /// Lower-case name, as in results.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Generate => "generate",
+            Stage::Settle => "settle",
+            Stage::Compress => "compress",
+            Stage::Relax => "relax",
+            Stage::Seed => "seed",
+            Stage::Grow => "grow",
+            Stage::Done => "done",
+        }
+    }
+}
+
+/// What one finished stage cost and why it ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageRecord {
+    /// Stage name.
+    pub name: String,
+    /// Steps taken in the stage.
+    pub steps: u64,
+    /// Simulated time spent in the stage, s.
+    pub sim_time: f64,
+    /// Wall-clock time spent in the stage, s.
+    pub wall_seconds: f64,
+    /// The criterion that ended it.
+    pub end_reason: String,
+}
+
+/// Book-keeping of the current stage (serialisable).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageClock {
+    /// The stage.
+    pub stage: Stage,
+    /// Simulated time at its start, s.
+    pub start_time: f64,
+    /// Step count at its start.
+    pub start_step: u64,
+    /// Wall seconds spent in it so far.
+    pub wall_seconds: f64,
+    /// Time of the next quiescence check, s.
+    pub next_check: f64,
+    /// Quiescence count.
+    pub quiet: QuietTracker,
+}
+
+impl StageClock {
+    fn begin<L: ContactLaw>(stage: Stage, sim: &Simulation<L>, check_interval: f64) -> Self {
+        StageClock {
+            stage,
+            start_time: sim.time,
+            start_step: sim.steps,
+            wall_seconds: 0.0,
+            next_check: sim.time + check_interval,
+            quiet: QuietTracker::default(),
+        }
+    }
+
+    fn finish<L: ContactLaw>(&self, sim: &Simulation<L>, reason: impl Into<String>) -> StageRecord {
+        StageRecord {
+            name: self.stage.name().to_string(),
+            steps: sim.steps - self.start_step,
+            sim_time: sim.time - self.start_time,
+            wall_seconds: self.wall_seconds,
+            end_reason: reason.into(),
+        }
+    }
+}
+
+/// A packing protocol.
+pub trait Protocol {
+    /// The current stage.
+    fn stage(&self) -> Stage;
+    /// Runs at most `max_steps` steps of the current stage; returns the record of a stage
+    /// that ended (the protocol then is in the next stage).
+    fn advance<L: ContactLaw>(&mut self, sim: &mut Simulation<L>, max_steps: u64) -> Result<Option<StageRecord>>;
+    /// Simulated time at which the run stops whatever the stage, s.
+    fn t_end(&self) -> f64;
+}
+
+/// `n` steps with gravity `g` (if any) and growth `growth`, dispatched once for the chunk.
+fn steps<L: ContactLaw, G: Growth>(sim: &mut Simulation<L>, n: u64, g: Option<Gravity>, growth: &mut G) {
+    match g {
+        Some(g) => steps_with(sim, n, &g, growth),
+        None => steps_with(sim, n, &NoGravity, growth),
+    }
+}
+
+fn steps_with<L: ContactLaw, B: BodyForce, G: Growth>(sim: &mut Simulation<L>, n: u64, b: &B, growth: &mut G) {
+    for _ in 0..n {
+        sim.step(b, growth);
+    }
+}
+
+/// Steps until simulated time `t` (at least one), capped at `max`.
+fn steps_until<L: ContactLaw>(sim: &Simulation<L>, t: f64, max: u64) -> u64 {
+    (((t - sim.time) / sim.dt).ceil().max(1.0) as u64).min(max.max(1))
+}
+
+/// Height of the top of the bed: the highest point of any particle, m.
+pub fn bed_top(p: &crate::particles::Particles) -> f64 {
+    p.pos.iter().zip(&p.radius).map(|(x, r)| x.z + r).fold(f64::NEG_INFINITY, f64::max)
+}
