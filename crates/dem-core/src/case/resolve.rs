@@ -74,6 +74,19 @@ pub struct Readers {
     pub height: HeightReader,
 }
 
+impl Readers {
+    /// Readers that refuse every file (for cases that read none).
+    pub fn none() -> Self {
+        fn state(p: &std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)> {
+            Err(DemError::invalid(p.display().to_string(), "no initial-state reader in this build"))
+        }
+        fn height(p: &std::path::Path) -> Result<f64> {
+            Err(DemError::invalid(p.display().to_string(), "no result-file reader in this build"))
+        }
+        Readers { state, height }
+    }
+}
+
 impl Resolved {
     /// Resolves `lc`, reading files with `readers`.
     pub fn new(lc: &LoadedCase, readers: &Readers) -> Result<Self> {

@@ -36,8 +36,9 @@ pub fn place_random(radii: &[f64], region: &Aabb, rng: &mut impl Rng, field: &st
             ),
         ));
     }
-    // Hash grid with cells of one largest diameter: a candidate meets only 27 cells.
-    let cell = 2.0 * r_max;
+    // Hash grid with cells of at least one largest diameter (a candidate meets only 27
+    // cells), and no more cells than about two per sphere (tiny GP seeds in a big box).
+    let cell = (2.0 * r_max).max((region.volume() / (2 * n) as f64).cbrt());
     let dims = [0, 1, 2].map(|k| ((size[k] / cell).floor() as usize).max(1));
     let inv = Vec3::from_fn(|k, _| dims[k] as f64 / size[k]);
     let idx = |p: &Vec3| [0, 1, 2].map(|k| (((p[k] - region.lo[k]) * inv[k]) as usize).min(dims[k] - 1));

@@ -1,0 +1,130 @@
+//! The nine quick cases end to end through the protocols, and determinism.
+
+use dem_core::case::{ProtocolSpec, Readers, Resolved, RunOutcome, load_case_file, run_resolved};
+use dem_core::protocol::{Observer, SimView, Stage};
+use dem_core::Result;
+use std::path::Path;
+
+/// Records the bed centroid height while the particles grow.
+#[derive(Default)]
+struct Centroid {
+    during_growth: Vec<f64>,
+}
+
+impl Observer for Centroid {
+    fn sample(&mut self, sim: &dyn SimView, stage: Stage) -> Result<()> {
+        if stage == Stage::Grow {
+            let p = sim.particles();
+            self.during_growth.push(p.pos.iter().map(|x| x.z).sum::<f64>() / p.len() as f64);
+        }
+        Ok(())
+    }
+}
+
+fn run_quick(name: &str, set: &[&str]) -> (Resolved, RunOutcome, Centroid) {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quick").join(format!("{name}.toml"));
+    let lc = load_case_file(&path, &set).unwrap();
+    let res = Resolved::new(&lc, &Readers::none()).unwrap();
+    let mut obs = Centroid::default();
+    let out = run_resolved(&res, &lc.case.output, &mut obs).unwrap_or_else(|e| panic!("{name}: {e}"));
+    (res, out, obs)
+}
+
+fn check_common(name: &str, res: &Resolved, out: &RunOutcome) {
+    let f = &out.final_state;
+    let b = f.bounds;
+    for (i, (x, r)) in f.positions.iter().zip(&f.radii).enumerate() {
+        assert!(x.iter().all(|c| c.is_finite()), "{name}: particle {i} not finite");
+        assert!((0..3).all(|k| x[k] >= b.lo[k] - 1e-3 * r && x[k] <= b.hi[k] + 1e-3 * r), "{name}: particle {i} outside {b:?}: {x:?}");
+    }
+    assert_eq!(f.radii, res.radii, "{name}: every radius at its target");
+    let last = out.stages.last().unwrap();
+    assert!(last.end_reason == "quiescent" || last.end_reason == "t_end", "{name}: {last:?}");
+}
+
+fn ff(law: &str) {
+    let name = format!("{law}_ff");
+    let (res, out, _) = run_quick(&name, &[]);
+    check_common(&name, &res, &out);
+    let names: Vec<_> = out.stages.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["generate", "settle", "compress", "relax"], "{name}");
+    let ProtocolSpec::FreeFall { compaction_ratio, .. } = res.protocol else { unreachable!() };
+    let floor = res.bounds.lo.z;
+    let settled = out.settled_height.unwrap() - floor;
+    let h = out.final_state.bounds.hi.z - floor;
+    assert!((h / (compaction_ratio * settled) - 1.0).abs() < 1e-3, "{name}: height {h:e}, settled {settled:e}");
+    assert!(out.stages[2].end_reason.contains("compaction"), "{:?}", out.stages[2]);
+}
+
+fn gp(law: &str, gp2: bool) {
+    let name = format!("{law}_{}", if gp2 { "gp2" } else { "gp1" });
+    let (res, out, centroid) = run_quick(&name, &[]);
+    check_common(&name, &res, &out);
+    let names: Vec<_> = out.stages.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["seed", "grow", "settle"], "{name}");
+    assert_eq!(out.stages[1].end_reason, "full size");
+    let c = &centroid.during_growth;
+    let h = res.bounds.size().z;
+    let sink = c[0] - c.iter().copied().fold(f64::INFINITY, f64::min);
+    if gp2 {
+        // No gravity while growing: the bed expands in place and its centroid stays put.
+        assert!(sink < 0.02 * h, "{name}: centroid sank {sink:e} m while gravity was off");
+    } else {
+        assert!(sink > 0.05 * h, "{name}: with gravity the seeds fall while growing ({sink:e} m)");
+    }
+}
+
+#[test]
+fn quick_linear_ff() {
+    ff("linear");
+}
+#[test]
+fn quick_hertz_ff() {
+    ff("hertz");
+}
+#[test]
+fn quick_jkr_ff() {
+    ff("jkr");
+}
+#[test]
+fn quick_linear_gp1() {
+    gp("linear", false);
+}
+#[test]
+fn quick_hertz_gp1() {
+    gp("hertz", false);
+}
+#[test]
+fn quick_jkr_gp1() {
+    gp("jkr", false);
+}
+#[test]
+fn quick_linear_gp2() {
+    gp("linear", true);
+}
+#[test]
+fn quick_hertz_gp2() {
+    gp("hertz", true);
+}
+#[test]
+fn quick_jkr_gp2() {
+    gp("jkr", true);
+}
+
+#[test]
+fn same_case_same_state_for_any_thread_count() {
+    // A short GP1 run with 2400 particles, so the passes run in parallel (>= 2048).
+    let set = ["protocol.t_end=0.004", "particles.count=2400", "container.size=[0.3e-3, 0.3e-3, 0.3e-3]"];
+    let runs: Vec<RunOutcome> = [1usize, 2, 2]
+        .iter()
+        .map(|&t| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+            pool.install(|| run_quick("hertz_gp1", &set).1)
+        })
+        .collect();
+    assert!(runs[0].steps > 10_000);
+    for r in &runs[1..] {
+        assert_eq!(r.final_state, runs[0].final_state, "bit-identical final state");
+    }
+}
