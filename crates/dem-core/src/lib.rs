@@ -12,6 +12,7 @@ pub mod contact;
 pub mod effects;
 pub mod error;
 pub mod integrator;
+pub mod io;
 pub mod material;
 pub mod math;
 pub mod neighbor;

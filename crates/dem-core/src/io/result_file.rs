@@ -1,0 +1,798 @@
+//! The HDF5 result file of a run, its writer and its reader, and the XDMF sidecar that lets
+//! ParaView open the particles.
+//!
+//! Layout (every name is fixed; h5py users can rely on it):
+//! - root attributes `format = "dem-result"`, `format_version = 1`;
+//! - `/info`: attributes of [`RunInfo`] (strings, `seed` u64, `threads` u64, `created_unix`);
+//! - `/stages`: 1-D datasets `name`, `steps`, `sim_time`, `wall_seconds`, `end_reason`;
+//! - `/timeseries`: 1-D f64 datasets named after the fields of [`TimeSeries`];
+//! - `/snapshots/NNNNNN` (000000, 000001...) and `/final`: datasets `positions` (N,3),
+//!   `radii` (N), `velocities` (N,3), `angular_velocities` (N,3), `materials` (N, u16) and
+//!   attributes `step` (u64), `time` (f64), `stage` (string), `bounds` ((2,3): lo, hi);
+//! - `/analysis`: attribute `json` (string) and f64 datasets of any shape.
+//!
+//! Guarantees:
+//! - a run is written to `NAME.partial` and only renamed to `NAME` by
+//!   [`ResultWriter::finish`], so a file under its final name is always complete;
+//! - after [`ResultWriter::flush`] the `.partial` file on disk is a valid HDF5 file holding
+//!   everything written so far, even if the process is then killed (tested by aborting a
+//!   child process). While the writer is alive, HDF5's file lock keeps other processes from
+//!   opening it (set `HDF5_USE_FILE_LOCKING=FALSE` in the reader to peek at a live run);
+//! - the groups `/stages`, `/timeseries` and `/analysis` are replaced whole on each write;
+//!   HDF5 does not reclaim the space of a replaced group, so rewrite them a bounded number
+//!   of times (at stage ends, not every step);
+//! - reading a file that is not HDF5, not a result, truncated or corrupt gives an
+//!   [`IoError`] naming the file and the missing or unreadable object, never a panic.
+
+use super::{IoError, IoResult};
+use crate::math::{Aabb, Vec3};
+use hdf5::types::VarLenUnicode;
+use ndarray::{ArrayView1, ArrayView2};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Value of the root attribute `format` of every result file.
+pub const FORMAT_NAME: &str = "dem-result";
+/// Layout version written in the root attribute `format_version`.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What produced a run: enough to reproduce it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct RunInfo {
+    /// Version of the engine that wrote the file.
+    pub engine_version: String,
+    /// The case file as the user wrote it.
+    pub case_text: String,
+    /// The case with every default filled in, as JSON.
+    pub resolved_case_json: String,
+    /// Seed of the random generator.
+    pub seed: u64,
+    /// Name of the contact law.
+    pub contact_law: String,
+    /// How the restitution coefficient was mapped to damping.
+    pub damping_mapping: String,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Creation time, seconds since the Unix epoch.
+    pub created_unix: f64,
+}
+
+/// How one stage of a run went.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct StageRecord {
+    /// Stage name from the case.
+    pub name: String,
+    /// Steps integrated in this stage.
+    pub steps: u64,
+    /// Simulated time spent in this stage (s).
+    pub sim_time: f64,
+    /// Wall-clock time spent (s).
+    pub wall_seconds: f64,
+    /// Why the stage ended (e.g. "time limit", "settled").
+    pub end_reason: String,
+}
+
+/// Scalar histories sampled during a run; every vector has the same length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct TimeSeries {
+    /// Simulated time of each sample (s).
+    pub time: Vec<f64>,
+    /// Total kinetic energy (J).
+    pub kinetic_energy: Vec<f64>,
+    /// Number of particle contacts (stored as f64, exact up to 2^53).
+    pub contacts: Vec<f64>,
+    /// Largest overlap (m).
+    pub max_overlap: Vec<f64>,
+    /// Height of the compression plate (m); NaN where there is none.
+    pub plate_z: Vec<f64>,
+    /// Largest particle speed (m/s).
+    pub max_speed: Vec<f64>,
+    /// Mean coordination number.
+    pub coordination: Vec<f64>,
+}
+
+impl TimeSeries {
+    /// The series with their dataset names, in a fixed order.
+    fn columns(&self) -> [(&'static str, &Vec<f64>); 7] {
+        [
+            ("time", &self.time),
+            ("kinetic_energy", &self.kinetic_energy),
+            ("contacts", &self.contacts),
+            ("max_overlap", &self.max_overlap),
+            ("plate_z", &self.plate_z),
+            ("max_speed", &self.max_speed),
+            ("coordination", &self.coordination),
+        ]
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+
+    /// Whether there is no sample.
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+}
+
+/// The full state of the particles at one step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// Step number.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Name of the stage it was taken in.
+    pub stage: String,
+    /// Particle centres (m).
+    pub positions: Vec<Vec3>,
+    /// Radii (m).
+    pub radii: Vec<f64>,
+    /// Velocities (m/s).
+    pub velocities: Vec<Vec3>,
+    /// Angular velocities (rad/s).
+    pub angular_velocities: Vec<Vec3>,
+    /// Material index of each particle.
+    pub materials: Vec<u16>,
+    /// The box at that step (the plate may have moved).
+    pub bounds: Aabb,
+}
+
+impl Snapshot {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Whether there is no particle.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+}
+
+/// Maps an HDF5 error about object `what` of file `path`; a truncated file is reported as
+/// such because users can act on it (the copy or the run was cut short).
+fn h5(path: &Path, what: impl std::fmt::Display) -> impl FnOnce(hdf5::Error) -> IoError {
+    let path = path.to_path_buf();
+    let what = what.to_string();
+    move |e| {
+        let msg = e.to_string();
+        if msg.contains("truncated") {
+            IoError::Truncated { path, reason: format!("{what}: {msg}") }
+        } else {
+            IoError::Hdf5 { path, message: format!("{what}: {msg}") }
+        }
+    }
+}
+
+/// `name.partial` beside `name`.
+fn partial_path(final_path: &Path) -> PathBuf {
+    let mut s = final_path.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+fn vlen(path: &Path, what: &str, s: &str) -> IoResult<VarLenUnicode> {
+    s.parse::<VarLenUnicode>()
+        .map_err(|e| IoError::invalid(path, format!("{what}: {e} (HDF5 strings cannot hold NUL)")))
+}
+
+/// Flattens vectors to a row-major (N,3) buffer.
+fn flatten(v: &[Vec3]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+}
+
+/// Writes a run to `NAME.partial` and renames it to `NAME` when finished.
+#[derive(Debug)]
+pub struct ResultWriter {
+    /// `None` only during `finish`.
+    file: Option<hdf5::File>,
+    /// The name the file will have once finished.
+    final_path: PathBuf,
+    /// Where it is being written.
+    work_path: PathBuf,
+    /// Snapshots already in the file; names the next group.
+    n_snapshots: usize,
+}
+
+impl ResultWriter {
+    /// Starts a new result file: creates `final_path.partial` (replacing any left over by a
+    /// crashed run) and writes the format attributes.
+    pub fn create(final_path: impl AsRef<Path>) -> IoResult<ResultWriter> {
+        let final_path = final_path.as_ref().to_path_buf();
+        let work_path = partial_path(&final_path);
+        // Create the file with std first: HDF5's message for a missing folder or a
+        // permission problem is much less clear than the OS's.
+        std::fs::File::create(&work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
+        let file = hdf5::File::create(&work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
+        let w = ResultWriter { file: Some(file), final_path, work_path, n_snapshots: 0 };
+        let root = w.file()?;
+        w.put_str(root, "format", FORMAT_NAME)?;
+        root.new_attr::<u32>()
+            .create("format_version")
+            .and_then(|a| a.write_scalar(&FORMAT_VERSION))
+            .map_err(h5(&w.work_path, "attribute /format_version"))?;
+        Ok(w)
+    }
+
+    /// Reopens a finished result file to add or replace `/analysis` (or anything else). The
+    /// file is copied to `path.partial` and the copy edited, so the finished file stays
+    /// intact until [`finish`](Self::finish) renames the copy over it.
+    pub fn open_existing(path: impl AsRef<Path>) -> IoResult<ResultWriter> {
+        let final_path = path.as_ref().to_path_buf();
+        let n_snapshots = ResultFile::open(&final_path)?.snapshot_count()?;
+        let work_path = partial_path(&final_path);
+        std::fs::copy(&final_path, &work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
+        let file = hdf5::File::open_rw(&work_path).map_err(h5(&work_path, "opening for writing"))?;
+        Ok(ResultWriter { file: Some(file), final_path, work_path, n_snapshots })
+    }
+
+    /// The path being written (`NAME.partial`).
+    pub fn partial_path(&self) -> &Path {
+        &self.work_path
+    }
+
+    /// The path the finished file will have.
+    pub fn final_path(&self) -> &Path {
+        &self.final_path
+    }
+
+    fn file(&self) -> IoResult<&hdf5::File> {
+        // Only `finish` takes the file, and it consumes `self`; this is defensive.
+        self.file.as_ref().ok_or_else(|| IoError::unwritable(&self.work_path, "file already closed"))
+    }
+
+    /// Replaces the group `name` under the root by an empty one.
+    fn fresh_group(&self, name: &str) -> IoResult<hdf5::Group> {
+        let f = self.file()?;
+        if f.link_exists(name) {
+            f.unlink(name).map_err(h5(&self.work_path, format!("removing /{name}")))?;
+        }
+        f.create_group(name).map_err(h5(&self.work_path, format!("creating /{name}")))
+    }
+
+    fn put_str(&self, loc: &hdf5::Location, name: &str, value: &str) -> IoResult<()> {
+        let v = vlen(&self.work_path, &format!("{}/{name}", loc.name()), value)?;
+        loc.new_attr::<VarLenUnicode>()
+            .create(name)
+            .and_then(|a| a.write_scalar(&v))
+            .map_err(h5(&self.work_path, format!("attribute {} of {}", name, loc.name())))
+    }
+
+    fn put_scalar<T: hdf5::H5Type>(&self, loc: &hdf5::Location, name: &str, value: T) -> IoResult<()> {
+        loc.new_attr::<T>()
+            .create(name)
+            .and_then(|a| a.write_scalar(&value))
+            .map_err(h5(&self.work_path, format!("attribute {} of {}", name, loc.name())))
+    }
+
+    fn put_1d<T: hdf5::H5Type>(&self, g: &hdf5::Group, name: &str, data: &[T]) -> IoResult<()> {
+        g.new_dataset_builder()
+            .with_data(ArrayView1::from(data))
+            .create(name)
+            .map(|_| ())
+            .map_err(h5(&self.work_path, format!("dataset {}/{name}", g.name())))
+    }
+
+    fn put_vec3(&self, g: &hdf5::Group, name: &str, data: &[Vec3]) -> IoResult<()> {
+        let flat = flatten(data);
+        let view = ArrayView2::from_shape((data.len(), 3), &flat)
+            .map_err(|e| IoError::invalid(&self.work_path, format!("{}/{name}: {e}", g.name())))?;
+        g.new_dataset_builder()
+            .with_data(view)
+            .create(name)
+            .map(|_| ())
+            .map_err(h5(&self.work_path, format!("dataset {}/{name}", g.name())))
+    }
+
+    /// Writes (or replaces) `/info`.
+    pub fn write_info(&mut self, info: &RunInfo) -> IoResult<()> {
+        let g = self.fresh_group("info")?;
+        self.put_str(&g, "engine_version", &info.engine_version)?;
+        self.put_str(&g, "case_text", &info.case_text)?;
+        self.put_str(&g, "resolved_case_json", &info.resolved_case_json)?;
+        self.put_scalar(&g, "seed", info.seed)?;
+        self.put_str(&g, "contact_law", &info.contact_law)?;
+        self.put_str(&g, "damping_mapping", &info.damping_mapping)?;
+        self.put_scalar(&g, "threads", info.threads as u64)?;
+        self.put_scalar(&g, "created_unix", info.created_unix)?;
+        Ok(())
+    }
+
+    /// Writes one particle state into a new group at `path` (`snapshots/NNNNNN` or `final`).
+    fn write_state(&self, group_path: &str, s: &Snapshot) -> IoResult<()> {
+        let n = s.positions.len();
+        for (name, len) in [
+            ("radii", s.radii.len()),
+            ("velocities", s.velocities.len()),
+            ("angular_velocities", s.angular_velocities.len()),
+            ("materials", s.materials.len()),
+        ] {
+            if len != n {
+                return Err(IoError::invalid(
+                    &self.work_path,
+                    format!("/{group_path}: {n} positions but {len} {name}"),
+                ));
+            }
+        }
+        let f = self.file()?;
+        let g = f.create_group(group_path).map_err(h5(&self.work_path, format!("creating /{group_path}")))?;
+        self.put_vec3(&g, "positions", &s.positions)?;
+        self.put_1d(&g, "radii", &s.radii)?;
+        self.put_vec3(&g, "velocities", &s.velocities)?;
+        self.put_vec3(&g, "angular_velocities", &s.angular_velocities)?;
+        self.put_1d(&g, "materials", &s.materials)?;
+        self.put_scalar(&g, "step", s.step)?;
+        self.put_scalar(&g, "time", s.time)?;
+        self.put_str(&g, "stage", &s.stage)?;
+        let b = [s.bounds.lo.x, s.bounds.lo.y, s.bounds.lo.z, s.bounds.hi.x, s.bounds.hi.y, s.bounds.hi.z];
+        let view = ArrayView2::from_shape((2, 3), &b).map_err(|e| IoError::invalid(&self.work_path, e.to_string()))?;
+        g.new_attr_builder()
+            .with_data(view)
+            .create("bounds")
+            .map(|_| ())
+            .map_err(h5(&self.work_path, format!("attribute bounds of /{group_path}")))
+    }
+
+    /// Appends a snapshot as `/snapshots/NNNNNN`, numbered from 000000 in call order.
+    pub fn append_snapshot(&mut self, s: &Snapshot) -> IoResult<()> {
+        let f = self.file()?;
+        if !f.link_exists("snapshots") {
+            f.create_group("snapshots").map_err(h5(&self.work_path, "creating /snapshots"))?;
+        }
+        self.write_state(&format!("snapshots/{:06}", self.n_snapshots), s)?;
+        self.n_snapshots += 1;
+        Ok(())
+    }
+
+    /// Writes (or replaces) `/stages`.
+    pub fn write_stages(&mut self, stages: &[StageRecord]) -> IoResult<()> {
+        let p = self.work_path.clone();
+        let names =
+            stages.iter().map(|s| vlen(&p, "stage name", &s.name)).collect::<IoResult<Vec<_>>>()?;
+        let reasons = stages
+            .iter()
+            .map(|s| vlen(&p, "stage end_reason", &s.end_reason))
+            .collect::<IoResult<Vec<_>>>()?;
+        let g = self.fresh_group("stages")?;
+        self.put_1d(&g, "name", &names)?;
+        self.put_1d(&g, "steps", &stages.iter().map(|s| s.steps).collect::<Vec<_>>())?;
+        self.put_1d(&g, "sim_time", &stages.iter().map(|s| s.sim_time).collect::<Vec<_>>())?;
+        self.put_1d(&g, "wall_seconds", &stages.iter().map(|s| s.wall_seconds).collect::<Vec<_>>())?;
+        self.put_1d(&g, "end_reason", &reasons)?;
+        Ok(())
+    }
+
+    /// Writes (or replaces) `/timeseries`; every series must have the length of `time`.
+    pub fn write_timeseries(&mut self, ts: &TimeSeries) -> IoResult<()> {
+        for (name, v) in ts.columns() {
+            if v.len() != ts.time.len() {
+                return Err(IoError::invalid(
+                    &self.work_path,
+                    format!("/timeseries: {} samples of time but {} of {name}", ts.time.len(), v.len()),
+                ));
+            }
+        }
+        let g = self.fresh_group("timeseries")?;
+        for (name, v) in ts.columns() {
+            self.put_1d(&g, name, v)?;
+        }
+        Ok(())
+    }
+
+    /// Writes the final state as `/final` (once per file).
+    pub fn write_final(&mut self, s: &Snapshot) -> IoResult<()> {
+        if self.file()?.link_exists("final") {
+            return Err(IoError::invalid(&self.work_path, "/final is already written"));
+        }
+        self.write_state("final", s)
+    }
+
+    /// Writes (or replaces) `/analysis`: the JSON report as attribute `json` and each
+    /// `(name, data, shape)` as an f64 dataset of that shape (row-major). Names must be
+    /// non-empty, unique and free of `/`; the product of `shape` must equal `data.len()`.
+    pub fn write_analysis(&mut self, json: &str, arrays: &[(&str, &[f64], &[usize])]) -> IoResult<()> {
+        let mut seen = std::collections::HashSet::new();
+        for (name, data, shape) in arrays {
+            if name.is_empty() || name.contains('/') || name == &"." || !seen.insert(*name) {
+                return Err(IoError::invalid(
+                    &self.work_path,
+                    format!("/analysis: array name '{name}' is empty, repeated or contains '/'"),
+                ));
+            }
+            let count: usize = shape.iter().product();
+            if shape.is_empty() || count != data.len() {
+                return Err(IoError::invalid(
+                    &self.work_path,
+                    format!("/analysis/{name}: shape {shape:?} does not hold {} values", data.len()),
+                ));
+            }
+        }
+        let json_v = vlen(&self.work_path, "/analysis json", json)?;
+        let g = self.fresh_group("analysis")?;
+        g.new_attr::<VarLenUnicode>()
+            .create("json")
+            .and_then(|a| a.write_scalar(&json_v))
+            .map_err(h5(&self.work_path, "attribute json of /analysis"))?;
+        for (name, data, shape) in arrays {
+            let view = ndarray::ArrayViewD::from_shape(ndarray::IxDyn(shape), data).map_err(|e| {
+                IoError::invalid(&self.work_path, format!("/analysis/{name}: {e}"))
+            })?;
+            g.new_dataset_builder()
+                .with_data(view)
+                .create(*name)
+                .map_err(h5(&self.work_path, format!("dataset /analysis/{name}")))?;
+        }
+        Ok(())
+    }
+
+    /// Makes everything written so far durable in the `.partial` file (HDF5 flush of data
+    /// and metadata), so that a process killed afterwards leaves a readable file.
+    pub fn flush(&mut self) -> IoResult<()> {
+        self.file()?.flush().map_err(h5(&self.work_path, "flush"))
+    }
+
+    /// Flushes and closes the file, renames `NAME.partial` to `NAME` and writes the XDMF
+    /// sidecar (`NAME` with extension `.xdmf`). Returns the final path.
+    pub fn finish(mut self) -> IoResult<PathBuf> {
+        self.flush()?;
+        let grids = collect_grids(self.file()?, &self.work_path)?;
+        let file = self.file.take().ok_or_else(|| IoError::unwritable(&self.work_path, "file already closed"))?;
+        file.close().map_err(h5(&self.work_path, "closing"))?;
+        std::fs::rename(&self.work_path, &self.final_path)
+            .map_err(|e| IoError::unwritable(&self.final_path, format!("renaming from the .partial file: {e}")))?;
+        let xdmf_path = self.final_path.with_extension("xdmf");
+        let h5_name = self
+            .final_path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let text = xdmf_text(&h5_name, &grids);
+        // Same write-then-rename as the HDF5 file, so a half-written sidecar never shows.
+        let tmp = partial_path(&xdmf_path);
+        std::fs::write(&tmp, text).map_err(|e| IoError::unwritable(&tmp, e))?;
+        std::fs::rename(&tmp, &xdmf_path).map_err(|e| IoError::unwritable(&xdmf_path, e))?;
+        Ok(self.final_path.clone())
+    }
+}
+
+/// One particle grid of the XDMF sidecar.
+#[derive(Debug)]
+struct GridRef {
+    /// HDF5 group path, e.g. `/snapshots/000002`.
+    group: String,
+    time: f64,
+    n: usize,
+}
+
+/// Lists the snapshot groups in order, then `/final`, with their time and particle count.
+fn collect_grids(f: &hdf5::File, path: &Path) -> IoResult<Vec<GridRef>> {
+    let mut groups: Vec<String> = Vec::new();
+    if f.link_exists("snapshots") {
+        let g = f.group("snapshots").map_err(h5(path, "/snapshots"))?;
+        let mut names = g.member_names().map_err(h5(path, "/snapshots"))?;
+        names.sort();
+        groups.extend(names.into_iter().map(|n| format!("/snapshots/{n}")));
+    }
+    if f.link_exists("final") {
+        groups.push("/final".into());
+    }
+    groups
+        .into_iter()
+        .map(|group| {
+            let g = f.group(&group).map_err(h5(path, &group))?;
+            let time = g
+                .attr("time")
+                .and_then(|a| a.read_scalar::<f64>())
+                .map_err(h5(path, format!("attribute time of {group}")))?;
+            let n = g.dataset("radii").map_err(h5(path, format!("{group}/radii")))?.size();
+            Ok(GridRef { group, time, n })
+        })
+        .collect()
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// The XDMF 3 text: a temporal collection of Polyvertex grids, one per snapshot and one for
+/// the final state, whose data stay in the HDF5 file (referenced by its relative name, so the
+/// pair can be moved together).
+fn xdmf_text(h5_name: &str, grids: &[GridRef]) -> String {
+    let file = xml_escape(h5_name);
+    let mut x = String::new();
+    x.push_str("<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n");
+    x.push_str("<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n  <Domain>\n");
+    x.push_str("    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+    for g in grids {
+        let n = g.n;
+        let data = |name: &str, dims: &str| {
+            format!(
+                "<DataItem Dimensions=\"{dims}\" NumberType=\"Float\" Precision=\"8\" \
+                 Format=\"HDF\">{file}:{}/{name}</DataItem>",
+                g.group
+            )
+        };
+        let _ = write!(
+            x,
+            "      <Grid Name=\"{}\" GridType=\"Uniform\">\n\
+             \x20       <Time Value=\"{:e}\"/>\n\
+             \x20       <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{n}\" NodesPerElement=\"1\"/>\n\
+             \x20       <Geometry GeometryType=\"XYZ\">\n          {}\n        </Geometry>\n\
+             \x20       <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n          {}\n        </Attribute>\n\
+             \x20       <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n          {}\n        </Attribute>\n\
+             \x20       <Attribute Name=\"angular_velocity\" AttributeType=\"Vector\" Center=\"Node\">\n          {}\n        </Attribute>\n\
+             \x20     </Grid>\n",
+            xml_escape(g.group.trim_start_matches('/')),
+            g.time,
+            data("positions", &format!("{n} 3")),
+            data("radii", &n.to_string()),
+            data("velocities", &format!("{n} 3")),
+            data("angular_velocities", &format!("{n} 3")),
+        );
+    }
+    x.push_str("    </Grid>\n  </Domain>\n</Xdmf>\n");
+    x
+}
+
+/// A result file opened for reading.
+#[derive(Debug)]
+pub struct ResultFile {
+    file: hdf5::File,
+    path: PathBuf,
+}
+
+/// The 8-byte signature that starts every HDF5 file (at offset 0, or 512, 1024... after a
+/// user block).
+const HDF5_SIGNATURE: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\n'];
+
+/// Whether `path` starts like an HDF5 file; checked before handing the file to HDF5 so a text
+/// file gets a plain message instead of HDF5's error stack.
+fn has_hdf5_signature(path: &Path) -> IoResult<bool> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).map_err(|e| IoError::unreadable(path, &e))?;
+    let len = f.metadata().map_err(|e| IoError::unreadable(path, &e))?.len();
+    let mut offset = 0u64;
+    while offset + 8 <= len {
+        let mut buf = [0u8; 8];
+        f.seek(SeekFrom::Start(offset)).map_err(|e| IoError::unreadable(path, &e))?;
+        f.read_exact(&mut buf).map_err(|e| IoError::unreadable(path, &e))?;
+        if buf == HDF5_SIGNATURE {
+            return Ok(true);
+        }
+        offset = if offset == 0 { 512 } else { offset * 2 };
+    }
+    Ok(false)
+}
+
+impl ResultFile {
+    /// Opens a result file read-only and checks it is one (HDF5, with `/info`).
+    pub fn open(path: impl AsRef<Path>) -> IoResult<ResultFile> {
+        let path = path.as_ref().to_path_buf();
+        if !has_hdf5_signature(&path)? {
+            return Err(IoError::NotResult {
+                path,
+                missing: "no HDF5 signature: this is not an HDF5 file".into(),
+            });
+        }
+        let file = hdf5::File::open(&path).map_err(h5(&path, "opening"))?;
+        if !file.link_exists("info") {
+            return Err(IoError::NotResult { path, missing: "the HDF5 file has no group /info".into() });
+        }
+        if let Ok(a) = file.attr("format") {
+            let format = a.read_scalar::<VarLenUnicode>().map_err(h5(&path, "attribute /format"))?;
+            if format.as_str() != FORMAT_NAME {
+                return Err(IoError::NotResult {
+                    path,
+                    missing: format!("root attribute format is '{}', not '{FORMAT_NAME}'", format.as_str()),
+                });
+            }
+        }
+        Ok(ResultFile { file, path })
+    }
+
+    /// Whether `path` opens as a result file (see [`ResultFile::open`]).
+    pub fn is_result(path: impl AsRef<Path>) -> bool {
+        ResultFile::open(path).is_ok()
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn group(&self, name: &str) -> IoResult<hdf5::Group> {
+        if !self.file.link_exists(name) {
+            return Err(IoError::NotResult { path: self.path.clone(), missing: format!("no group /{name}") });
+        }
+        self.file.group(name).map_err(h5(&self.path, format!("/{name}")))
+    }
+
+    fn attr_str(&self, g: &hdf5::Group, name: &str) -> IoResult<String> {
+        g.attr(name)
+            .and_then(|a| a.read_scalar::<VarLenUnicode>())
+            .map(|s| s.as_str().to_owned())
+            .map_err(h5(&self.path, format!("attribute {name} of {}", g.name())))
+    }
+
+    fn attr_scalar<T: hdf5::H5Type>(&self, g: &hdf5::Group, name: &str) -> IoResult<T> {
+        g.attr(name)
+            .and_then(|a| a.read_scalar::<T>())
+            .map_err(h5(&self.path, format!("attribute {name} of {}", g.name())))
+    }
+
+    /// Reads a 1-D dataset, checking its length when `len` is given.
+    fn read_1d<T: hdf5::H5Type>(&self, g: &hdf5::Group, name: &str, len: Option<usize>) -> IoResult<Vec<T>> {
+        let what = format!("{}/{name}", g.name());
+        let ds = g.dataset(name).map_err(h5(&self.path, &what))?;
+        let shape = ds.shape();
+        if shape.len() != 1 || len.is_some_and(|l| shape[0] != l) {
+            return Err(IoError::Hdf5 {
+                path: self.path.clone(),
+                message: format!("{what}: shape {shape:?}, expected [{}]", len.map_or("N".into(), |l| l.to_string())),
+            });
+        }
+        ds.read_raw::<T>().map_err(h5(&self.path, &what))
+    }
+
+    fn read_vec3(&self, g: &hdf5::Group, name: &str, n: usize) -> IoResult<Vec<Vec3>> {
+        let what = format!("{}/{name}", g.name());
+        let ds = g.dataset(name).map_err(h5(&self.path, &what))?;
+        if ds.shape() != [n, 3] {
+            return Err(IoError::Hdf5 {
+                path: self.path.clone(),
+                message: format!("{what}: shape {:?}, expected [{n}, 3]", ds.shape()),
+            });
+        }
+        let flat = ds.read_raw::<f64>().map_err(h5(&self.path, &what))?;
+        Ok(flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
+    }
+
+    /// The run's provenance (`/info`).
+    pub fn info(&self) -> IoResult<RunInfo> {
+        let g = self.group("info")?;
+        Ok(RunInfo {
+            engine_version: self.attr_str(&g, "engine_version")?,
+            case_text: self.attr_str(&g, "case_text")?,
+            resolved_case_json: self.attr_str(&g, "resolved_case_json")?,
+            seed: self.attr_scalar(&g, "seed")?,
+            contact_law: self.attr_str(&g, "contact_law")?,
+            damping_mapping: self.attr_str(&g, "damping_mapping")?,
+            threads: usize::try_from(self.attr_scalar::<u64>(&g, "threads")?).unwrap_or(usize::MAX),
+            created_unix: self.attr_scalar(&g, "created_unix")?,
+        })
+    }
+
+    /// The stage records; empty when none were written (a run killed in its first stage).
+    pub fn stages(&self) -> IoResult<Vec<StageRecord>> {
+        if !self.file.link_exists("stages") {
+            return Ok(Vec::new());
+        }
+        let g = self.group("stages")?;
+        let names: Vec<VarLenUnicode> = self.read_1d(&g, "name", None)?;
+        let n = Some(names.len());
+        let steps: Vec<u64> = self.read_1d(&g, "steps", n)?;
+        let sim_time: Vec<f64> = self.read_1d(&g, "sim_time", n)?;
+        let wall: Vec<f64> = self.read_1d(&g, "wall_seconds", n)?;
+        let reasons: Vec<VarLenUnicode> = self.read_1d(&g, "end_reason", n)?;
+        Ok((0..names.len())
+            .map(|i| StageRecord {
+                name: names[i].as_str().to_owned(),
+                steps: steps[i],
+                sim_time: sim_time[i],
+                wall_seconds: wall[i],
+                end_reason: reasons[i].as_str().to_owned(),
+            })
+            .collect())
+    }
+
+    /// The sampled histories; empty when none were written.
+    pub fn timeseries(&self) -> IoResult<TimeSeries> {
+        if !self.file.link_exists("timeseries") {
+            return Ok(TimeSeries::default());
+        }
+        let g = self.group("timeseries")?;
+        let time: Vec<f64> = self.read_1d(&g, "time", None)?;
+        let n = Some(time.len());
+        Ok(TimeSeries {
+            kinetic_energy: self.read_1d(&g, "kinetic_energy", n)?,
+            contacts: self.read_1d(&g, "contacts", n)?,
+            max_overlap: self.read_1d(&g, "max_overlap", n)?,
+            plate_z: self.read_1d(&g, "plate_z", n)?,
+            max_speed: self.read_1d(&g, "max_speed", n)?,
+            coordination: self.read_1d(&g, "coordination", n)?,
+            time,
+        })
+    }
+
+    /// Number of snapshots in `/snapshots`.
+    pub fn snapshot_count(&self) -> IoResult<usize> {
+        if !self.file.link_exists("snapshots") {
+            return Ok(0);
+        }
+        Ok(self.group("snapshots")?.len() as usize)
+    }
+
+    /// Snapshot `i` (0-based, in the order written).
+    pub fn snapshot(&self, i: usize) -> IoResult<Snapshot> {
+        let name = format!("snapshots/{i:06}");
+        if !self.file.link_exists("snapshots") || !self.group("snapshots")?.link_exists(&format!("{i:06}")) {
+            return Err(IoError::NotResult {
+                path: self.path.clone(),
+                missing: format!("no snapshot {i} (/{name}); the file has {}", self.snapshot_count()?),
+            });
+        }
+        self.read_state(&name)
+    }
+
+    /// The final state, or `None` when the run did not reach its end (`.partial` files).
+    pub fn final_state(&self) -> IoResult<Option<Snapshot>> {
+        if !self.file.link_exists("final") {
+            return Ok(None);
+        }
+        self.read_state("final").map(Some)
+    }
+
+    fn read_state(&self, name: &str) -> IoResult<Snapshot> {
+        let g = self.file.group(name).map_err(h5(&self.path, format!("/{name}")))?;
+        let radii: Vec<f64> = self.read_1d(&g, "radii", None)?;
+        let n = radii.len();
+        let b: Vec<f64> = g
+            .attr("bounds")
+            .and_then(|a| a.read_raw::<f64>())
+            .map_err(h5(&self.path, format!("attribute bounds of /{name}")))?;
+        if b.len() != 6 {
+            return Err(IoError::Hdf5 {
+                path: self.path.clone(),
+                message: format!("attribute bounds of /{name}: {} values, expected 6", b.len()),
+            });
+        }
+        Ok(Snapshot {
+            step: self.attr_scalar(&g, "step")?,
+            time: self.attr_scalar(&g, "time")?,
+            stage: self.attr_str(&g, "stage")?,
+            positions: self.read_vec3(&g, "positions", n)?,
+            velocities: self.read_vec3(&g, "velocities", n)?,
+            angular_velocities: self.read_vec3(&g, "angular_velocities", n)?,
+            materials: self.read_1d(&g, "materials", Some(n))?,
+            radii,
+            bounds: Aabb::new(Vec3::new(b[0], b[1], b[2]), Vec3::new(b[3], b[4], b[5])),
+        })
+    }
+
+    /// The JSON report of `/analysis`, or `None` when no analysis was written.
+    pub fn analysis_json(&self) -> IoResult<Option<String>> {
+        if !self.file.link_exists("analysis") {
+            return Ok(None);
+        }
+        let g = self.group("analysis")?;
+        self.attr_str(&g, "json").map(Some)
+    }
+
+    /// Names of the arrays in `/analysis` (sorted); empty when there is none.
+    pub fn analysis_array_names(&self) -> IoResult<Vec<String>> {
+        if !self.file.link_exists("analysis") {
+            return Ok(Vec::new());
+        }
+        let mut names = self.group("analysis")?.member_names().map_err(h5(&self.path, "/analysis"))?;
+        names.sort();
+        Ok(names)
+    }
+
+    /// Array `name` of `/analysis` with its shape, or `None` when absent.
+    pub fn analysis_array(&self, name: &str) -> IoResult<Option<(Vec<f64>, Vec<usize>)>> {
+        if !self.file.link_exists("analysis") {
+            return Ok(None);
+        }
+        let g = self.group("analysis")?;
+        if name.is_empty() || name.contains('/') || !g.link_exists(name) {
+            return Ok(None);
+        }
+        let what = format!("/analysis/{name}");
+        let ds = g.dataset(name).map_err(h5(&self.path, &what))?;
+        let data = ds.read_raw::<f64>().map_err(h5(&self.path, &what))?;
+        Ok(Some((data, ds.shape())))
+    }
+}
