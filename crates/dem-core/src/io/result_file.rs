@@ -167,6 +167,15 @@ fn h5(path: &Path, what: impl std::fmt::Display) -> impl FnOnce(hdf5::Error) -> 
     }
 }
 
+/// Opens or creates an HDF5 file with the strong close degree: closing the file then
+/// closes every object in it, so no forgotten handle can keep it (and its lock) open after
+/// [`ResultWriter::finish`] or the drop of a [`ResultFile`].
+fn h5_file(path: &Path, mode: hdf5::file::OpenMode) -> hdf5::Result<hdf5::File> {
+    hdf5::File::with_options()
+        .with_fapl(|p| p.fclose_degree(hdf5::file::FileCloseDegree::Strong))
+        .open_as(path, mode)
+}
+
 /// `name.partial` beside `name`.
 fn partial_path(final_path: &Path) -> PathBuf {
     let mut s = final_path.as_os_str().to_owned();
@@ -206,7 +215,7 @@ impl ResultWriter {
         // Create the file with std first: HDF5's message for a missing folder or a
         // permission problem is much less clear than the OS's.
         std::fs::File::create(&work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
-        let file = hdf5::File::create(&work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
+        let file = h5_file(&work_path, hdf5::file::OpenMode::Create).map_err(|e| IoError::unwritable(&work_path, e))?;
         let w = ResultWriter { file: Some(file), final_path, work_path, n_snapshots: 0 };
         let root = w.file()?;
         w.put_str(root, "format", FORMAT_NAME)?;
@@ -225,7 +234,7 @@ impl ResultWriter {
         let n_snapshots = ResultFile::open(&final_path)?.snapshot_count()?;
         let work_path = partial_path(&final_path);
         std::fs::copy(&final_path, &work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
-        let file = hdf5::File::open_rw(&work_path).map_err(h5(&work_path, "opening for writing"))?;
+        let file = h5_file(&work_path, hdf5::file::OpenMode::ReadWrite).map_err(h5(&work_path, "opening for writing"))?;
         Ok(ResultWriter { file: Some(file), final_path, work_path, n_snapshots })
     }
 
@@ -577,7 +586,7 @@ impl ResultFile {
                 missing: "no HDF5 signature: this is not an HDF5 file".into(),
             });
         }
-        let file = hdf5::File::open(&path).map_err(h5(&path, "opening"))?;
+        let file = h5_file(&path, hdf5::file::OpenMode::Read).map_err(h5(&path, "opening"))?;
         if !file.link_exists("info") {
             return Err(IoError::NotResult { path, missing: "the HDF5 file has no group /info".into() });
         }
@@ -794,5 +803,326 @@ impl ResultFile {
         let ds = g.dataset(name).map_err(h5(&self.path, &what))?;
         let data = ds.read_raw::<f64>().map_err(h5(&self.path, &what))?;
         Ok(Some((data, ds.shape())))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fresh directory per test, so tests can run in parallel.
+    fn tmp_dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("dem-io-result-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn info() -> RunInfo {
+        RunInfo {
+            engine_version: "0.1.0".into(),
+            // Longer than HDF5's 64 KiB compact-attribute limit, which variable-length
+            // strings must not hit (their bytes live in the global heap).
+            case_text: "[case]\nname = \"gp1 ü\"\n".repeat(4000),
+            resolved_case_json: "{\"dt\": 1e-8}".into(),
+            seed: u64::MAX - 7,
+            contact_law: "hertz_mindlin".into(),
+            damping_mapping: "tsuji".into(),
+            threads: 2,
+            created_unix: 1.7e9 + 0.25,
+        }
+    }
+
+    fn snapshot(k: usize, n: usize) -> Snapshot {
+        let f = k as f64;
+        Snapshot {
+            step: 1000 * k as u64,
+            time: 1e-5 * f,
+            stage: if k < 2 { "fill".into() } else { "compress".into() },
+            positions: (0..n).map(|i| Vec3::new(i as f64 * 1e-5, f, -1.0 / 3.0)).collect(),
+            radii: (0..n).map(|i| 1.25e-5 + 1e-9 * i as f64).collect(),
+            velocities: (0..n).map(|i| Vec3::new(0.0, -(i as f64), f)).collect(),
+            angular_velocities: (0..n).map(|i| Vec3::new(i as f64, 1e300, -0.0)).collect(),
+            materials: (0..n).map(|i| (i % 3) as u16).collect(),
+            bounds: Aabb::from_size(3.75e-4, 3.75e-4, 4.746e-4 - 1e-6 * f),
+        }
+    }
+
+    fn stages() -> Vec<StageRecord> {
+        vec![
+            StageRecord { name: "fill".into(), steps: 10, sim_time: 1e-7, wall_seconds: 0.5, end_reason: "time".into() },
+            StageRecord { name: "compress".into(), steps: 20, sim_time: 2e-7, wall_seconds: 1.5, end_reason: "settled".into() },
+        ]
+    }
+
+    fn timeseries() -> TimeSeries {
+        let n = 4;
+        let v = |s: f64| (0..n).map(|i| s * i as f64).collect::<Vec<_>>();
+        TimeSeries {
+            time: v(1e-6),
+            kinetic_energy: v(1e-12),
+            contacts: v(3.0),
+            max_overlap: v(1e-9),
+            plate_z: vec![f64::NAN; n],
+            max_speed: v(0.1),
+            coordination: v(1.5),
+        }
+    }
+
+    /// Writes a full result file and returns its path.
+    fn write_full(dir: &Path) -> PathBuf {
+        let path = dir.join("run.h5");
+        let mut w = ResultWriter::create(&path).unwrap();
+        assert_eq!(w.partial_path(), dir.join("run.h5.partial"));
+        w.write_info(&info()).unwrap();
+        // Stages and series are rewritten as the run goes: the last write must win.
+        w.write_stages(&[]).unwrap();
+        w.write_timeseries(&TimeSeries::default()).unwrap();
+        for k in 0..3 {
+            w.append_snapshot(&snapshot(k, 7 + k)).unwrap();
+        }
+        w.write_stages(&stages()).unwrap();
+        w.write_timeseries(&timeseries()).unwrap();
+        w.write_final(&snapshot(3, 11)).unwrap();
+        w.write_analysis("{\"porosity\": 0.4}", &[("rdf", &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], &[2, 3])]).unwrap();
+        assert!(!path.exists(), "the final name must appear only at finish");
+        assert_eq!(w.finish().unwrap(), path);
+        assert!(!dir.join("run.h5.partial").exists());
+        path
+    }
+
+    /// NaN != NaN, so compare the series bitwise.
+    fn same_series(a: &TimeSeries, b: &TimeSeries) -> bool {
+        let bits = |t: &TimeSeries| t.columns().map(|(_, v)| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+        bits(a) == bits(b)
+    }
+
+    #[test]
+    fn full_round_trip() {
+        let d = tmp_dir("round-trip");
+        let path = write_full(&d);
+        assert!(ResultFile::is_result(&path));
+        let r = ResultFile::open(&path).unwrap();
+        assert_eq!(r.info().unwrap(), info());
+        assert_eq!(r.stages().unwrap(), stages());
+        assert!(same_series(&r.timeseries().unwrap(), &timeseries()));
+        assert_eq!(r.snapshot_count().unwrap(), 3);
+        for k in 0..3 {
+            assert_eq!(r.snapshot(k).unwrap(), snapshot(k, 7 + k));
+        }
+        let msg = r.snapshot(3).unwrap_err().to_string();
+        assert!(msg.contains("no snapshot 3") && msg.contains("has 3"), "{msg}");
+        assert_eq!(r.final_state().unwrap(), Some(snapshot(3, 11)));
+        assert_eq!(r.analysis_json().unwrap().as_deref(), Some("{\"porosity\": 0.4}"));
+        assert_eq!(r.analysis_array_names().unwrap(), vec!["rdf".to_string()]);
+        assert_eq!(r.analysis_array("rdf").unwrap(), Some((vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], vec![2, 3])));
+        assert_eq!(r.analysis_array("nope").unwrap(), None);
+    }
+
+    #[test]
+    fn open_existing_replaces_analysis_and_keeps_the_rest() {
+        let d = tmp_dir("reopen");
+        let path = write_full(&d);
+        let mut w = ResultWriter::open_existing(&path).unwrap();
+        w.write_analysis("{\"v\": 2}", &[("a", &[1.0, 2.0], &[2]), ("b", &[], &[0, 4])]).unwrap();
+        // The finished file is untouched until finish.
+        assert_eq!(ResultFile::open(&path).unwrap().analysis_json().unwrap().as_deref(), Some("{\"porosity\": 0.4}"));
+        w.finish().unwrap();
+        let r = ResultFile::open(&path).unwrap();
+        assert_eq!(r.analysis_json().unwrap().as_deref(), Some("{\"v\": 2}"));
+        assert_eq!(r.analysis_array_names().unwrap(), vec!["a".to_string(), "b".to_string()]);
+        assert_eq!(r.analysis_array("b").unwrap(), Some((vec![], vec![0, 4])));
+        assert_eq!(r.snapshot_count().unwrap(), 3);
+        assert_eq!(r.final_state().unwrap(), Some(snapshot(3, 11)));
+        assert_eq!(r.info().unwrap(), info());
+    }
+
+    #[test]
+    fn writers_refuse_inconsistent_data() {
+        let d = tmp_dir("refuse");
+        let mut w = ResultWriter::create(d.join("r.h5")).unwrap();
+        let mut s = snapshot(0, 4);
+        s.radii.pop();
+        let msg = w.append_snapshot(&s).unwrap_err().to_string();
+        assert!(msg.contains("4 positions but 3 radii"), "{msg}");
+        let mut ts = timeseries();
+        ts.max_speed.push(1.0);
+        let msg = w.write_timeseries(&ts).unwrap_err().to_string();
+        assert!(msg.contains("max_speed"), "{msg}");
+        let msg = w.write_analysis("{}", &[("x", &[1.0, 2.0, 3.0], &[2, 2])]).unwrap_err().to_string();
+        assert!(msg.contains("shape [2, 2] does not hold 3 values"), "{msg}");
+        let msg = w.write_analysis("{}", &[("a/b", &[1.0], &[1])]).unwrap_err().to_string();
+        assert!(msg.contains("'a/b'"), "{msg}");
+        let mut i = info();
+        i.seed = 1;
+        i.contact_law = "nul\0inside".into();
+        assert!(w.write_info(&i).unwrap_err().to_string().contains("NUL"));
+        let msg = ResultWriter::create(d.join("no/such/dir/r.h5")).unwrap_err().to_string();
+        assert!(msg.contains("cannot write") && msg.contains("r.h5.partial"), "{msg}");
+    }
+
+    #[test]
+    fn partial_file_is_readable_after_flush_while_the_writer_lives() {
+        let d = tmp_dir("flush");
+        let path = d.join("live.h5");
+        let mut w = ResultWriter::create(&path).unwrap();
+        w.write_info(&info()).unwrap();
+        w.append_snapshot(&snapshot(0, 5)).unwrap();
+        w.flush().unwrap();
+        // A byte copy of the .partial file is what a reader would find after a crash at
+        // this point (the live file itself is locked by HDF5 against other openers).
+        let copy = d.join("copy.h5");
+        std::fs::copy(w.partial_path(), &copy).unwrap();
+        let r = ResultFile::open(&copy).unwrap();
+        assert_eq!(r.info().unwrap(), info());
+        assert_eq!(r.snapshot_count().unwrap(), 1);
+        assert_eq!(r.snapshot(0).unwrap(), snapshot(0, 5));
+        assert_eq!(r.final_state().unwrap(), None);
+        assert!(r.stages().unwrap().is_empty() && r.timeseries().unwrap().is_empty());
+        // Dropping the writer without finish leaves the .partial file and no final name.
+        drop(w);
+        assert!(!path.exists());
+        assert_eq!(ResultFile::open(d.join("live.h5.partial")).unwrap().snapshot_count().unwrap(), 1);
+    }
+
+    /// Child half of `partial_file_survives_an_abort`: only acts when run by it.
+    #[test]
+    #[ignore = "run as a child process by partial_file_survives_an_abort"]
+    fn crash_child() {
+        let Some(dir) = std::env::var_os("DEM_IO_CRASH_DIR") else { return };
+        let mut w = ResultWriter::create(Path::new(&dir).join("crash.h5")).unwrap();
+        w.write_info(&info()).unwrap();
+        w.append_snapshot(&snapshot(0, 5)).unwrap();
+        w.append_snapshot(&snapshot(1, 6)).unwrap();
+        w.flush().unwrap();
+        // Written after the flush and never flushed: may or may not be on disk.
+        w.append_snapshot(&snapshot(2, 7)).unwrap();
+        std::process::abort();
+    }
+
+    #[test]
+    fn partial_file_survives_an_abort() {
+        let d = tmp_dir("abort");
+        let exe = std::env::current_exe().unwrap();
+        let status = std::process::Command::new(exe)
+            .args(["--exact", "io::result_file::tests::crash_child", "--ignored", "--nocapture"])
+            .env("DEM_IO_CRASH_DIR", &d)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(!status.success(), "the child must have aborted");
+        assert!(!d.join("crash.h5").exists());
+        let r = ResultFile::open(d.join("crash.h5.partial")).unwrap();
+        assert_eq!(r.info().unwrap(), info());
+        assert!(r.snapshot_count().unwrap() >= 2);
+        assert_eq!(r.snapshot(1).unwrap(), snapshot(1, 6));
+    }
+
+    /// A minimal well-formedness check: every tag closes in order, attributes are quoted.
+    fn check_xml(text: &str) -> Result<(), String> {
+        let mut stack: Vec<String> = Vec::new();
+        let mut rest = text;
+        while let Some(start) = rest.find('<') {
+            if rest[..start].contains('>') {
+                return Err(format!("stray '>' before {}", &rest[start..]));
+            }
+            let end = rest[start..].find('>').ok_or("unclosed '<'")? + start;
+            let tag = &rest[start + 1..end];
+            rest = &rest[end + 1..];
+            if tag.starts_with('?') || tag.starts_with('!') {
+                continue;
+            }
+            if tag.matches('"').count() % 2 != 0 {
+                return Err(format!("unbalanced quotes in <{tag}>"));
+            }
+            if let Some(name) = tag.strip_prefix('/') {
+                match stack.pop() {
+                    Some(open) if open == name.trim() => {}
+                    other => return Err(format!("</{name}> closes {other:?}")),
+                }
+            } else if !tag.ends_with('/') {
+                stack.push(tag.split_whitespace().next().unwrap_or("").to_string());
+            }
+        }
+        if stack.is_empty() { Ok(()) } else { Err(format!("unclosed {stack:?}")) }
+    }
+
+    #[test]
+    fn xdmf_sidecar_names_every_grid() {
+        let d = tmp_dir("xdmf");
+        let path = write_full(&d);
+        let x = std::fs::read_to_string(d.join("run.xdmf")).unwrap();
+        check_xml(&x).unwrap();
+        assert!(x.contains("CollectionType=\"Temporal\""));
+        assert_eq!(x.matches("TopologyType=\"Polyvertex\"").count(), 4);
+        for (k, n) in [(0, 7), (1, 8), (2, 9)] {
+            for ds in ["positions", "radii", "velocities", "angular_velocities"] {
+                assert!(x.contains(&format!("run.h5:/snapshots/{k:06}/{ds}<")), "{k} {ds}");
+            }
+            assert!(x.contains(&format!("NumberOfElements=\"{n}\"")));
+            assert!(x.contains(&format!("Dimensions=\"{n} 3\"")));
+            assert!(x.contains(&format!("<Time Value=\"{:e}\"/>", 1e-5 * k as f64)));
+        }
+        assert!(x.contains("run.h5:/final/positions<") && x.contains("Dimensions=\"11 3\""));
+        assert!(x.contains("Name=\"radius\"") && x.contains("Name=\"velocity\""));
+        // The data it names exist with the stated shapes.
+        let r = ResultFile::open(&path).unwrap();
+        assert_eq!(r.snapshot(2).unwrap().len(), 9);
+        assert!(check_xml("<a><b></a></b>").is_err());
+    }
+
+    #[test]
+    fn files_that_are_not_results_are_named_as_such() {
+        let d = tmp_dir("not-result");
+        let fake = d.join("fake.h5");
+        std::fs::write(&fake, "x,y,z,r\n1,2,3,4\n").unwrap();
+        let e = ResultFile::open(&fake).unwrap_err();
+        assert!(matches!(e, IoError::NotResult { .. }), "{e:?}");
+        assert!(e.to_string().contains("fake.h5") && e.to_string().contains("not an HDF5 file"), "{e}");
+        assert!(!ResultFile::is_result(&fake));
+
+        let other = d.join("other.h5");
+        {
+            let f = hdf5::File::create(&other).unwrap();
+            f.new_dataset::<f64>().shape(3).create("data").unwrap();
+        }
+        let e = ResultFile::open(&other).unwrap_err();
+        assert!(e.to_string().contains("other.h5") && e.to_string().contains("no group /info"), "{e}");
+
+        let e = ResultFile::open(d.join("absent.h5")).unwrap_err();
+        assert!(matches!(e, IoError::Unreadable { .. }) && e.to_string().contains("absent.h5"), "{e}");
+        std::fs::write(d.join("empty.h5"), "").unwrap();
+        assert!(matches!(ResultFile::open(d.join("empty.h5")), Err(IoError::NotResult { .. })));
+    }
+
+    #[test]
+    fn truncated_and_corrupt_copies_give_errors() {
+        let d = tmp_dir("truncated");
+        let path = write_full(&d);
+        let bytes = std::fs::read(&path).unwrap();
+        for frac in [0.1, 0.5, 0.9, 0.99] {
+            let cut = d.join(format!("cut-{frac}.h5"));
+            std::fs::write(&cut, &bytes[..(bytes.len() as f64 * frac) as usize]).unwrap();
+            let e = ResultFile::open(&cut).unwrap_err();
+            assert!(matches!(e, IoError::Truncated { .. }), "{frac}: {e:?}");
+            assert!(e.to_string().contains("is truncated") && e.to_string().contains("cut-"), "{e}");
+        }
+        // Bytes flipped inside the data: whatever HDF5 makes of it, no panic. Reading
+        // either fails with an error or returns (wrong) numbers.
+        let mut bad = bytes.clone();
+        for b in bad.iter_mut().skip(bytes.len() / 3).step_by(97) {
+            *b ^= 0x5a;
+        }
+        let corrupt = d.join("corrupt.h5");
+        std::fs::write(&corrupt, &bad).unwrap();
+        if let Ok(r) = ResultFile::open(&corrupt) {
+            let _ = r.info();
+            let _ = r.stages();
+            let _ = r.timeseries();
+            let _ = (0..r.snapshot_count().unwrap_or(0)).map(|i| r.snapshot(i)).count();
+            let _ = r.final_state();
+            let _ = r.analysis_json();
+        }
     }
 }
