@@ -17,7 +17,9 @@
 //! - after [`ResultWriter::flush`] the `.partial` file on disk is a valid HDF5 file holding
 //!   everything written so far, even if the process is then killed (tested by aborting a
 //!   child process). While the writer is alive, HDF5's file lock keeps other processes from
-//!   opening it (set `HDF5_USE_FILE_LOCKING=FALSE` in the reader to peek at a live run);
+//!   opening it (set `HDF5_USE_FILE_LOCKING=FALSE` in the reader to peek at a live run).
+//!   HDF5 opens files without close-on-exec: a child process spawned while a file is open
+//!   inherits its lock until the child exits;
 //! - the groups `/stages`, `/timeseries` and `/analysis` are replaced whole on each write;
 //!   HDF5 does not reclaim the space of a replaced group, so rewrite them a bounded number
 //!   of times (at stage ends, not every step);
@@ -810,6 +812,15 @@ impl ResultFile {
 mod tests {
     use super::*;
 
+    /// HDF5 opens files without close-on-exec, so a child process spawned while another
+    /// test holds a file open inherits that file's lock until it exits. The test that spawns
+    /// a child takes this lock for writing, every other HDF5 test for reading.
+    static SPAWN_GUARD: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+    fn shared_guard() -> std::sync::RwLockReadGuard<'static, ()> {
+        SPAWN_GUARD.read().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// A fresh directory per test, so tests can run in parallel.
     fn tmp_dir(name: &str) -> PathBuf {
         let d = std::env::temp_dir().join(format!("dem-io-result-{}-{name}", std::process::id()));
@@ -899,6 +910,7 @@ mod tests {
 
     #[test]
     fn full_round_trip() {
+        let _guard = shared_guard();
         let d = tmp_dir("round-trip");
         let path = write_full(&d);
         assert!(ResultFile::is_result(&path));
@@ -921,6 +933,7 @@ mod tests {
 
     #[test]
     fn open_existing_replaces_analysis_and_keeps_the_rest() {
+        let _guard = shared_guard();
         let d = tmp_dir("reopen");
         let path = write_full(&d);
         let mut w = ResultWriter::open_existing(&path).unwrap();
@@ -939,6 +952,7 @@ mod tests {
 
     #[test]
     fn writers_refuse_inconsistent_data() {
+        let _guard = shared_guard();
         let d = tmp_dir("refuse");
         let mut w = ResultWriter::create(d.join("r.h5")).unwrap();
         let mut s = snapshot(0, 4);
@@ -963,6 +977,7 @@ mod tests {
 
     #[test]
     fn partial_file_is_readable_after_flush_while_the_writer_lives() {
+        let _guard = shared_guard();
         let d = tmp_dir("flush");
         let path = d.join("live.h5");
         let mut w = ResultWriter::create(&path).unwrap();
@@ -1002,6 +1017,7 @@ mod tests {
 
     #[test]
     fn partial_file_survives_an_abort() {
+        let _guard = SPAWN_GUARD.write().unwrap_or_else(|e| e.into_inner());
         let d = tmp_dir("abort");
         let exe = std::env::current_exe().unwrap();
         let status = std::process::Command::new(exe)
@@ -1050,6 +1066,7 @@ mod tests {
 
     #[test]
     fn xdmf_sidecar_names_every_grid() {
+        let _guard = shared_guard();
         let d = tmp_dir("xdmf");
         let path = write_full(&d);
         let x = std::fs::read_to_string(d.join("run.xdmf")).unwrap();
@@ -1074,6 +1091,7 @@ mod tests {
 
     #[test]
     fn files_that_are_not_results_are_named_as_such() {
+        let _guard = shared_guard();
         let d = tmp_dir("not-result");
         let fake = d.join("fake.h5");
         std::fs::write(&fake, "x,y,z,r\n1,2,3,4\n").unwrap();
@@ -1098,6 +1116,7 @@ mod tests {
 
     #[test]
     fn truncated_and_corrupt_copies_give_errors() {
+        let _guard = shared_guard();
         let d = tmp_dir("truncated");
         let path = write_full(&d);
         let bytes = std::fs::read(&path).unwrap();
