@@ -1,13 +1,12 @@
 //! `dem check`: validate a case and print what follows from it.
 
 use crate::CliError;
-use crate::readers::readers;
-use dem_core::case::{Resolved, load_case_file};
+use dem_core::case::{Readers, Resolved, load_case_file};
 use std::path::Path;
 
 pub fn check(path: &Path, json: bool, set: &[String]) -> Result<(), CliError> {
     let lc = load_case_file(path, set)?;
-    let res = Resolved::new(&lc, &readers())?;
+    let res = Resolved::new(&lc, &Readers::files())?;
     let r = res.check_report();
     if json {
         println!("{}", serde_json::to_string_pretty(&r).map_err(|e| CliError::failure(e.to_string()))?);

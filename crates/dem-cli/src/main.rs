@@ -3,9 +3,9 @@
 //! Exit codes: 0 success, 2 bad input (case, arguments, files), 1 a run that failed
 //! (numerically unstable, I/O), 130 interrupted.
 
+mod analyze;
 mod check;
 mod progress;
-mod readers;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -39,6 +39,26 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Analyse the final packing of a result file, store the analysis in it, print it.
+    Analyze {
+        /// The result file.
+        result: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Coordination cutoff factor on r_i + r_j.
+        #[arg(long, default_value_t = 1.01)]
+        cn_cutoff: f64,
+        /// Porosity grid NX,NY,NZ.
+        #[arg(long, default_value = "10,10,14")]
+        grid: String,
+        /// RDF range, in mean diameters.
+        #[arg(long, default_value_t = 3.0)]
+        rdf_max: f64,
+        /// RDF bins.
+        #[arg(long, default_value_t = 300)]
+        rdf_bins: usize,
+    },
     /// Validate a case and print its derived quantities.
     Check {
         /// The TOML case.
@@ -64,6 +84,7 @@ impl From<DemError> for CliError {
             DemError::InvalidParameter { .. } => 2,
             DemError::Unstable { .. } => 1,
             DemError::Interrupted { .. } => 130,
+            DemError::Io(_) => 1,
         };
         CliError { message: e.to_string(), code }
     }
@@ -92,6 +113,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run { case, output, threads, set, quiet } => run::run(&case, output, threads, &set, quiet),
         Command::Check { case, json, set } => check::check(&case, json, &set),
+        Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {
+            analyze::analyze_command(&result, json, cn_cutoff, &grid, rdf_max, rdf_bins)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

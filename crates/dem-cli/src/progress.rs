@@ -8,6 +8,7 @@ use std::time::Instant;
 /// Shows progress on stderr; silent when `quiet`.
 pub struct Progress {
     bar: Option<ProgressBar>,
+    quiet: bool,
     t_end: f64,
     last: (Instant, u64),
     rate: f64,
@@ -25,7 +26,7 @@ impl Progress {
             );
             b
         });
-        Progress { bar, t_end, last: (Instant::now(), 0), rate: 0.0, n }
+        Progress { bar, quiet, t_end, last: (Instant::now(), 0), rate: 0.0, n }
     }
 
     pub fn finish(&self) {
@@ -37,7 +38,8 @@ impl Progress {
     pub fn println(&self, s: &str) {
         match &self.bar {
             Some(b) => b.println(s),
-            None => eprintln!("{s}"),
+            None if !self.quiet => eprintln!("{s}"),
+            None => {}
         }
     }
 }

@@ -1,19 +1,20 @@
 //! `dem run`: simulate a case, analyse the final packing, write the result, print a summary.
 
 use crate::CliError;
+use crate::analyze::print_summary;
 use crate::progress::Progress;
-use crate::readers::readers;
-use dem_core::analysis::{AnalysisOptions, Packing, analyze};
-use dem_core::case::{ProtocolSpec, Resolved, law_name, load_case_file, run_resolved};
+use dem_core::analysis::AnalysisOptions;
+use dem_core::case::{ProtocolSpec, Readers, Resolved, execute, law_name, load_case_file};
 use std::path::{Path, PathBuf};
 
 pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[String], quiet: bool) -> Result<(), CliError> {
     let lc = load_case_file(path, set)?;
-    let res = Resolved::new(&lc, &readers())?;
+    // Resolve once up front so bad input fails before any thread or file is made.
+    let res = Resolved::new(&lc, &Readers::files())?;
     let t_end = match res.protocol {
         ProtocolSpec::FreeFall { t_end, .. } | ProtocolSpec::GrowInPlace { t_end, .. } => t_end,
     };
-    let _out = output.unwrap_or_else(|| PathBuf::from("out").join(format!("{}.h5", res.name)));
+    let out = output.unwrap_or_else(|| PathBuf::from("out").join(format!("{}.h5", res.name)));
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
         if t == 0 {
@@ -24,35 +25,31 @@ pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[
     let pool = builder.build().map_err(|e| CliError::failure(format!("cannot start threads: {e}")))?;
     let mut progress = Progress::new(t_end, res.radii.len(), quiet);
     progress.println(&format!(
-        "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh), {} thread(s)",
+        "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh), {} thread(s) -> {}",
         res.name,
         res.radii.len(),
         law_name(&res),
         res.dt,
         res.dt / res.rayleigh_dt,
-        pool.current_num_threads()
+        pool.current_num_threads(),
+        out.display()
     ));
-    let outcome = pool.install(|| run_resolved(&res, &lc.case.output, &mut progress));
+    let done = pool.install(|| execute(&lc, &out, &mut progress, &AnalysisOptions::default()));
     progress.finish();
-    let outcome = outcome?;
-    let f = &outcome.final_state;
-    let packing = Packing::new(&f.positions, &f.radii, f.bounds).map_err(|e| CliError::failure(e.to_string()))?;
-    let report = pool
-        .install(|| analyze(&packing, &AnalysisOptions::default()))
-        .map_err(|e| CliError::failure(e.to_string()))?;
-    println!("{} done in {:.2} s wall, {} steps, {:.4e} s simulated", res.name, outcome.wall_seconds, outcome.steps, outcome.time);
-    for s in &outcome.stages {
-        println!("  {:<9} {:>10} steps {:>10.4e} s sim {:>9.2} s wall  {}", s.name, s.steps, s.sim_time, s.wall_seconds, s.end_reason);
+    let done = done?;
+    let o = &done.outcome;
+    println!("{} done in {:.2} s wall: {} steps, {:.4e} s simulated", res.name, o.wall_seconds, o.steps, o.time);
+    println!("  {:<9} {:>10} {:>12} {:>10}  end", "stage", "steps", "sim time/s", "wall/s");
+    for s in &o.stages {
+        println!("  {:<9} {:>10} {:>12.4e} {:>10.2}  {}", s.name, s.steps, s.sim_time, s.wall_seconds, s.end_reason);
     }
-    let h = f.bounds.hi.z - f.bounds.lo.z;
-    println!("  final box height {:.4e} m{}", h, outcome.settled_height.map(|s| format!(" (settled bed {s:.4e} m)")).unwrap_or_default());
+    let b = o.final_state.bounds;
     println!(
-        "  porosity {:.4} (cells mean {:.4}), coordination {:.3} +- {:.3}, RDF peaks at {}",
-        report.porosity,
-        report.porosity_cells_mean,
-        report.cn_mean,
-        report.cn_std,
-        report.rdf_window_peaks.iter().map(|p| p.as_ref().map(|p| format!("{:.3}", p.r)).unwrap_or("-".into())).collect::<Vec<_>>().join(", ")
+        "  final box height {:.4e} m{}",
+        b.hi.z - b.lo.z,
+        o.settled_height.map(|s| format!(" (settled bed top {:.4e} m)", s - b.lo.z)).unwrap_or_default()
     );
+    print_summary(&done.analysis);
+    println!("  result: {}", done.path.display());
     Ok(())
 }

@@ -22,6 +22,9 @@ pub enum DemError {
         /// What was detected, naming the particle where one is to blame.
         reason: String,
     },
+    /// Reading or writing a file failed.
+    #[error("{0}")]
+    Io(String),
     /// The run was stopped from outside (Ctrl-C, SIGTERM).
     #[error("interrupted at step {step} in stage {stage}")]
     Interrupted {

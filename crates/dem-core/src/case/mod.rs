@@ -2,11 +2,13 @@
 //! ([`load`]), resolution and checks before the run ([`resolve`]), and the run itself,
 //! where the case is matched once to a monomorphised simulation ([`run`]).
 
+pub mod execute;
 pub mod load;
 pub mod resolve;
 pub mod run;
 pub mod schema;
 
+pub use execute::{Executed, execute};
 pub use load::{LoadedCase, apply_override, case_from_table, load_case_file, load_case_str};
 pub use resolve::{CheckReport, GivenState, Readers, Resolved};
 pub use run::{FinalState, RunOutcome, law_name, run_resolved};

@@ -75,6 +75,25 @@ pub struct Readers {
 }
 
 impl Readers {
+    /// The file readers of [`crate::io`]: `.csv` files as CSV, any other initial state as
+    /// a LAMMPS data file; heights from the final state of a result file.
+    pub fn files() -> Self {
+        fn state(p: &std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)> {
+            let is_csv = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+            let s = if is_csv { crate::io::read_csv(p) } else { crate::io::read_lammps_data(p) };
+            let s = s.map_err(|e| DemError::invalid(p.display().to_string(), e.to_string()))?;
+            Ok((s.positions, s.radii, s.velocities))
+        }
+        fn height(p: &std::path::Path) -> Result<f64> {
+            let f = crate::io::ResultFile::open(p).map_err(|e| DemError::invalid(p.display().to_string(), e.to_string()))?;
+            match f.final_state().map_err(|e| DemError::invalid(p.display().to_string(), e.to_string()))? {
+                Some(s) => Ok(s.bounds.hi.z),
+                None => Err(DemError::invalid(p.display().to_string(), "the run has no final state (unfinished?)")),
+            }
+        }
+        Readers { state, height }
+    }
+
     /// Readers that refuse every file (for cases that read none).
     pub fn none() -> Self {
         fn state(p: &std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)> {

@@ -60,20 +60,8 @@ pub struct RunInfo {
     pub created_unix: f64,
 }
 
-/// How one stage of a run went.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
-pub struct StageRecord {
-    /// Stage name from the case.
-    pub name: String,
-    /// Steps integrated in this stage.
-    pub steps: u64,
-    /// Simulated time spent in this stage (s).
-    pub sim_time: f64,
-    /// Wall-clock time spent (s).
-    pub wall_seconds: f64,
-    /// Why the stage ended (e.g. "time limit", "settled").
-    pub end_reason: String,
-}
+/// How one stage of a run went (the protocol's record, stored as it is).
+pub use crate::protocol::StageRecord;
 
 /// Scalar histories sampled during a run; every vector has the same length.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]

@@ -64,7 +64,7 @@ impl Stage {
 }
 
 /// What one finished stage cost and why it ended.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageRecord {
     /// Stage name.
     pub name: String,

@@ -1,0 +1,82 @@
+//! One case end to end, as the CLI and the Python module run it: resolve, simulate while
+//! recording into the result file, analyse the final packing, store the analysis.
+
+use super::{LoadedCase, Readers, Resolved, RunOutcome, law_name, run_resolved};
+use crate::analysis::{AnalysisOptions, AnalysisReport, Packing, analyze};
+use crate::error::{DemError, Result};
+use crate::io::{Recorder, RunInfo, Snapshot};
+use crate::protocol::{Observer, SimView, Stage, StageRecord};
+use std::path::{Path, PathBuf};
+
+/// What [`execute`] returns.
+pub struct Executed {
+    /// The resolved case.
+    pub resolved: Resolved,
+    /// The run.
+    pub outcome: RunOutcome,
+    /// Analysis of the final packing.
+    pub analysis: AnalysisReport,
+    /// The result file written.
+    pub path: PathBuf,
+}
+
+/// Hands every event to two observers.
+struct Tee<'a> {
+    a: &'a mut dyn Observer,
+    b: &'a mut dyn Observer,
+}
+
+impl Observer for Tee<'_> {
+    fn sample(&mut self, s: &dyn SimView, st: Stage) -> Result<()> {
+        self.a.sample(s, st)?;
+        self.b.sample(s, st)
+    }
+    fn snapshot(&mut self, s: &dyn SimView, st: Stage) -> Result<()> {
+        self.a.snapshot(s, st)?;
+        self.b.snapshot(s, st)
+    }
+    fn stage_done(&mut self, s: &dyn SimView, r: &StageRecord) -> Result<()> {
+        self.a.stage_done(s, r)?;
+        self.b.stage_done(s, r)
+    }
+    fn interrupted(&self) -> bool {
+        self.a.interrupted() || self.b.interrupted()
+    }
+}
+
+/// Runs `lc` into the result file `out`, with `extra` observing too (progress, Ctrl-C).
+/// Must be called inside the rayon pool that sets the thread count.
+pub fn execute(lc: &LoadedCase, out: &Path, extra: &mut dyn Observer, analysis: &AnalysisOptions) -> Result<Executed> {
+    let res = Resolved::new(lc, &Readers::files())?;
+    let info = RunInfo {
+        engine_version: env!("CARGO_PKG_VERSION").to_string(),
+        case_text: lc.text.clone(),
+        resolved_case_json: serde_json::to_string(&lc.case).unwrap_or_default(),
+        seed: res.seed,
+        contact_law: law_name(&res),
+        damping_mapping: format!("{:?}", res.damping),
+        threads: rayon::current_num_threads(),
+        created_unix: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64())
+            .unwrap_or(0.0),
+    };
+    let mut rec = Recorder::create(out, &info).map_err(|e| DemError::Io(e.to_string()))?;
+    let outcome = run_resolved(&res, &lc.case.output, &mut Tee { a: &mut rec, b: extra })?;
+    let f = &outcome.final_state;
+    let packing = Packing::new(&f.positions, &f.radii, f.bounds).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
+    let report = analyze(&packing, analysis).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
+    let last = Snapshot {
+        step: outcome.steps,
+        time: outcome.time,
+        stage: "final".into(),
+        positions: f.positions.clone(),
+        radii: f.radii.clone(),
+        velocities: f.velocities.clone(),
+        angular_velocities: f.angular_velocities.clone(),
+        materials: f.materials.clone(),
+        bounds: f.bounds,
+    };
+    let path = rec.finish(last, &report).map_err(|e| DemError::Io(e.to_string()))?;
+    Ok(Executed { resolved: res, outcome, analysis: report, path })
+}
