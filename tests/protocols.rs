@@ -115,7 +115,7 @@ fn quick_jkr_gp2() {
 #[test]
 fn same_case_same_state_for_any_thread_count() {
     // A short GP1 run with 2400 particles, so the passes run in parallel (>= 2048).
-    let set = ["protocol.t_end=0.004", "particles.count=2400", "container.size=[0.3e-3, 0.3e-3, 0.3e-3]"];
+    let set = ["protocol.t_end=0.0015", "protocol.growth_time_constant=3e-4", "particles.count=2400", "container.size=[0.3e-3, 0.3e-3, 0.3e-3]"];
     let runs: Vec<RunOutcome> = [1usize, 2, 2]
         .iter()
         .map(|&t| {
@@ -123,7 +123,7 @@ fn same_case_same_state_for_any_thread_count() {
             pool.install(|| run_quick("hertz_gp1", &set).1)
         })
         .collect();
-    assert!(runs[0].steps > 10_000);
+    assert!(runs[0].steps > 5_000);
     for r in &runs[1..] {
         assert_eq!(r.final_state, runs[0].final_state, "bit-identical final state");
     }

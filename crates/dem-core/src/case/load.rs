@@ -49,7 +49,9 @@ pub fn case_from_table(table: toml::Table, source: &str) -> Result<Case> {
     serde_path_to_error::deserialize::<_, Case>(value).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner().to_string();
-        let inner = inner.trim().trim_end_matches('\n').to_string();
+        // toml appends the path it saw ("in `a.b`"); the path is named once, in front.
+        let inner = inner.lines().filter(|l| !l.trim_start().starts_with("in `")).collect::<Vec<_>>().join(" ");
+        let inner = inner.trim().to_string();
         if path == "." || path.is_empty() {
             DemError::invalid(source, inner)
         } else {

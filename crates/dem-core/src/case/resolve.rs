@@ -81,12 +81,12 @@ impl Readers {
         fn state(p: &std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)> {
             let is_csv = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
             let s = if is_csv { crate::io::read_csv(p) } else { crate::io::read_lammps_data(p) };
-            let s = s.map_err(|e| DemError::invalid(p.display().to_string(), e.to_string()))?;
+            let s = s.map_err(|e| DemError::Io(e.to_string()))?;
             Ok((s.positions, s.radii, s.velocities))
         }
         fn height(p: &std::path::Path) -> Result<f64> {
-            let f = crate::io::ResultFile::open(p).map_err(|e| DemError::invalid(p.display().to_string(), e.to_string()))?;
-            match f.final_state().map_err(|e| DemError::invalid(p.display().to_string(), e.to_string()))? {
+            let f = crate::io::ResultFile::open(p).map_err(|e| DemError::Io(e.to_string()))?;
+            match f.final_state().map_err(|e| DemError::Io(e.to_string()))? {
                 Some(s) => Ok(s.bounds.hi.z),
                 None => Err(DemError::invalid(p.display().to_string(), "the run has no final state (unfinished?)")),
             }
@@ -233,8 +233,25 @@ impl Resolved {
         let protocol = case.protocol;
         let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
         match protocol {
-            ProtocolSpec::FreeFall { t_end, fill_height, .. } => {
-                require_positive("protocol.t_end", t_end)?;
+            ProtocolSpec::FreeFall {
+                t_end,
+                fill_height,
+                plate_velocity,
+                compaction_ratio,
+                plate_gap,
+                quiescence,
+                relax_until_quiescent,
+            } => {
+                crate::protocol::FreeFallParams {
+                    plate_velocity,
+                    compaction_ratio,
+                    plate_gap: plate_gap.unwrap_or(1.0),
+                    quiescence,
+                    relax_until_quiescent,
+                    t_end,
+                    gravity,
+                }
+                .validate()?;
                 if let Some(h) = fill_height {
                     require_positive("protocol.fill_height", h)?;
                 }
@@ -251,7 +268,8 @@ impl Resolved {
                     ));
                 }
             }
-            ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, .. } => {
+            ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, quiescence, .. } => {
+                quiescence.validate("protocol.quiescence")?;
                 require_positive("protocol.t_end", t_end)?;
                 require_positive("protocol.growth_time_constant", growth_time_constant)?;
                 if !(xi > 0.0 && xi <= 1.0) {

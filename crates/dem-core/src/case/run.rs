@@ -162,7 +162,7 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
             let records = run(&mut sim, &mut ff, &schedule, obs)?;
             (sim, records, ff.settled_height)
         }
-        ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, gravity_during_growth, quiescence } => {
+        ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, gravity_during_growth, adaptive_step, quiescence } => {
             let seeds: Vec<f64> = res.radii.iter().map(|r| r * xi).collect();
             let (pos, why) = place(&seeds, &res.bounds, &mut rng)?;
             let mut particles = Particles::new(pos, seeds, vec![0; n], &[res.material])?;
@@ -186,6 +186,7 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
                 quiescence,
                 t_end,
                 gravity: res.gravity,
+                adaptive_step,
             };
             let mut gp = GrowInPlace::new(params, res.radii.clone(), &sim)?;
             let records = run(&mut sim, &mut gp, &schedule, obs)?;

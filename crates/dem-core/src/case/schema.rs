@@ -271,6 +271,9 @@ pub enum ProtocolSpec {
         /// Gravity during growth (GP1) or only after it (GP2).
         #[serde(default = "yes")]
         gravity_during_growth: bool,
+        /// Scale dt with the particle size during growth (keeps dt / Rayleigh step fixed).
+        #[serde(default = "yes")]
+        adaptive_step: bool,
         /// Quiescence criterion.
         #[serde(default)]
         quiescence: Quiescence,

@@ -5,7 +5,8 @@
 //! - Seed -> Grow: particles placed at xi times their final radius in the final box
 //!   (done before the simulation starts).
 //! - Grow -> Settle: every radius has reached its target (eq 12 reaches it at
-//!   t0 + T ln(1/xi)).
+//!   t0 + T ln(1/xi)). With `adaptive_step` the time step is the case's times the current
+//!   size ratio during growth, and the case's again from Settle on.
 //! - Settle -> Done: quiescent (see [`Quiescence`]), or t_end.
 
 use super::{Protocol, Quiescence, Stage, StageClock, StageRecord, steps, steps_until};
@@ -30,6 +31,12 @@ pub struct GrowInPlaceParams {
     pub t_end: f64,
     /// Gravity (None: off in every stage).
     pub gravity: Option<Gravity>,
+    /// Scale the time step with the particles' size while they grow, so the ratio of dt to
+    /// the Rayleigh step (which is proportional to the radius) stays that of the full-size
+    /// particles. Off reproduces the paper (the final size's dt throughout), which makes
+    /// the seeds' contacts up to 1/xi times too stiff for the step: adhesive (JKR) seeds
+    /// then blow up. On, growth costs about twice the steps.
+    pub adaptive_step: bool,
 }
 
 impl GrowInPlaceParams {
@@ -53,6 +60,8 @@ pub struct GrowInPlace {
     pub clock: StageClock,
     /// The growth law (targets and progress).
     pub growth: ExponentialGrowth,
+    /// The case's time step (that of the full-size particles), s.
+    pub base_dt: f64,
 }
 
 impl GrowInPlace {
@@ -64,7 +73,12 @@ impl GrowInPlace {
             return Err(DemError::invalid("particles", "one target radius per particle is needed"));
         }
         let growth = ExponentialGrowth::new(target, params.xi, params.time_constant, sim.time);
-        Ok(GrowInPlace { params, clock: StageClock::begin(Stage::Grow, sim, params.quiescence.check_interval), growth })
+        Ok(GrowInPlace {
+            params,
+            clock: StageClock::begin(Stage::Grow, sim, params.quiescence.check_interval),
+            growth,
+            base_dt: sim.dt,
+        })
     }
 
     fn to<L: ContactLaw>(&mut self, next: Stage, sim: &Simulation<L>, reason: impl Into<String>) -> StageRecord {
@@ -90,9 +104,19 @@ impl Protocol for GrowInPlace {
         let rec = match stage {
             Stage::Grow => {
                 let g = if self.params.gravity_during_growth { self.params.gravity } else { None };
-                let n = steps_until(sim, self.growth.completion_time().min(t_end), max_steps);
+                let mut max = max_steps;
+                if self.params.adaptive_step {
+                    // dt follows the size; short chunks keep it within ~1% of the size.
+                    let f = self.growth.factor(sim.time);
+                    sim.dt = self.base_dt * f.max(self.params.xi);
+                    max = max.min(((0.01 * self.params.time_constant / sim.dt) as u64).clamp(1, 2000));
+                }
+                let n = steps_until(sim, self.growth.completion_time().min(t_end), max);
                 steps(sim, n, g, &mut self.growth);
                 self.clock.wall_seconds += t0.elapsed().as_secs_f64();
+                if self.growth.done() {
+                    sim.dt = self.base_dt;
+                }
                 self.growth.done().then(|| self.to(Stage::Settle, sim, "full size"))
             }
             Stage::Settle => {
