@@ -23,11 +23,14 @@ use std::f64::consts::PI;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Jkr;
 
-/// Per-contact JKR state: whether the neck exists.
+/// Per-contact JKR state: whether the neck exists, and its last radius (the start of the
+/// next radius solve, which then takes two or three Newton steps instead of ten).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JkrHistory {
     /// True from touch-down until the neck breaks at delta_c.
     pub engaged: bool,
+    /// sqrt of the contact radius at the last evaluation (0: none yet).
+    pub sqrt_a: f64,
 }
 
 impl Jkr {
@@ -47,11 +50,31 @@ impl Jkr {
     /// Contact radius on the stable branch for `overlap` >= the break overlap, m.
     #[inline]
     pub fn contact_radius(p: &PairParams, overlap: f64, r_eff: f64) -> f64 {
+        let x = Self::solve_sqrt_radius(p, overlap, r_eff, 0.0);
+        x * x
+    }
+
+    /// sqrt(a) for `overlap`, starting Newton from `guess` when it lies on the stable
+    /// branch (f'(guess) > 0), else from the upper bound.
+    #[inline]
+    fn solve_sqrt_radius(p: &PairParams, overlap: f64, r_eff: f64, guess: f64) -> f64 {
         let c = Self::c(p);
         let cr = c * r_eff;
         let rd = r_eff * overlap;
-        // x0 is an upper bound: x0^4 >= 2 c R x0 and x0^4 >= 2 R delta, so f(x0) >= 0.
-        let mut x = (2.0 * cr).cbrt().max((2.0 * rd.max(0.0)).sqrt().sqrt());
+        let f = |x: f64| x * x * x * x - cr * x - rd;
+        let stable = |x: f64| 4.0 * x * x * x > cr;
+        let mut x = if guess > 0.0 && stable(guess) {
+            if f(guess) < 0.0 {
+                // Left of the root on the stable branch: one Newton step lands right of it
+                // (convexity), from where the iteration below decreases onto it.
+                guess - f(guess) / (4.0 * guess * guess * guess - cr)
+            } else {
+                guess
+            }
+        } else {
+            // x0^4 >= 2 c R x0 and x0^4 >= 2 R delta, so f(x0) >= 0: an upper bound.
+            (2.0 * cr).cbrt().max((2.0 * rd.max(0.0)).sqrt().sqrt())
+        };
         if x == 0.0 {
             return 0.0;
         }
@@ -68,7 +91,7 @@ impl Jkr {
                 break;
             }
         }
-        x * x
+        x
     }
 
     /// Force of a contact with radius `a`, positive repulsive, N.
@@ -86,7 +109,7 @@ impl Jkr {
     /// Energy of a formed contact at `overlap` (elastic minus surface), J; its derivative
     /// in the overlap is the force, so the energy a contact cycle dissipates follows.
     pub fn energy_engaged(p: &PairParams, overlap: f64, r_eff: f64) -> f64 {
-        <Self as NormalModel>::energy(p, overlap, r_eff, 0.0, &JkrHistory { engaged: true })
+        <Self as NormalModel>::energy(p, overlap, r_eff, 0.0, &JkrHistory { engaged: true, sqrt_a: 0.0 })
     }
 
     /// Pull-off force 1.5 pi w R*, N (magnitude of the largest tension).
@@ -113,10 +136,12 @@ impl NormalModel for Jkr {
             }
             h.engaged = true;
         } else if overlap < Self::break_overlap(p, r_eff) {
-            h.engaged = false;
+            *h = JkrHistory::default();
             return None;
         }
-        let a = Self::contact_radius(p, overlap, r_eff);
+        let x = Self::solve_sqrt_radius(p, overlap, r_eff, h.sqrt_a);
+        h.sqrt_a = x;
+        let a = x * x;
         let s = 2.0 * p.e_star * a;
         Some(NormalEval {
             force: Self::force_at_radius(p, a, r_eff),
