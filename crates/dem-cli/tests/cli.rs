@@ -1,0 +1,108 @@
+//! The `dem` binary as a user meets it: exit codes, messages, files written.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn dem(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dem")).args(args).current_dir(root()).output().expect("dem runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dem-cli-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn paper_cases_pass_check_at_the_papers_time_step() {
+    for law in ["linear", "hertz", "jkr"] {
+        for p in ["ff", "gp1", "gp2"] {
+            let case = format!("cases/paper/{law}_{p}.toml");
+            let out = dem(&["check", &case, "--json"]);
+            assert!(out.status.success(), "{case}: {}", String::from_utf8_lossy(&out.stderr));
+            let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert_eq!(v["n_particles"], 5000, "{case}");
+            assert!((v["dt"].as_f64().unwrap() - 1e-8).abs() < 1e-20, "{case}");
+            let f = v["dt_fraction"].as_f64().unwrap();
+            assert!((f - 0.235).abs() < 0.001, "{case}: dt / Rayleigh = {f}");
+            for key in ["rayleigh_dt", "effects", "contact_duration", "expected_steps", "particle_mass"] {
+                assert!(!v[key].is_null(), "{case}: no {key}");
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_cases_exit_2_with_a_message_and_no_panic() {
+    let dir = root().join("cases/bad");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let out = dem(&["check", path.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
+        assert!(err.starts_with("error: "), "{}: {err}", path.display());
+        assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+        let expected = std::fs::read_to_string(path.with_extension("expected")).unwrap();
+        assert!(err.contains(expected.trim()), "{}: {err}", path.display());
+        n += 1;
+    }
+    assert!(n >= 20);
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    let out = dem(&["check", "cases/quick/hertz_ff.toml", "--set", "particles.count=-3"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("particles.count"));
+    let out = dem(&["check", "no/such/case.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the case file"));
+    let out = dem(&["analyze", "cases/quick/hertz_ff.toml"]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dem(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn run_writes_a_result_that_analyze_reads() {
+    let d = tmp("run");
+    let h5 = d.join("gp.h5");
+    let out = dem(&[
+        "run",
+        "cases/quick/hertz_gp1.toml",
+        "-o",
+        h5.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+        "--set",
+        "protocol.t_end=0.002",
+        "--set",
+        "particles.count=80",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("porosity") && stdout.contains("coordination"), "{stdout}");
+    assert!(h5.exists() && h5.with_extension("xdmf").exists());
+    assert!(!d.join("gp.h5.partial").exists());
+    let out = dem(&["analyze", h5.to_str().unwrap(), "--json", "--grid", "5,5,7"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["n_particles", "porosity", "porosity_cells", "cn_mean", "cn_std", "rdf_r", "rdf_g", "rdf_peaks"] {
+        assert!(!v[key].is_null(), "no {key}");
+    }
+    assert_eq!(v["n_particles"], 80);
+    assert_eq!(v["porosity_cells"].as_array().unwrap().len(), 5);
+    assert_eq!(v["porosity_cells"][0][0].as_array().unwrap().len(), 7);
+    let out = dem(&["analyze", h5.to_str().unwrap(), "--grid", "5,x,7"]);
+    assert_eq!(out.status.code(), Some(2));
+}
