@@ -33,7 +33,7 @@ fn bench_law<L: ContactLaw>(c: &mut Criterion, name: &str) {
     .unwrap();
     let p = *table.pair(0, 0);
     let geo = contacts();
-    let mut hist = vec![L::History::default(); N];
+    let mut hist = [L::History::default(); N];
     let mut g = c.benchmark_group("contact");
     g.throughput(Throughput::Elements(N as u64));
     g.bench_function(name, |b| {

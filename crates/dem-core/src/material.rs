@@ -108,14 +108,13 @@ impl WallMaterial {
         if let Some(e) = self.youngs_modulus {
             require_positive(&format!("{field}.youngs_modulus"), e)?;
         }
-        if let Some(nu) = self.poisson_ratio {
-            if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
+        if let Some(nu) = self.poisson_ratio
+            && !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
                 return Err(DemError::invalid(
                     format!("{field}.poisson_ratio"),
                     format!("must lie in (-1, 0.5), got {nu}"),
                 ));
             }
-        }
         if let Some(e) = self.restitution {
             validate_restitution(&format!("{field}.restitution"), e)?;
         }

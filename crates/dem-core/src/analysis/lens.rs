@@ -115,6 +115,7 @@ impl Overlap {
     }
 
     /// Volume of the overlap.
+    #[cfg(test)]
     pub fn volume(&self) -> f64 {
         match self {
             Overlap::Contained { r, .. } => 4.0 / 3.0 * PI * r * r * r,

@@ -60,8 +60,10 @@ pub struct Resolved {
     pub seed: u64,
 }
 
-/// Reads an initial-state file (CSV or LAMMPS data) into positions, radii and velocities.
-pub type StateReader = fn(&std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)>;
+/// Positions, radii and (optional) velocities read from an initial-state file.
+pub type StateFile = (Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>);
+/// Reads an initial-state file (CSV or LAMMPS data).
+pub type StateReader = fn(&std::path::Path) -> Result<StateFile>;
 /// Reads the final plate height of a result file, m.
 pub type HeightReader = fn(&std::path::Path) -> Result<f64>;
 
@@ -78,7 +80,7 @@ impl Readers {
     /// The file readers of [`crate::io`]: `.csv` files as CSV, any other initial state as
     /// a LAMMPS data file; heights from the final state of a result file.
     pub fn files() -> Self {
-        fn state(p: &std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)> {
+        fn state(p: &std::path::Path) -> Result<StateFile> {
             let is_csv = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
             let s = if is_csv { crate::io::read_csv(p) } else { crate::io::read_lammps_data(p) };
             let s = s.map_err(|e| DemError::Io(e.to_string()))?;
@@ -96,7 +98,7 @@ impl Readers {
 
     /// Readers that refuse every file (for cases that read none).
     pub fn none() -> Self {
-        fn state(p: &std::path::Path) -> Result<(Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>)> {
+        fn state(p: &std::path::Path) -> Result<StateFile> {
             Err(DemError::invalid(p.display().to_string(), "no initial-state reader in this build"))
         }
         fn height(p: &std::path::Path) -> Result<f64> {
@@ -283,11 +285,10 @@ impl Resolved {
                 }
             }
         }
-        if let Some(g) = &given {
-            if g.positions.len() != radii.len() {
+        if let Some(g) = &given
+            && g.positions.len() != radii.len() {
                 return Err(DemError::invalid("particles.initial_state", "positions and radii differ in number"));
             }
-        }
         let mixing = MixingOptions {
             impact_velocity: case.contact.impact_velocity,
             kt_ratio: case.contact.kt_ratio,

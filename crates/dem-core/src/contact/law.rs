@@ -117,11 +117,10 @@ where
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64 {
         let mut hn = h.0;
         let mut e = N::energy(p, overlap, r_eff, m_eff, &h.0);
-        if T::ON {
-            if let Some(ne) = N::eval(p, overlap, 0.0, r_eff, m_eff, &mut hn) {
+        if T::ON
+            && let Some(ne) = N::eval(p, overlap, 0.0, r_eff, m_eff, &mut hn) {
                 e += T::energy(p, &ne, &h.1);
             }
-        }
         e
     }
 

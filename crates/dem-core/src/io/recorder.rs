@@ -39,14 +39,13 @@ pub fn snapshot_of(sim: &dyn SimView, stage: &str) -> Snapshot {
 impl Recorder {
     /// Starts the result file `out` with `info`.
     pub fn create(out: &Path, info: &RunInfo) -> std::result::Result<Self, IoError> {
-        if let Some(dir) = out.parent() {
-            if !dir.as_os_str().is_empty() {
+        if let Some(dir) = out.parent()
+            && !dir.as_os_str().is_empty() {
                 std::fs::create_dir_all(dir).map_err(|e| IoError::Unwritable {
                     path: dir.to_path_buf(),
                     reason: e.to_string(),
                 })?;
             }
-        }
         let mut writer = ResultWriter::create(out)?;
         writer.write_info(info)?;
         writer.flush()?;

@@ -86,8 +86,8 @@ impl NeighborList {
             .zip(radius.par_iter().zip(&self.ref_radius))
             .map(|((p, q), (r, r0))| (p - q).norm() + (r - r0).max(0.0))
             .reduce(|| 0.0, f64::max);
-        // `!(x <= half)` also rebuilds on NaN, where the guards then report the cause.
-        !(worst <= half)
+        // A NaN displacement also rebuilds (the run guards then report its cause).
+        worst.is_nan() || worst > half
     }
 
     /// Rebuilds from scratch. `extra` is added to every pair's contact distance (adhesive

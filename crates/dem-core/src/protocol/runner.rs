@@ -126,8 +126,8 @@ pub fn run<L: ContactLaw, P: Protocol>(
                 next_sample += schedule.sample_interval;
             }
         }
-        if let (Some(t), Some(dt)) = (next_snapshot, schedule.snapshot_interval) {
-            if sim.time >= t - half {
+        if let (Some(t), Some(dt)) = (next_snapshot, schedule.snapshot_interval)
+            && sim.time >= t - half {
                 obs.snapshot(sim, protocol.stage())?;
                 let mut t = t;
                 while t <= sim.time + half {
@@ -135,7 +135,6 @@ pub fn run<L: ContactLaw, P: Protocol>(
                 }
                 next_snapshot = Some(t);
             }
-        }
         if let Some(rec) = record {
             obs.stage_done(sim, &rec)?;
             records.push(rec);
