@@ -26,9 +26,21 @@ impl NormalModel for Hertz {
             return None;
         }
         let sr = r_eff.sqrt();
-        let p15 = window_mean(overlap, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
-        let p025 = window_mean(overlap, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
-        let a = (r_eff * overlap.max(0.0)).sqrt();
+        let (p15, p025, a);
+        if overlap >= 8.0 * h {
+            // Inside the contact (the common case): the series of `window_mean`, sharing
+            // one sqrt of the overlap between delta^(3/2), delta^(1/4) and a.
+            let s = overlap.sqrt();
+            let q = if h > 0.0 { (h / overlap) * (h / overlap) } else { 0.0 };
+            // c2 = p(p-1)/6 and c4 = c2 (p-2)(p-3)/20 for p = 3/2 and p = 1/4.
+            p15 = overlap * s * (1.0 + q * (0.125 + q * 0.004_687_5));
+            p025 = s.sqrt() * (1.0 + q * (-0.031_25 + q * -0.007_519_531_25));
+            a = sr * s;
+        } else {
+            p15 = window_mean(overlap, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
+            p025 = window_mean(overlap, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
+            a = (r_eff * overlap.max(0.0)).sqrt();
+        }
         Some(NormalEval {
             force: 4.0 / 3.0 * p.e_star * sr * p15,
             stiffness: 2.0 * p.e_star * a,
@@ -42,6 +54,32 @@ impl NormalModel for Hertz {
             0.0
         } else {
             8.0 / 15.0 * p.e_star * r_eff.sqrt() * overlap.powf(2.5)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::{Material, MixingOptions, PairTable, WallMaterial};
+
+    #[test]
+    fn interior_fast_path_equals_the_window_mean() {
+        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| (0.1, 0.1)).unwrap();
+        let p = t.pair(0, 0);
+        let r = 6.25e-6;
+        for (d, h) in [(1e-8, 0.0), (1e-8, 2.5e-9), (3e-9, 1e-10), (4e-9, 1e-9), (2e-8, 1e-11)] {
+            let e = Hertz::eval(p, d, h, r, 1e-11, &mut ()).unwrap();
+            let p15 = window_mean(d, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
+            let p025 = window_mean(d, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
+            assert!((e.force / (4.0 / 3.0 * p.e_star * r.sqrt() * p15) - 1.0).abs() < 1e-14, "d={d} h={h}");
+            let sd = (2.0 * p.e_star * r.sqrt()).sqrt() * p025;
+            assert!((e.sqrt_damping_stiffness / sd - 1.0).abs() < 1e-14, "d={d} h={h}");
+            // And the window mean itself is the exact mean of x^p over [d-h, d+h].
+            if h > 0.0 {
+                let exact = ((d + h).powf(2.5) - (d - h).powf(2.5)) / (2.5 * 2.0 * h);
+                assert!((p15 / exact - 1.0).abs() < 1e-8, "d={d} h={h}: {p15} vs {exact}");
+            }
         }
     }
 }

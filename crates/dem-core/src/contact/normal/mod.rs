@@ -37,7 +37,7 @@ pub struct NormalEval {
 /// integrator) and avoids the cancellation of the difference quotient.
 #[inline(always)]
 pub(crate) fn window_mean(d: f64, h: f64, p: f64, pow_p: impl Fn(f64) -> f64, pow_p1: impl Fn(f64) -> f64) -> f64 {
-    if d >= 4.0 * h {
+    if d >= 8.0 * h {
         let q = (h / d) * (h / d);
         let c2 = p * (p - 1.0) / 6.0;
         let c4 = c2 * (p - 2.0) * (p - 3.0) / 20.0;
