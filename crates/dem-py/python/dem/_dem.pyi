@@ -1,0 +1,29 @@
+"""The native part of ``dem`` (use the ``dem`` functions instead)."""
+
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+def run(
+    path: Optional[str] = None,
+    json: Optional[str] = None,
+    overrides: List[str] = ...,
+    progress: bool = False,
+    threads: Optional[int] = None,
+    output: Optional[str] = None,
+) -> str: ...
+def check(path: Optional[str] = None, json: Optional[str] = None, overrides: List[str] = ...) -> str: ...
+def load(path: str) -> Dict[str, Any]: ...
+def snapshot(path: str, i: int) -> Dict[str, Any]: ...
+def analyze(
+    positions: npt.NDArray[np.float64],
+    radii: npt.NDArray[np.float64],
+    box: npt.NDArray[np.float64],
+    cn_cutoff: float = 1.01,
+    grid: Tuple[int, int, int] = (10, 10, 14),
+    rdf_max: float = 3.0,
+    rdf_bins: int = 300,
+) -> str: ...

@@ -1,0 +1,151 @@
+"""Figures of the paper from results (matplotlib, optional: ``pip install dem[plot]``).
+
+Each function returns a :class:`matplotlib.figure.Figure` (made without pyplot, so no global
+figure state is touched) and writes a PNG when given ``save=path``; the PNG is
+``figsize * dpi`` pixels.
+
+- :func:`rdf`: g(r) curves of one or more results (Fig 2).
+- :func:`porosity_map`: mid-height x-y slice of the cell porosities (Fig 3).
+- :func:`cn_map`: mean coordination number per x-y cell of the mid-height band (Fig 4).
+- :func:`runtime_bars`: wall time by stage, stacked bars (Fig 5).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import Result, analyze
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["rdf", "porosity_map", "cn_map", "runtime_bars"]
+
+Size = Tuple[float, float]
+Results = Union[Result, Sequence[Result]]
+
+
+def _figure(figsize: Size, dpi: float) -> "Figure":
+    try:
+        from matplotlib.figure import Figure
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("dem.plot needs matplotlib: pip install 'dem[plot]'") from None
+    return Figure(figsize=figsize, dpi=dpi)
+
+
+def _finish(fig: "Figure", save: Optional[Union[str, "os.PathLike[str]"]]) -> "Figure":
+    if save is not None:
+        fig.savefig(os.fspath(save), dpi=fig.dpi, format="png")
+    return fig
+
+
+def _as_list(results: Results) -> List[Result]:
+    return [results] if isinstance(results, Result) else list(results)
+
+
+def _labels(results: List[Result], labels: Optional[Sequence[str]]) -> List[str]:
+    if labels is None:
+        return [r.name for r in results]
+    if len(labels) != len(results):
+        raise ValueError(f"labels: {len(labels)} labels for {len(results)} results")
+    return [str(x) for x in labels]
+
+
+def _analysis(r: Result) -> Dict[str, Any]:
+    return r.analysis if r.analysis is not None else analyze(r)
+
+
+def rdf(
+    results: Results,
+    labels: Optional[Sequence[str]] = None,
+    save: Optional[Union[str, "os.PathLike[str]"]] = None,
+    figsize: Size = (6.4, 4.8),
+    dpi: float = 100,
+) -> "Figure":
+    """g(r) against r in mean diameters, one curve per result (paper Fig 2)."""
+    rs = _as_list(results)
+    fig = _figure(figsize, dpi)
+    ax = fig.add_subplot()
+    for r, label in zip(rs, _labels(rs, labels)):
+        a = _analysis(r)
+        ax.plot(a["rdf_r"], a["rdf_g"], label=label, lw=1.2)
+    ax.axhline(1.0, color="0.6", lw=0.8, ls=":")
+    ax.set_xlabel("r / d")
+    ax.set_ylabel("g(r)")
+    ax.set_title("Radial distribution function")
+    if rs:
+        ax.legend()
+    return _finish(fig, save)
+
+
+def _map(result: Result, key: str, title: str, cbar: str, cmap: str, save: Any, figsize: Size, dpi: float) -> "Figure":
+    a = _analysis(result)
+    m = np.ma.masked_invalid(np.asarray(a[key], dtype=np.float64))
+    lo, hi = result.box
+    fig = _figure(figsize, dpi)
+    ax = fig.add_subplot()
+    # m is [nx][ny]: rows along x; imshow wants rows along y.
+    extent = (lo[0] * 1e3, hi[0] * 1e3, lo[1] * 1e3, hi[1] * 1e3)
+    im = ax.imshow(m.T, origin="lower", extent=extent, cmap=cmap, interpolation="nearest")
+    fig.colorbar(im, ax=ax, label=cbar)
+    ax.set_xlabel("x / mm")
+    ax.set_ylabel("y / mm")
+    ax.set_title(f"{title}: {result.name}")
+    return _finish(fig, save)
+
+
+def porosity_map(
+    result: Result,
+    save: Optional[Union[str, "os.PathLike[str]"]] = None,
+    figsize: Size = (6.4, 4.8),
+    dpi: float = 100,
+) -> "Figure":
+    """Cell porosities of the mid-height x-y slice (paper Fig 3)."""
+    return _map(result, "porosity_cells_mid", "Porosity, mid-height slice", "porosity", "viridis", save, figsize, dpi)
+
+
+def cn_map(
+    result: Result,
+    save: Optional[Union[str, "os.PathLike[str]"]] = None,
+    figsize: Size = (6.4, 4.8),
+    dpi: float = 100,
+) -> "Figure":
+    """Mean coordination number per x-y cell of the mid-height band (paper Fig 4); empty
+    cells are blank."""
+    return _map(result, "cn_map_mid", "Coordination number, mid-height band", "mean CN", "magma", save, figsize, dpi)
+
+
+def runtime_bars(
+    results: Results,
+    labels: Optional[Sequence[str]] = None,
+    save: Optional[Union[str, "os.PathLike[str]"]] = None,
+    figsize: Size = (6.4, 4.8),
+    dpi: float = 100,
+) -> "Figure":
+    """Wall time of each result, stacked by stage (paper Fig 5)."""
+    rs = _as_list(results)
+    names = _labels(rs, labels)
+    stages: List[str] = []
+    for r in rs:
+        for s in r.stages:
+            if s["name"] not in stages:
+                stages.append(s["name"])
+    fig = _figure(figsize, dpi)
+    ax = fig.add_subplot()
+    x = np.arange(len(rs))
+    bottom = np.zeros(len(rs))
+    for st in stages:
+        h = np.array([sum(s["wall_s"] for s in r.stages if s["name"] == st) for r in rs])
+        ax.bar(x, h, bottom=bottom, label=st)
+        bottom += h
+    ax.set_xticks(x)
+    ax.set_xticklabels(names, rotation=30, ha="right")
+    ax.set_ylabel("wall time / s")
+    ax.set_title("Run time by stage")
+    if stages:
+        ax.legend()
+    fig.tight_layout()
+    return _finish(fig, save)

@@ -1,0 +1,170 @@
+//! `dem.run`: a case end to end on a worker thread, with the GIL released.
+//!
+//! Python runs signal handlers only on its main thread, and the engine runs inside a rayon
+//! pool on other threads; so the calling thread stays in a loop that waits (GIL released)
+//! for messages of the worker, and in between re-attaches and calls
+//! `Python::check_signals`. On Ctrl-C it raises a flag that the worker's observer reports
+//! through `Observer::interrupted`; the run then stops at the end of its current chunk with
+//! `DemError::Interrupted`, the result file stays as `<out>.partial`, and the pending
+//! `KeyboardInterrupt` is raised. Progress lines travel through the same channel and are
+//! written to `sys.stderr`, so Python's own redirections see them.
+
+use crate::case::{CaseSource, default_output, resolve};
+use crate::errors;
+use dem_core::DemError;
+use dem_core::analysis::AnalysisOptions;
+use dem_core::case::{LoadedCase, execute, law_name};
+use dem_core::protocol::{Observer, SimView, StageRecord};
+use pyo3::prelude::*;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::time::Duration;
+
+/// How often the calling thread looks for signals.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// What the worker tells the calling thread.
+enum Msg {
+    /// A progress line for stderr.
+    Line(String),
+    /// The run ended: the result file, or why not.
+    Done(Result<PathBuf, DemError>),
+    /// The worker panicked (a bug in the engine); the message.
+    Panicked(String),
+}
+
+/// The worker's observer: progress lines and the stop flag.
+struct Watch {
+    stop: Arc<AtomicBool>,
+    tx: Sender<Msg>,
+    progress: bool,
+}
+
+impl Observer for Watch {
+    fn stage_done(&mut self, _: &dyn SimView, r: &StageRecord) -> dem_core::Result<()> {
+        if self.progress {
+            let line = format!(
+                "  {:<9} {:>10} steps  {:>9.4e} s simulated  {:>8.2} s wall  ({})",
+                r.name, r.steps, r.sim_time, r.wall_seconds, r.end_reason
+            );
+            let _ = self.tx.send(Msg::Line(line));
+        }
+        Ok(())
+    }
+    fn interrupted(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}
+
+/// Runs the case; returns the path of the result file written.
+#[pyfunction]
+#[pyo3(signature = (path=None, json=None, overrides=Vec::new(), progress=false, threads=None, output=None))]
+pub fn run(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    json: Option<String>,
+    overrides: Vec<String>,
+    progress: bool,
+    threads: Option<usize>,
+    output: Option<PathBuf>,
+) -> PyResult<PathBuf> {
+    let lc = CaseSource::from_args(path, json)?.load(&overrides)?;
+    // Resolve once up front so bad input fails before any thread or file is made.
+    let res = resolve(&lc)?;
+    if threads == Some(0) {
+        return Err(errors::config("threads: must be at least 1"));
+    }
+    let out = output.unwrap_or_else(|| default_output(&res.name));
+    let (tx, rx) = channel();
+    if progress {
+        let line = format!(
+            "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh) -> {}",
+            res.name,
+            res.radii.len(),
+            law_name(&res),
+            res.dt,
+            res.dt / res.rayleigh_dt,
+            out.display()
+        );
+        let _ = tx.send(Msg::Line(line));
+    }
+    drop(res);
+    let stop = Arc::new(AtomicBool::new(false));
+    let watch = Watch { stop: stop.clone(), tx: tx.clone(), progress };
+    let worker = std::thread::Builder::new()
+        .name("dem-run".into())
+        .spawn(move || work(lc, out, threads, watch, tx))
+        .map_err(|e| errors::raise(errors::Kind::Base, format!("cannot start the run thread: {e}")))?;
+    let outcome = wait(py, &rx, &stop);
+    let _ = py.detach(|| worker.join());
+    outcome
+}
+
+/// The worker thread: builds the pool, runs, reports.
+fn work(lc: LoadedCase, out: PathBuf, threads: Option<usize>, mut watch: Watch, tx: Sender<Msg>) {
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(t) = threads {
+            b = b.num_threads(t);
+        }
+        let pool = b.build().map_err(|e| DemError::Io(format!("cannot start threads: {e}")))?;
+        pool.install(|| execute(&lc, &out, &mut watch, &AnalysisOptions::default())).map(|done| done.path)
+    }));
+    let msg = match run {
+        Ok(r) => Msg::Done(r),
+        Err(p) => Msg::Panicked(
+            p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default(),
+        ),
+    };
+    let _ = tx.send(msg);
+}
+
+/// The calling thread: relays progress, polls signals, returns the outcome.
+fn wait(py: Python<'_>, rx: &Receiver<Msg>, stop: &AtomicBool) -> PyResult<PathBuf> {
+    let mut pending: Option<PyErr> = None;
+    loop {
+        match py.detach(|| rx.recv_timeout(SIGNAL_POLL)) {
+            Ok(Msg::Line(s)) => write_stderr(py, &s),
+            Ok(Msg::Done(r)) => {
+                return match (r, pending) {
+                    // The signal's own exception (KeyboardInterrupt from the default handler).
+                    (Err(DemError::Interrupted { .. }), Some(e)) => Err(e),
+                    (Err(e), _) => Err(errors::dem(e)),
+                    // Finished before it saw the flag: still honour the signal.
+                    (Ok(_), Some(e)) => Err(e),
+                    (Ok(p), None) => Ok(p),
+                };
+            }
+            Ok(Msg::Panicked(m)) => {
+                return Err(errors::raise(errors::Kind::Base, format!("internal error in the engine (please report): {m}")));
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(errors::raise(errors::Kind::Base, "internal error: the run thread ended without a result"));
+            }
+        }
+        if pending.is_none() {
+            if let Err(e) = py.check_signals() {
+                stop.store(true, Ordering::Relaxed);
+                pending = Some(e);
+            }
+        }
+    }
+}
+
+/// Writes one line to Python's `sys.stderr` (falls back to the process's stderr).
+fn write_stderr(py: Python<'_>, line: &str) {
+    let ok = py
+        .import("sys")
+        .and_then(|s| s.getattr("stderr"))
+        .and_then(|e| {
+            e.call_method1("write", (format!("{line}\n"),))?;
+            e.call_method0("flush")
+        })
+        .is_ok();
+    if !ok {
+        eprintln!("{line}");
+    }
+}
