@@ -3,7 +3,7 @@
 use crate::errors;
 use dem_core::analysis::{AnalysisOptions, Packing, analyze as core_analyze};
 use dem_core::{Aabb, Vec3};
-use numpy::PyReadonlyArrayDyn;
+use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 /// Checks that `a` has `shape` (`None`: any length on that axis); names `what` otherwise.

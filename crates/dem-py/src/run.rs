@@ -19,6 +19,7 @@ use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::Duration;
 
@@ -97,7 +98,7 @@ pub fn run(
         .name("dem-run".into())
         .spawn(move || work(lc, out, threads, watch, tx))
         .map_err(|e| errors::raise(errors::Kind::Base, format!("cannot start the run thread: {e}")))?;
-    let outcome = wait(py, &rx, &stop);
+    let outcome = wait(py, &Mutex::new(rx), &stop);
     let _ = py.detach(|| worker.join());
     outcome
 }
@@ -122,10 +123,12 @@ fn work(lc: LoadedCase, out: PathBuf, threads: Option<usize>, mut watch: Watch, 
 }
 
 /// The calling thread: relays progress, polls signals, returns the outcome.
-fn wait(py: Python<'_>, rx: &Receiver<Msg>, stop: &AtomicBool) -> PyResult<PathBuf> {
+fn wait(py: Python<'_>, rx: &Mutex<Receiver<Msg>>, stop: &AtomicBool) -> PyResult<PathBuf> {
     let mut pending: Option<PyErr> = None;
     loop {
-        match py.detach(|| rx.recv_timeout(SIGNAL_POLL)) {
+        // (A Mutex because `detach` needs a Sync receiver; only this thread locks it.)
+        let msg = py.detach(|| rx.lock().map_err(|_| RecvTimeoutError::Disconnected)?.recv_timeout(SIGNAL_POLL));
+        match msg {
             Ok(Msg::Line(s)) => write_stderr(py, &s),
             Ok(Msg::Done(r)) => {
                 return match (r, pending) {
