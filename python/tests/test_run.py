@@ -1,0 +1,134 @@
+"""dem.run / dem.load / dem.check from Python: shapes, dtypes, dict cases, progress, Ctrl-C."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dem
+from conftest import FAST, QUICK, ROOT
+
+
+def _f64(a: np.ndarray, shape: tuple) -> None:
+    assert isinstance(a, np.ndarray)
+    assert a.dtype == np.float64
+    assert a.shape == shape
+    assert a.flags["C_CONTIGUOUS"]
+
+
+def test_quick_case_arrays(quick_result: dem.Result) -> None:
+    r = quick_result
+    n = 60
+    assert len(r) == n
+    _f64(r.positions, (n, 3))
+    _f64(r.radii, (n,))
+    _f64(r.velocities, (n, 3))
+    _f64(r.angular_velocities, (n, 3))
+    _f64(r.box, (2, 3))
+    assert np.all(r.box[0] < r.box[1])
+    assert np.all(r.radii > 0)
+    lo, hi = r.box
+    assert np.all((r.positions >= lo) & (r.positions <= hi))
+    assert r.complete and r.time == pytest.approx(0.003, rel=1e-3)
+    assert [s["name"] for s in r.stages] == ["seed", "grow"]
+    for s in r.stages:
+        assert set(s) == {"name", "steps", "sim_time", "wall_s", "end_reason"}
+    assert r.stages[-1]["end_reason"] == "t_end"
+    ts = r.timeseries
+    assert set(ts) == {"time", "kinetic_energy", "contacts", "max_overlap", "plate_z", "max_speed", "coordination"}
+    m = len(ts["time"])
+    assert m > 10
+    for v in ts.values():
+        _f64(v, (m,))
+    assert np.all(np.diff(ts["time"]) > 0)
+    assert r.case["name"] == "hertz_gp1" and r.case["particles"]["count"] == n
+    assert r.info["seed"] == 1 and r.info["threads"] == 2
+    assert r.analysis is not None and r.analysis["n_particles"] == n
+    assert Path(r.path).exists()
+    assert "hertz_gp1" in repr(r) and "60 particles" in repr(r)
+
+
+def test_snapshots(quick_result: dem.Result) -> None:
+    r = quick_result
+    assert r.snapshot_count >= 3
+    first, last = r.snapshot(0), r.snapshot(-1)
+    _f64(first["positions"], (60, 3))
+    _f64(first["box"], (2, 3))
+    assert first["time"] == 0.0 and last["time"] > first["time"]
+    # Radii grow during GP.
+    assert np.all(last["radii"] >= first["radii"])
+    with pytest.raises(IndexError):
+        r.snapshot(r.snapshot_count)
+
+
+def test_load_equals_run(quick_result: dem.Result) -> None:
+    again = dem.load(quick_result.path)
+    assert np.array_equal(again.positions, quick_result.positions)
+    assert again.stages == quick_result.stages
+
+
+def test_dict_case_with_dict_overrides_equals_file(quick_result: dem.Result, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tomllib = pytest.importorskip("tomllib")
+    case = tomllib.loads(QUICK.read_text())
+    over = {k: float(v) if "." in v else int(v) for k, v in (o.split("=") for o in FAST)}
+    r = dem.run(case, overrides=over, progress=True, output=tmp_path / "dict.h5")
+    assert np.array_equal(r.positions, quick_result.positions)
+    assert np.array_equal(r.radii, quick_result.radii)
+    err = capsys.readouterr().err
+    assert "hertz_gp1: 60 particles" in err and "grow" in err and "t_end" in err
+
+
+def test_default_output_is_out_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    r = dem.run(QUICK, overrides=["protocol.t_end=0.0005", "particles.count=20"])
+    assert Path(r.path) == Path("out") / "hertz_gp1.h5"
+    assert (tmp_path / "out" / "hertz_gp1.h5").exists()
+
+
+def test_check_matches_cli(cli: Path) -> None:
+    import json
+
+    py = dem.check(QUICK, FAST)
+    out = subprocess.run([cli, "check", QUICK, "--json", *sum((["--set", o] for o in FAST), [])], capture_output=True, text=True, check=True)
+    assert py == json.loads(out.stdout)
+    assert py["n_particles"] == 60 and py["dt_fraction"] == pytest.approx(0.235)
+    assert "gravity" in py["effects"]
+
+
+CTRL_C = """
+import sys, dem
+print("started", flush=True)
+try:
+    dem.run(sys.argv[1], output=sys.argv[2], threads=1)
+except KeyboardInterrupt as e:
+    print("interrupted:", e, flush=True)
+    sys.exit(130)
+print("finished", flush=True)
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_ctrl_c_interrupts_and_keeps_partial(tmp_path: Path) -> None:
+    out = tmp_path / "long.h5"
+    # The full quick case: seconds to tens of seconds, far longer than the 1 s we wait.
+    p = subprocess.Popen([sys.executable, "-c", CTRL_C, str(ROOT / "cases/quick/hertz_gp1.toml"), str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=30)
+    assert time.monotonic() - t0 < 5, "the run should stop within a chunk"
+    assert p.returncode == 130, (stdout, stderr)
+    assert "interrupted" in stdout
+    assert not out.exists()
+    partial = out.with_name(out.name + ".partial")
+    assert partial.exists()
+    r = dem.load(partial)
+    assert not r.complete and len(r) == 300
