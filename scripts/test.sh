@@ -5,3 +5,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # Rust: engine core, CLI, physics and protocol tests (the test profile is optimised).
 cargo test --workspace --exclude dem-py
+# Python: the module `dem` built (release, PEP 517 via maturin) into .venv, then its tests.
+# Cargo's target dir is shared with the release CLI build below, so the bundled HDF5 is built
+# once; reruns only re-link the extension (seconds). maturin is installed into .venv and the
+# wheel built without build isolation, so reruns need no download.
+target="${CARGO_TARGET_DIR:-$PWD/target}"
+case "$target" in /*) ;; *) target="$PWD/$target" ;; esac
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q --disable-pip-version-check "maturin>=1.16,<2" pytest scipy
+# The CLI, for the tests that compare its results with Python's.
+CARGO_TARGET_DIR="$target" cargo build --release -q -p dem-cli
+PATH="$PWD/.venv/bin:$PATH" CARGO_TARGET_DIR="$target" \
+    .venv/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation "./crates/dem-py[plot]"
+DEM_CLI="$target/release/dem" .venv/bin/python -m pytest -q -W error python/tests
