@@ -18,8 +18,8 @@ use dem_core::protocol::{Observer, SimView, StageRecord};
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::Duration;
 
@@ -93,11 +93,20 @@ pub fn run(
     }
     drop(res);
     let stop = Arc::new(AtomicBool::new(false));
-    let watch = Watch { stop: stop.clone(), tx: tx.clone(), progress };
+    let watch = Watch {
+        stop: stop.clone(),
+        tx: tx.clone(),
+        progress,
+    };
     let worker = std::thread::Builder::new()
         .name("dem-run".into())
         .spawn(move || work(lc, out, threads, watch, tx))
-        .map_err(|e| errors::raise(errors::Kind::Base, format!("cannot start the run thread: {e}")))?;
+        .map_err(|e| {
+            errors::raise(
+                errors::Kind::Base,
+                format!("cannot start the run thread: {e}"),
+            )
+        })?;
     let outcome = wait(py, &Mutex::new(rx), &stop);
     let _ = py.detach(|| worker.join());
     outcome
@@ -110,13 +119,19 @@ fn work(lc: LoadedCase, out: PathBuf, threads: Option<usize>, mut watch: Watch, 
         if let Some(t) = threads {
             b = b.num_threads(t);
         }
-        let pool = b.build().map_err(|e| DemError::Io(format!("cannot start threads: {e}")))?;
-        pool.install(|| execute(&lc, &out, &mut watch, &AnalysisOptions::default())).map(|done| done.path)
+        let pool = b
+            .build()
+            .map_err(|e| DemError::Io(format!("cannot start threads: {e}")))?;
+        pool.install(|| execute(&lc, &out, &mut watch, &AnalysisOptions::default()))
+            .map(|done| done.path)
     }));
     let msg = match run {
         Ok(r) => Msg::Done(r),
         Err(p) => Msg::Panicked(
-            p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default(),
+            p.downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default(),
         ),
     };
     let _ = tx.send(msg);
@@ -127,7 +142,11 @@ fn wait(py: Python<'_>, rx: &Mutex<Receiver<Msg>>, stop: &AtomicBool) -> PyResul
     let mut pending: Option<PyErr> = None;
     loop {
         // (A Mutex because `detach` needs a Sync receiver; only this thread locks it.)
-        let msg = py.detach(|| rx.lock().map_err(|_| RecvTimeoutError::Disconnected)?.recv_timeout(SIGNAL_POLL));
+        let msg = py.detach(|| {
+            rx.lock()
+                .map_err(|_| RecvTimeoutError::Disconnected)?
+                .recv_timeout(SIGNAL_POLL)
+        });
         match msg {
             Ok(Msg::Line(s)) => write_stderr(py, &s),
             Ok(Msg::Done(r)) => {
@@ -141,18 +160,24 @@ fn wait(py: Python<'_>, rx: &Mutex<Receiver<Msg>>, stop: &AtomicBool) -> PyResul
                 };
             }
             Ok(Msg::Panicked(m)) => {
-                return Err(errors::raise(errors::Kind::Base, format!("internal error in the engine (please report): {m}")));
+                return Err(errors::raise(
+                    errors::Kind::Base,
+                    format!("internal error in the engine (please report): {m}"),
+                ));
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => {
-                return Err(errors::raise(errors::Kind::Base, "internal error: the run thread ended without a result"));
+                return Err(errors::raise(
+                    errors::Kind::Base,
+                    "internal error: the run thread ended without a result",
+                ));
             }
         }
-        if pending.is_none() {
-            if let Err(e) = py.check_signals() {
-                stop.store(true, Ordering::Relaxed);
-                pending = Some(e);
-            }
+        if pending.is_none()
+            && let Err(e) = py.check_signals()
+        {
+            stop.store(true, Ordering::Relaxed);
+            pending = Some(e);
         }
     }
 }
