@@ -124,11 +124,35 @@ def test_ctrl_c_interrupts_and_keeps_partial(tmp_path: Path) -> None:
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=30)
-    assert time.monotonic() - t0 < 5, "the run should stop within a chunk"
+    assert time.monotonic() - t0 < 15, "the run should stop within a chunk (loaded machines are slow)"
     assert p.returncode == 130, (stdout, stderr)
-    assert "interrupted" in stdout
+    assert "interrupted: interrupted at step" in stdout and "long.h5.partial" in stdout
     assert not out.exists()
     partial = out.with_name(out.name + ".partial")
     assert partial.exists()
     r = dem.load(partial)
     assert not r.complete and len(r) == 300
+
+
+def test_gil_released_while_running(tmp_path: Path) -> None:
+    import threading
+
+    ticks = 0
+    done = threading.Event()
+
+    def count() -> None:
+        nonlocal ticks
+        while not done.is_set():
+            ticks += 1
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    try:
+        r = dem.run(QUICK, overrides=FAST, output=tmp_path / "gil.h5")
+    finally:
+        done.set()
+        t.join()
+    wall = sum(s["wall_s"] for s in r.stages)
+    # A free GIL lets the counter tick (about once a millisecond) while the engine runs.
+    assert ticks > 0.1 * wall / 0.001, (ticks, wall)

@@ -15,8 +15,9 @@ use dem_core::DemError;
 use dem_core::analysis::AnalysisOptions;
 use dem_core::case::{LoadedCase, execute, law_name};
 use dem_core::protocol::{Observer, SimView, StageRecord};
+use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -92,6 +93,9 @@ pub fn run(
         let _ = tx.send(Msg::Line(line));
     }
     drop(res);
+    let mut partial = out.clone().into_os_string();
+    partial.push(".partial");
+    let partial = PathBuf::from(partial);
     let stop = Arc::new(AtomicBool::new(false));
     let watch = Watch {
         stop: stop.clone(),
@@ -107,7 +111,7 @@ pub fn run(
                 format!("cannot start the run thread: {e}"),
             )
         })?;
-    let outcome = wait(py, &Mutex::new(rx), &stop);
+    let outcome = wait(py, &Mutex::new(rx), &stop, &partial);
     let _ = py.detach(|| worker.join());
     outcome
 }
@@ -138,7 +142,12 @@ fn work(lc: LoadedCase, out: PathBuf, threads: Option<usize>, mut watch: Watch, 
 }
 
 /// The calling thread: relays progress, polls signals, returns the outcome.
-fn wait(py: Python<'_>, rx: &Mutex<Receiver<Msg>>, stop: &AtomicBool) -> PyResult<PathBuf> {
+fn wait(
+    py: Python<'_>,
+    rx: &Mutex<Receiver<Msg>>,
+    stop: &AtomicBool,
+    partial: &Path,
+) -> PyResult<PathBuf> {
     let mut pending: Option<PyErr> = None;
     loop {
         // (A Mutex because `detach` needs a Sync receiver; only this thread locks it.)
@@ -152,6 +161,16 @@ fn wait(py: Python<'_>, rx: &Mutex<Receiver<Msg>>, stop: &AtomicBool) -> PyResul
             Ok(Msg::Done(r)) => {
                 return match (r, pending) {
                     // The signal's own exception (KeyboardInterrupt from the default handler).
+                    // Ctrl-C: say where it stopped and where the file is.
+                    (Err(i @ DemError::Interrupted { .. }), Some(e))
+                        if e.is_instance_of::<PyKeyboardInterrupt>(py) =>
+                    {
+                        Err(PyKeyboardInterrupt::new_err(format!(
+                            "{i}; what was written is in {}",
+                            partial.display()
+                        )))
+                    }
+                    // Another exception raised by a signal handler: that one.
                     (Err(DemError::Interrupted { .. }), Some(e)) => Err(e),
                     (Err(e), _) => Err(errors::dem(e)),
                     // Finished before it saw the flag: still honour the signal.
