@@ -2,7 +2,7 @@
 //! `cargo run --release --example dense_steps -- [steps] [law]` prints particle-steps/s;
 //! a target for profilers (`perf record`).
 
-use dem_core::contact::{ContactLaw, HertzLaw, JkrLaw, LinearLaw};
+use dem_core::contact::{ContactLaw, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw};
 use dem_core::effects::{Gravity, NoGrowth};
 use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
 use dem_core::particles::Particles;
@@ -54,6 +54,7 @@ fn main() {
     pool.install(|| match args.get(2).map(String::as_str).unwrap_or("hertz") {
         "linear" => run::<LinearLaw>(steps, 0.0),
         "jkr" => run::<JkrLaw>(steps, 0.0199),
+        "frictionless" => run::<FrictionlessHertzLaw>(steps, 0.0),
         _ => run::<HertzLaw>(steps, 0.0),
     });
 }

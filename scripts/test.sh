@@ -3,8 +3,10 @@
 # Python 3 with pip: the bundled HDF5 is built by cargo, the Python module into .venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# Rust: engine core, CLI, physics and protocol tests (the test profile is optimised).
-cargo test --workspace --exclude dem-py
+# Rust: engine core, CLI, physics and protocol tests, in release: the physics tests integrate
+# millions of steps, and the release artifacts (with the bundled HDF5) serve the CLI and the
+# Python wheel below, so nothing is built twice.
+cargo test --release --workspace --exclude dem-py
 # Python: the module `dem` built (release, PEP 517 via maturin) into .venv, then its tests.
 # Cargo's target dir is shared with the release CLI build below, so the bundled HDF5 is built
 # once; reruns only re-link the extension (seconds). maturin is installed into .venv and the
