@@ -3,10 +3,14 @@
 use dem_core::protocol::{Observer, SimView, Stage, StageRecord};
 use dem_core::Result;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Shows progress on stderr; silent when `quiet`.
 pub struct Progress {
+    /// Set by SIGINT/SIGTERM: the run stops at the next chunk, keeping `OUT.h5.partial`.
+    pub stop: Arc<AtomicBool>,
     bar: Option<ProgressBar>,
     quiet: bool,
     t_end: f64,
@@ -26,7 +30,7 @@ impl Progress {
             );
             b
         });
-        Progress { bar, quiet, t_end, last: (Instant::now(), 0), rate: 0.0, n }
+        Progress { stop: Arc::new(AtomicBool::new(false)), bar, quiet, t_end, last: (Instant::now(), 0), rate: 0.0, n }
     }
 
     pub fn finish(&self) {
@@ -58,6 +62,10 @@ impl Observer for Progress {
             b.set_message(format!("t = {:.4e} s, {:.2e} particle-steps/s", sim.time(), self.rate));
         }
         Ok(())
+    }
+
+    fn interrupted(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
     }
 
     fn stage_done(&mut self, _: &dyn SimView, r: &StageRecord) -> Result<()> {

@@ -24,6 +24,9 @@ pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[
     }
     let pool = builder.build().map_err(|e| CliError::failure(format!("cannot start threads: {e}")))?;
     let mut progress = Progress::new(t_end, res.radii.len(), quiet);
+    let stop = progress.stop.clone();
+    // A second Ctrl-C while stopping is ignored; the run ends at the next chunk (<= 20000 steps).
+    let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
     progress.println(&format!(
         "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh), {} thread(s) -> {}",
         res.name,
@@ -36,7 +39,13 @@ pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[
     ));
     let done = pool.install(|| execute(&lc, &out, &mut progress, &AnalysisOptions::default()));
     progress.finish();
-    let done = done?;
+    let done = done.map_err(|e| {
+        let mut e = CliError::from(e);
+        if e.code == 130 {
+            e.message = format!("{}; what was written is in {}.partial", e.message, out.display());
+        }
+        e
+    })?;
     let o = &done.outcome;
     println!("{} done in {:.2} s wall: {} steps, {:.4e} s simulated", res.name, o.wall_seconds, o.steps, o.time);
     println!("  {:<9} {:>10} {:>12} {:>10}  end", "stage", "steps", "sim time/s", "wall/s");

@@ -106,3 +106,36 @@ fn run_writes_a_result_that_analyze_reads() {
     let out = dem(&["analyze", h5.to_str().unwrap(), "--grid", "5,x,7"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[cfg(unix)]
+#[test]
+fn sigint_stops_the_run_with_130_and_keeps_the_partial_file() {
+    let d = tmp("sigint");
+    let h5 = d.join("x.h5");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dem"))
+        .args(["run", "cases/quick/jkr_ff.toml", "--quiet", "--threads", "1", "-o", h5.to_str().unwrap()])
+        .current_dir(root())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run has started writing (the partial file exists), then interrupt.
+    let partial = d.join("x.h5.partial");
+    for _ in 0..200 {
+        if partial.exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let pid = child.id().to_string();
+    assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted at step") && err.contains(".partial"), "{err}");
+    assert!(partial.exists() && !h5.exists());
+    // What was written is readable.
+    let out = dem(&["analyze", partial.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "no final state yet: refused cleanly");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no final state"));
+}

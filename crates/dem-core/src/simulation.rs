@@ -156,107 +156,87 @@ impl<L: ContactLaw> Simulation<L> {
     }
 
     /// Contact forces and torques of the current state into `particles.force/torque`.
+    ///
+    /// Serial: each pair's force is added to both particles as it is computed. Parallel:
+    /// pairs are computed independently into a buffer, then each particle gathers its own
+    /// (no atomics). Both add a particle's contributions in the same order (pairs in which it
+    /// is second, then those in which it is first, then walls), so the results are
+    /// bit-identical whatever the number of threads.
     pub fn compute_forces(&mut self) {
-        let par = self.parallel();
-        let dt = self.dt;
-        let reach = self.reach;
-        let table = &self.table;
-        let nl = &self.neighbors;
-        let p = &self.particles;
-        // Pass 1: every listed pair, independently.
-        let pair_pass = |k: usize, out: &mut PairOut, h: &mut L::History| {
+        if self.parallel() { self.forces_parallel() } else { self.forces_serial() }
+    }
+
+    fn forces_serial(&mut self) {
+        let (dt, reach, table, nl) = (self.dt, self.reach, &self.table, &self.neighbors);
+        let p = &mut self.particles;
+        p.force.iter_mut().for_each(|f| *f = Vec3::zeros());
+        if L::ROTATES {
+            p.torque.iter_mut().for_each(|t| *t = Vec3::zeros());
+        }
+        for (k, h) in self.history.iter_mut().enumerate() {
             let (i, j) = (nl.is[k] as usize, nl.js[k] as usize);
-            *out = pair_force::<L>(p, table, i, j, h, dt, reach);
-        };
-        const CH: usize = 1024;
-        if par {
-            self.pair_out
-                .par_chunks_mut(CH)
-                .zip(self.history.par_chunks_mut(CH))
-                .enumerate()
-                .for_each(|(c, (outs, hs))| {
-                    for (o, (out, h)) in outs.iter_mut().zip(hs.iter_mut()).enumerate() {
-                        pair_pass(c * CH + o, out, h);
-                    }
-                });
-        } else {
-            for (k, (out, h)) in self.pair_out.iter_mut().zip(self.history.iter_mut()).enumerate() {
-                pair_pass(k, out, h);
+            let o = pair_force::<L>(p, table, i, j, h, dt, reach);
+            p.force[j] -= o.force;
+            p.force[i] += o.force;
+            if L::ROTATES {
+                p.torque[j] += o.l_j * o.torque_dir;
+                p.torque[i] += o.l_i * o.torque_dir;
             }
         }
-        // Pass 2: per particle, its pairs (fixed order) and its walls.
+        for i in 0..p.len() {
+            let (f, t, pf) = wall_forces::<L>(p, i, &self.walls, table, &mut self.wall_history[i], dt, reach);
+            p.force[i] += f;
+            if L::ROTATES {
+                p.torque[i] += t;
+            }
+            self.plate_force[i] = pf;
+        }
+    }
+
+    fn forces_parallel(&mut self) {
+        let (dt, reach, table, nl) = (self.dt, self.reach, &self.table, &self.neighbors);
+        let p = &self.particles;
+        const CH: usize = 1024;
+        self.pair_out.par_chunks_mut(CH).zip(self.history.par_chunks_mut(CH)).enumerate().for_each(|(c, (outs, hs))| {
+            for (o, (out, h)) in outs.iter_mut().zip(hs.iter_mut()).enumerate() {
+                let k = c * CH + o;
+                *out = pair_force::<L>(p, table, nl.is[k] as usize, nl.js[k] as usize, h, dt, reach);
+            }
+        });
         let pair_out = &self.pair_out;
         let walls = &self.walls;
-        let Particles { pos, vel_pred: vel, omega_pred: omega, force, torque, radius, mass, material, .. } = &mut self.particles;
-        let (pos, vel, omega, radius, mass, material) = (&*pos, &*vel, &*omega, &*radius, &*mass, &*material);
-        let gather = |i: usize, f: &mut Vec3, t: &mut Vec3, wh: &mut [L::History; 6], pf: &mut f64| {
-            let mut fi = Vec3::zeros();
-            let mut ti = Vec3::zeros();
-            for k in nl.row(i) {
-                let o = &pair_out[k];
-                fi += o.force;
-                if L::ROTATES {
-                    ti += o.l_i * o.torque_dir;
-                }
-            }
-            for &k in nl.col(i) {
-                let o = &pair_out[k as usize];
-                fi -= o.force;
-                if L::ROTATES {
-                    ti += o.l_j * o.torque_dir;
-                }
-            }
-            *pf = 0.0;
-            let (x, r) = (pos[i], radius[i]);
-            for (face, &(axis, side)) in FACES.iter().enumerate() {
-                if !walls.active[face] {
-                    continue;
-                }
-                let overlap = r - side * (walls.position(face) - x[axis]);
-                let h = &mut wh[face];
-                if overlap <= -reach {
-                    *h = Default::default();
-                    continue;
-                }
-                let mut normal = Vec3::zeros();
-                normal[axis] = side;
-                let l = r - 0.5 * overlap;
-                let mut v_rel = vel[i] - walls.velocity(face);
-                if L::ROTATES {
-                    v_rel += (l * omega[i]).cross(&normal);
-                }
-                let g = ContactGeometry { overlap, normal, r_eff: r, m_eff: mass[i], v_rel };
-                if let Some(c) = L::evaluate(table.wall(material[i], face), &g, h, dt) {
-                    fi += c.force;
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let p = &self.particles;
+        (force.par_iter_mut(), torque.par_iter_mut(), self.wall_history.par_iter_mut(), self.plate_force.par_iter_mut())
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (f, t, wh, pf))| {
+                let mut fi = Vec3::zeros();
+                let mut ti = Vec3::zeros();
+                for &k in nl.col(i) {
+                    let o = &pair_out[k as usize];
+                    fi -= o.force;
                     if L::ROTATES {
-                        ti += l * c.torque_dir;
-                    }
-                    if face == TOP {
-                        *pf = -c.force.z;
+                        ti += o.l_j * o.torque_dir;
                     }
                 }
-            }
-            *f = fi;
-            if L::ROTATES {
-                *t = ti;
-            }
-        };
-        if par {
-            (force.par_iter_mut(), torque.par_iter_mut(), self.wall_history.par_iter_mut(), self.plate_force.par_iter_mut())
-                .into_par_iter()
-                .enumerate()
-                .for_each(|(i, (f, t, wh, pf))| gather(i, f, t, wh, pf));
-        } else {
-            for (i, (((f, t), wh), pf)) in force
-                .iter_mut()
-                .zip(torque.iter_mut())
-                .zip(self.wall_history.iter_mut())
-                .zip(self.plate_force.iter_mut())
-                .enumerate()
-            {
-                gather(i, f, t, wh, pf);
-            }
-        }
+                for k in nl.row(i) {
+                    let o = &pair_out[k];
+                    fi += o.force;
+                    if L::ROTATES {
+                        ti += o.l_i * o.torque_dir;
+                    }
+                }
+                let (fw, tw, plate) = wall_forces::<L>(p, i, walls, table, wh, dt, reach);
+                *f = fi + fw;
+                if L::ROTATES {
+                    *t = ti + tw;
+                }
+                *pf = plate;
+            });
+        self.particles.force = force;
+        self.particles.torque = torque;
     }
 
     /// The neighbour list.
@@ -323,6 +303,50 @@ impl<L: ContactLaw> Simulation<L> {
         }
         e
     }
+}
+
+/// Force, torque and force on the plate of particle `i`'s contacts with the walls.
+#[inline(always)]
+fn wall_forces<L: ContactLaw>(
+    p: &Particles,
+    i: usize,
+    walls: &BoxWalls,
+    table: &PairTable,
+    wh: &mut [L::History; 6],
+    dt: f64,
+    reach: f64,
+) -> (Vec3, Vec3, f64) {
+    let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
+    let (x, r) = (p.pos[i], p.radius[i]);
+    for (face, &(axis, side)) in FACES.iter().enumerate() {
+        if !walls.active[face] {
+            continue;
+        }
+        let overlap = r - side * (walls.position(face) - x[axis]);
+        let h = &mut wh[face];
+        if overlap <= -reach {
+            *h = Default::default();
+            continue;
+        }
+        let mut normal = Vec3::zeros();
+        normal[axis] = side;
+        let l = r - 0.5 * overlap;
+        let mut v_rel = p.vel_pred[i] - walls.velocity(face);
+        if L::ROTATES {
+            v_rel += (l * p.omega_pred[i]).cross(&normal);
+        }
+        let g = ContactGeometry { overlap, normal, r_eff: r, m_eff: p.mass[i], v_rel };
+        if let Some(c) = L::evaluate(table.wall(p.material[i], face), &g, h, dt) {
+            f += c.force;
+            if L::ROTATES {
+                t += l * c.torque_dir;
+            }
+            if face == TOP {
+                plate = -c.force.z;
+            }
+        }
+    }
+    (f, t, plate)
 }
 
 /// Force of listed pair (i, j). Kept free of `self` so the pass borrows only what it reads.
