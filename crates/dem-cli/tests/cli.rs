@@ -112,7 +112,7 @@ fn run_writes_a_result_that_analyze_reads() {
 fn sigint_stops_the_run_with_130_and_keeps_the_partial_file() {
     let d = tmp("sigint");
     let h5 = d.join("x.h5");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dem"))
+    let child = Command::new(env!("CARGO_BIN_EXE_dem"))
         .args(["run", "cases/quick/jkr_ff.toml", "--quiet", "--threads", "1", "-o", h5.to_str().unwrap()])
         .current_dir(root())
         .stderr(std::process::Stdio::piped())
