@@ -372,7 +372,7 @@ fn pair_force<L: ContactLaw>(
     }
     let dist = dist2.sqrt();
     // Coincident centres have no line of centres; any direction pushes them apart.
-    let normal = if dist > 0.0 { d / dist } else { Vec3::x() };
+    let normal = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::x() };
     let overlap = touch - dist;
     let (l_i, l_j) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
     let mut v_rel = p.vel_pred[i] - p.vel_pred[j];

@@ -31,7 +31,10 @@ impl NormalModel for Hertz {
             // Inside the contact (the common case): the series of `window_mean`, sharing
             // one sqrt of the overlap between delta^(3/2), delta^(1/4) and a.
             let s = overlap.sqrt();
-            let q = if h > 0.0 { (h / overlap) * (h / overlap) } else { 0.0 };
+            // Below q = 1e-8 the correction (< 1.3e-9 relative) is dropped, and with it the
+            // division: in a bed at rest it always is.
+            let (h2, o2) = (h * h, overlap * overlap);
+            let q = if h2 > 1e-8 * o2 { h2 / o2 } else { 0.0 };
             // c2 = p(p-1)/6 and c4 = c2 (p-2)(p-3)/20 for p = 3/2 and p = 1/4.
             p15 = overlap * s * (1.0 + q * (0.125 + q * 0.004_687_5));
             p025 = s.sqrt() * (1.0 + q * (-0.031_25 + q * -0.007_519_531_25));

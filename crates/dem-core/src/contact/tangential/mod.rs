@@ -80,8 +80,15 @@ pub(crate) fn spring_dashpot_coulomb(
     if len2 > 0.0 {
         let xn = xi.dot(normal);
         let proj = xi - xn * normal;
-        let plen2 = proj.norm_squared();
-        xi = if plen2 > 0.0 { proj * (len2 / plen2).sqrt() } else { Vec3::zeros() };
+        // Rescaling restores the length the projection removed, a relative 1/2 (xn/|xi|)^2;
+        // below 1e-12 of it (a contact whose normal turned by < 1e-6 rad in one step, i.e.
+        // nearly every step) the projection alone is exact to 5e-13.
+        xi = if xn * xn <= 1e-12 * len2 {
+            proj
+        } else {
+            let plen2 = proj.norm_squared();
+            if plen2 > 0.0 { proj * (len2 / plen2).sqrt() } else { Vec3::zeros() }
+        };
     }
     xi += v_t * dt;
     let mut ft = -kt * xi - ct * v_t;
