@@ -24,8 +24,13 @@ struct Cli {
 enum Command {
     /// Run a case: simulate, analyse the final packing, print the summary.
     Run {
-        /// The TOML case.
-        case: PathBuf,
+        /// The TOML case (not with --resume).
+        #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+        case: Option<PathBuf>,
+        /// Continue the run of a checkpoint (`OUT.h5.checkpoint.json`, written every
+        /// output.checkpoint_interval and on Ctrl-C) into its result file.
+        #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["output", "set"])]
+        resume: Option<PathBuf>,
         /// Result file (default: out/<case name>.h5).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -111,7 +116,11 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Run { case, output, threads, set, quiet } => run::run(&case, output, threads, &set, quiet),
+        Command::Run { case, resume, output, threads, set, quiet } => match (case, resume) {
+            (_, Some(cp)) => run::resume(&cp, threads, quiet),
+            (Some(case), None) => run::run(&case, output, threads, &set, quiet),
+            (None, None) => Err(CliError::input("give a case file or --resume CHECKPOINT")),
+        },
         Command::Check { case, json, set } => check::check(&case, json, &set),
         Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {
             analyze::analyze_command(&result, json, cn_cutoff, &grid, rdf_max, rdf_bins)

@@ -4,7 +4,7 @@ use crate::CliError;
 use crate::analyze::print_summary;
 use crate::progress::Progress;
 use dem_core::analysis::AnalysisOptions;
-use dem_core::case::{ProtocolSpec, Readers, Resolved, execute, law_name, load_case_file};
+use dem_core::case::{Executed, ProtocolSpec, Readers, Resolved, execute, law_name, load_case_file};
 use std::path::{Path, PathBuf};
 
 pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[String], quiet: bool) -> Result<(), CliError> {
@@ -15,18 +15,8 @@ pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[
         ProtocolSpec::FreeFall { t_end, .. } | ProtocolSpec::GrowInPlace { t_end, .. } => t_end,
     };
     let out = output.unwrap_or_else(|| PathBuf::from("out").join(format!("{}.h5", res.name)));
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 {
-            return Err(CliError::input("--threads: must be at least 1"));
-        }
-        builder = builder.num_threads(t);
-    }
-    let pool = builder.build().map_err(|e| CliError::failure(format!("cannot start threads: {e}")))?;
+    let pool = pool(threads)?;
     let mut progress = Progress::new(t_end, res.radii.len(), quiet);
-    let stop = progress.stop.clone();
-    // A second Ctrl-C while stopping is ignored; the run ends at the next chunk (<= 20000 steps).
-    let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
     progress.println(&format!(
         "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh), {} thread(s) -> {}",
         res.name,
@@ -37,15 +27,64 @@ pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[
         pool.current_num_threads(),
         out.display()
     ));
-    let done = pool.install(|| execute(&lc, &out, &mut progress, &AnalysisOptions::default()));
+    let done = with_interrupt(&mut progress, &out, |progress| pool.install(|| execute(&lc, &out, progress, &AnalysisOptions::default())))?;
+    summary(&done);
+    Ok(())
+}
+
+/// `dem run --resume CHECKPOINT`.
+pub fn resume(cp: &Path, threads: Option<usize>, quiet: bool) -> Result<(), CliError> {
+    let pool = pool(threads)?;
+    let mut progress = Progress::new(f64::INFINITY, 0, quiet);
+    progress.println(&format!("resuming {} on {} thread(s)", cp.display(), pool.current_num_threads()));
+    let s = cp.to_string_lossy();
+    let out = PathBuf::from(s.strip_suffix(".checkpoint.json").unwrap_or(&s));
+    let done = with_interrupt(&mut progress, &out, |progress| {
+        pool.install(|| dem_core::case::resume(cp, progress, &AnalysisOptions::default()))
+    })?;
+    summary(&done);
+    Ok(())
+}
+
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 {
+            return Err(CliError::input("--threads: must be at least 1"));
+        }
+        builder = builder.num_threads(t);
+    }
+    builder.build().map_err(|e| CliError::failure(format!("cannot start threads: {e}")))
+}
+
+/// Runs `f` with Ctrl-C/SIGTERM stopping it cleanly (a checkpoint is written).
+fn with_interrupt(
+    progress: &mut Progress,
+    out: &Path,
+    f: impl FnOnce(&mut Progress) -> dem_core::Result<Executed>,
+) -> Result<Executed, CliError> {
+    let stop = progress.stop.clone();
+    // A second Ctrl-C while stopping is ignored; the run ends at the next chunk (<= 20000 steps).
+    let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
+    let done = f(progress);
     progress.finish();
-    let done = done.map_err(|e| {
+    done.map_err(|e| {
         let mut e = CliError::from(e);
         if e.code == 130 {
-            e.message = format!("{}; what was written is in {}.partial", e.message, out.display());
+            let cp = dem_core::io::checkpoint_path(out);
+            e.message = format!(
+                "{}; what was written is in {}.partial; continue with: dem run --resume {}",
+                e.message,
+                out.display(),
+                cp.display()
+            );
         }
         e
-    })?;
+    })
+}
+
+fn summary(done: &Executed) {
+    let res = &done.resolved;
     let o = &done.outcome;
     println!("{} done in {:.2} s wall: {} steps, {:.4e} s simulated", res.name, o.wall_seconds, o.steps, o.time);
     println!("  {:<9} {:>10} {:>12} {:>10}  end", "stage", "steps", "sim time/s", "wall/s");
@@ -60,5 +99,4 @@ pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[
     );
     print_summary(&done.analysis);
     println!("  result: {}", done.path.display());
-    Ok(())
 }

@@ -12,7 +12,7 @@ use crate::math::Vec3;
 use std::f64::consts::PI;
 
 /// All particles of a simulation.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     /// Centre positions, m.
     pub pos: Vec<Vec3>,

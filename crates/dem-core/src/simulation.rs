@@ -24,6 +24,7 @@ use crate::neighbor::NeighborList;
 use crate::particles::Particles;
 use crate::walls::{BoxWalls, FACES, TOP};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// What a listed pair contributed in the current step.
 #[derive(Clone, Copy, Debug, Default)]
@@ -45,6 +46,32 @@ pub struct Settings {
     pub skin: f64,
     /// Largest radius any particle will reach (growth), m; sizes the adhesive reach.
     pub max_radius: f64,
+}
+
+/// Everything a simulation needs to continue exactly where it was: the particles (with the
+/// forces of the last evaluation, which the next half kick uses), the container, time and
+/// step count, and the contact history keyed by particle pair.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct SimState<L: ContactLaw> {
+    /// The particles.
+    pub particles: Particles,
+    /// The container.
+    pub walls: BoxWalls,
+    /// Time step, s.
+    pub dt: f64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Listed pairs (i < j), sorted, with their history.
+    pub pairs: Vec<(u32, u32)>,
+    /// History of each listed pair.
+    pub history: Vec<L::History>,
+    /// History of each particle's wall contacts.
+    pub wall_history: Vec<[L::History; 6]>,
+    /// Force of each particle on the plate, N.
+    pub plate_force: Vec<f64>,
 }
 
 /// The state of a DEM run: particles, container, contact history, time.
@@ -103,6 +130,51 @@ impl<L: ContactLaw> Simulation<L> {
             reach,
         };
         sim.refresh();
+        Ok(sim)
+    }
+
+    /// The state to save in a checkpoint.
+    pub fn state(&self) -> SimState<L> {
+        SimState {
+            particles: self.particles.clone(),
+            walls: self.walls.clone(),
+            dt: self.dt,
+            time: self.time,
+            steps: self.steps,
+            pairs: self.neighbors.pairs().collect(),
+            history: self.history.clone(),
+            wall_history: self.wall_history.clone(),
+            plate_force: self.plate_force.clone(),
+        }
+    }
+
+    /// Continues from a saved state: the neighbour list is rebuilt and the history carried
+    /// over by pair; forces are not recomputed (they are part of the state), so the run
+    /// goes on bit-identically to one that was never stopped.
+    pub fn restore(state: SimState<L>, table: PairTable, settings: Settings) -> Result<Self> {
+        let n = state.particles.len();
+        if state.pairs.len() != state.history.len() || state.wall_history.len() != n || state.plate_force.len() != n {
+            return Err(DemError::invalid("checkpoint", "inconsistent array lengths"));
+        }
+        if state.pairs.windows(2).any(|w| w[0] >= w[1]) || state.pairs.iter().any(|&(i, j)| i >= j || j as usize >= n) {
+            return Err(DemError::invalid("checkpoint", "pair list is not sorted or names unknown particles"));
+        }
+        let mut sim = Simulation::new(state.particles.clone(), state.walls.clone(), table, Settings { dt: state.dt, ..settings })?;
+        // Rows of the saved list, for the remap onto the new one.
+        let mut rows = vec![0u32; n + 1];
+        for &(i, _) in &state.pairs {
+            rows[i as usize + 1] += 1;
+        }
+        for k in 0..n {
+            rows[k + 1] += rows[k];
+        }
+        let js: Vec<u32> = state.pairs.iter().map(|&(_, j)| j).collect();
+        sim.neighbors.remap(&rows, &js, &state.history, &mut sim.history);
+        sim.particles = state.particles;
+        sim.wall_history = state.wall_history;
+        sim.plate_force = state.plate_force;
+        sim.time = state.time;
+        sim.steps = state.steps;
         Ok(sim)
     }
 

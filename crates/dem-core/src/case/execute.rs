@@ -1,10 +1,10 @@
 //! One case end to end, as the CLI and the Python module run it: resolve, simulate while
 //! recording into the result file, analyse the final packing, store the analysis.
 
-use super::{LoadedCase, Readers, Resolved, RunOutcome, law_name, run_resolved};
+use super::{LoadedCase, Readers, Resolved, RunOutcome, law_name, load_case_str, resume_resolved, run_resolved};
 use crate::analysis::{AnalysisOptions, AnalysisReport, Packing, analyze};
 use crate::error::{DemError, Result};
-use crate::io::{Recorder, RunInfo, Snapshot};
+use crate::io::{CheckpointFile, Recorder, RunInfo, Snapshot, checkpoint_path};
 use crate::protocol::{Observer, SimView, Stage, StageRecord};
 use std::path::{Path, PathBuf};
 
@@ -39,6 +39,10 @@ impl Observer for Tee<'_> {
         self.a.stage_done(s, r)?;
         self.b.stage_done(s, r)
     }
+    fn checkpoint(&mut self, s: &dyn SimView, state: &serde_json::Value) -> Result<()> {
+        self.a.checkpoint(s, state)?;
+        self.b.checkpoint(s, state)
+    }
     fn interrupted(&self) -> bool {
         self.a.interrupted() || self.b.interrupted()
     }
@@ -61,8 +65,46 @@ pub fn execute(lc: &LoadedCase, out: &Path, extra: &mut dyn Observer, analysis: 
             .map(|d| d.as_secs_f64())
             .unwrap_or(0.0),
     };
-    let mut rec = Recorder::create(out, &info).map_err(|e| DemError::Io(e.to_string()))?;
+    let mut rec = Recorder::create(out, &info, &lc.dir).map_err(|e| DemError::Io(e.to_string()))?;
     let outcome = run_resolved(&res, &lc.case.output, &mut Tee { a: &mut rec, b: extra })?;
+    finish(rec, res, outcome, analysis)
+}
+
+/// Continues the run checkpointed in `checkpoint` (written by [`execute`] or an earlier
+/// resume) into its result file, with `extra` observing too. Snapshots already in the
+/// result's `.partial` file are kept.
+pub fn resume(checkpoint: &Path, extra: &mut dyn Observer, analysis: &AnalysisOptions) -> Result<Executed> {
+    let source = checkpoint.display().to_string();
+    let text = std::fs::read(checkpoint).map_err(|e| DemError::invalid(source.clone(), format!("cannot read the checkpoint: {e}")))?;
+    let cp: CheckpointFile =
+        serde_json::from_slice(&text).map_err(|e| DemError::invalid(source.clone(), format!("not a checkpoint: {e}")))?;
+    if cp.format != "dem-checkpoint" || cp.version != 1 {
+        return Err(DemError::invalid(source, format!("unknown checkpoint format {} v{}", cp.format, cp.version)));
+    }
+    let lc = load_case_str(&cp.info.case_text, &[], &source, cp.case_dir.clone())?;
+    let res = Resolved::new(&lc, &Readers::files())?;
+    let partial = {
+        let mut s = cp.result.as_os_str().to_owned();
+        s.push(".partial");
+        PathBuf::from(s)
+    };
+    let mut snapshots = Vec::new();
+    if let Ok(f) = crate::io::ResultFile::open(&partial) {
+        let n = f.snapshot_count().map_err(|e| DemError::Io(e.to_string()))?;
+        for i in 0..n {
+            let s = f.snapshot(i).map_err(|e| DemError::Io(e.to_string()))?;
+            // Keep only what precedes the checkpoint; later snapshots will be written again.
+            if s.step <= cp.state["sim"]["steps"].as_u64().unwrap_or(0) {
+                snapshots.push(s);
+            }
+        }
+    }
+    let mut rec = Recorder::resume(&cp.result, &cp, &snapshots).map_err(|e| DemError::Io(e.to_string()))?;
+    let outcome = resume_resolved(&res, &lc.case.output, &mut Tee { a: &mut rec, b: extra }, &cp.state)?;
+    finish(rec, res, outcome, analysis)
+}
+
+fn finish(rec: Recorder, res: Resolved, outcome: RunOutcome, analysis: &AnalysisOptions) -> Result<Executed> {
     let f = &outcome.final_state;
     let packing = Packing::new(&f.positions, &f.radii, f.bounds).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
     let report = analyze(&packing, analysis).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
@@ -78,5 +120,7 @@ pub fn execute(lc: &LoadedCase, out: &Path, extra: &mut dyn Observer, analysis: 
         bounds: f.bounds,
     };
     let path = rec.finish(last, &report).map_err(|e| DemError::Io(e.to_string()))?;
+    // The run is complete: its checkpoint is no longer needed.
+    let _ = std::fs::remove_file(checkpoint_path(&path));
     Ok(Executed { resolved: res, outcome, analysis: report, path })
 }

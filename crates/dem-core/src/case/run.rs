@@ -1,18 +1,20 @@
 //! Running a resolved case: the scene is matched once to a concrete, monomorphised
 //! simulation type (contact law x friction), then the protocol drives it. This match is
-//! the only place where a case's choices become types.
+//! the only place where a case's choices become types. A run starts fresh (generate or
+//! seed the particles) or continues from a checkpoint's state.
 
 use super::resolve::Resolved;
 use super::schema::{LawKind, OutputSpec, ProtocolSpec};
 use crate::contact::{
     ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, LinearLaw,
 };
-use crate::error::Result;
+use crate::error::{DemError, Result};
 use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
 use crate::particles::Particles;
 use crate::protocol::{
-    FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, Observer, Schedule, StageRecord, place_random, run,
+    FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, Observer, Protocol, RunState, Schedule, StageRecord,
+    place_random, run,
 };
 use crate::simulation::{Settings, Simulation};
 use crate::walls::BoxWalls;
@@ -64,7 +66,7 @@ pub struct RunOutcome {
     pub steps: u64,
     /// Simulated time, s.
     pub time: f64,
-    /// Wall seconds of the whole run.
+    /// Wall seconds of this run (since it started or resumed).
     pub wall_seconds: f64,
     /// FF: settled bed height, m.
     pub settled_height: Option<f64>,
@@ -75,13 +77,22 @@ pub struct RunOutcome {
 /// Runs `res` to its end, reporting to `obs`. Call it inside a rayon pool to choose the
 /// number of threads; results do not depend on it.
 pub fn run_resolved(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer) -> Result<RunOutcome> {
+    dispatch(res, output, obs, None)
+}
+
+/// Continues `res` from `state`, the `state` of a checkpoint written by this engine.
+pub fn resume_resolved(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer, state: &serde_json::Value) -> Result<RunOutcome> {
+    dispatch(res, output, obs, Some(state))
+}
+
+fn dispatch(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer, state: Option<&serde_json::Value>) -> Result<RunOutcome> {
     match (res.law, res.friction) {
-        (LawKind::Linear, true) => run_law::<LinearLaw>(res, output, obs),
-        (LawKind::Linear, false) => run_law::<FrictionlessLinearLaw>(res, output, obs),
-        (LawKind::Hertz, true) => run_law::<HertzLaw>(res, output, obs),
-        (LawKind::Hertz, false) => run_law::<FrictionlessHertzLaw>(res, output, obs),
-        (LawKind::Jkr, true) => run_law::<JkrLaw>(res, output, obs),
-        (LawKind::Jkr, false) => run_law::<FrictionlessJkrLaw>(res, output, obs),
+        (LawKind::Linear, true) => run_law::<LinearLaw>(res, output, obs, state),
+        (LawKind::Linear, false) => run_law::<FrictionlessLinearLaw>(res, output, obs, state),
+        (LawKind::Hertz, true) => run_law::<HertzLaw>(res, output, obs, state),
+        (LawKind::Hertz, false) => run_law::<FrictionlessHertzLaw>(res, output, obs, state),
+        (LawKind::Jkr, true) => run_law::<JkrLaw>(res, output, obs, state),
+        (LawKind::Jkr, false) => run_law::<FrictionlessJkrLaw>(res, output, obs, state),
     }
 }
 
@@ -97,21 +108,43 @@ pub fn law_name(res: &Resolved) -> String {
     }
 }
 
-fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer) -> Result<RunOutcome> {
+/// A simulation and protocol ready to run: fresh, or restored from a checkpoint.
+struct Prepared<L: ContactLaw, P> {
+    sim: Simulation<L>,
+    protocol: P,
+    records: Vec<StageRecord>,
+    clock: Option<crate::protocol::RunnerClock>,
+}
+
+fn restore<L: ContactLaw, P: serde::de::DeserializeOwned>(
+    state: &serde_json::Value,
+    table: PairTable,
+    settings: Settings,
+) -> Result<Prepared<L, P>> {
+    let st: RunState<L, P> = serde_json::from_value(state.clone())
+        .map_err(|e| DemError::invalid("checkpoint", format!("not a checkpoint of this case and law: {e}")))?;
+    let sim = Simulation::restore(st.sim, table, settings)?;
+    Ok(Prepared { sim, protocol: st.protocol, records: st.records, clock: Some(st.clock) })
+}
+
+fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer, state: Option<&serde_json::Value>) -> Result<RunOutcome> {
     let t0 = Instant::now();
     let table = PairTable::new(&[res.material], &res.walls, res.mixing, |e| L::damping_factors(e, res.damping))?;
     let mut rng = StdRng::seed_from_u64(res.seed);
     let n = res.radii.len();
     let r_max = res.radii.iter().copied().fold(0.0, f64::max);
+    crate::error::require_positive("output.sample_interval", output.sample_interval)?;
+    for (field, v) in [("output.snapshot_interval", output.snapshot_interval), ("output.checkpoint_interval", output.checkpoint_interval)] {
+        if let Some(v) = v {
+            crate::error::require_positive(field, v)?;
+        }
+    }
     let schedule = Schedule {
         sample_interval: output.sample_interval,
         snapshot_interval: output.snapshot_interval,
         max_chunk: 20_000,
+        checkpoint_interval: output.checkpoint_interval,
     };
-    crate::error::require_positive("output.sample_interval", output.sample_interval)?;
-    if let Some(s) = output.snapshot_interval {
-        crate::error::require_positive("output.snapshot_interval", s)?;
-    }
     let settings = Settings { dt: res.dt, skin: res.skin, max_radius: r_max };
     let place = |radii: &[f64], region: &Aabb, rng: &mut StdRng| -> Result<(Vec<Vec3>, String)> {
         match &res.given {
@@ -119,8 +152,18 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
             None => Ok((place_random(radii, region, rng, "particles.count")?, format!("placed {n} particles at random without overlap"))),
         }
     };
-    let mut stages = Vec::new();
-    let (mut sim, records, settled) = match res.protocol {
+    let first_stage = |sim: &Simulation<L>, name: &str, why: String, obs: &mut dyn Observer| -> Result<Vec<StageRecord>> {
+        let rec = StageRecord { name: name.into(), steps: 0, sim_time: 0.0, wall_seconds: t0.elapsed().as_secs_f64(), end_reason: why };
+        obs.stage_done(sim, &rec)?;
+        Ok(vec![rec])
+    };
+    let with_velocities = |mut p: Particles| {
+        if let Some(v) = res.given.as_ref().and_then(|g| g.velocities.clone()) {
+            p.vel = v;
+        }
+        p
+    };
+    let (sim, stages, settled) = match res.protocol {
         ProtocolSpec::FreeFall {
             t_end,
             plate_velocity,
@@ -130,70 +173,60 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
             fill_height,
             quiescence,
         } => {
-            let mut region = res.bounds;
-            if let Some(h) = fill_height {
-                region.hi.z = (region.lo.z + h).min(region.hi.z);
-            }
-            let (pos, why) = place(&res.radii, &region, &mut rng)?;
-            let mut particles = Particles::new(pos, res.radii.clone(), vec![0; n], &[res.material])?;
-            if let Some(v) = res.given.as_ref().and_then(|g| g.velocities.clone()) {
-                particles.vel = v;
-            }
-            let mut sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
-            let generated = StageRecord {
-                name: "generate".into(),
-                steps: 0,
-                sim_time: 0.0,
-                wall_seconds: t0.elapsed().as_secs_f64(),
-                end_reason: why,
+            let mut prep: Prepared<L, FreeFall> = match state {
+                Some(s) => restore(s, table, settings)?,
+                None => {
+                    let mut region = res.bounds;
+                    if let Some(h) = fill_height {
+                        region.hi.z = (region.lo.z + h).min(region.hi.z);
+                    }
+                    let (pos, why) = place(&res.radii, &region, &mut rng)?;
+                    let particles = with_velocities(Particles::new(pos, res.radii.clone(), vec![0; n], &[res.material])?);
+                    let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
+                    let records = first_stage(&sim, "generate", why, obs)?;
+                    let params = FreeFallParams {
+                        plate_velocity,
+                        compaction_ratio,
+                        plate_gap: plate_gap.unwrap_or(0.1 * r_max),
+                        quiescence,
+                        relax_until_quiescent,
+                        t_end,
+                        gravity: res.gravity,
+                    };
+                    let protocol = FreeFall::new(params, &sim)?;
+                    Prepared { sim, protocol, records, clock: None }
+                }
             };
-            obs.stage_done(&sim, &generated)?;
-            stages.push(generated);
-            let params = FreeFallParams {
-                plate_velocity,
-                compaction_ratio,
-                plate_gap: plate_gap.unwrap_or(0.1 * r_max),
-                quiescence,
-                relax_until_quiescent,
-                t_end,
-                gravity: res.gravity,
-            };
-            let mut ff = FreeFall::new(params, &sim)?;
-            let records = run(&mut sim, &mut ff, &schedule, obs)?;
-            (sim, records, ff.settled_height)
+            let stages = drive(&mut prep, &schedule, obs)?;
+            (prep.sim, stages, prep.protocol.settled_height)
         }
         ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, gravity_during_growth, adaptive_step, quiescence } => {
-            let seeds: Vec<f64> = res.radii.iter().map(|r| r * xi).collect();
-            let (pos, why) = place(&seeds, &res.bounds, &mut rng)?;
-            let mut particles = Particles::new(pos, seeds, vec![0; n], &[res.material])?;
-            if let Some(v) = res.given.as_ref().and_then(|g| g.velocities.clone()) {
-                particles.vel = v;
-            }
-            let mut sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
-            let seed = StageRecord {
-                name: "seed".into(),
-                steps: 0,
-                sim_time: 0.0,
-                wall_seconds: t0.elapsed().as_secs_f64(),
-                end_reason: why,
+            let mut prep: Prepared<L, GrowInPlace> = match state {
+                Some(s) => restore(s, table, settings)?,
+                None => {
+                    let seeds: Vec<f64> = res.radii.iter().map(|r| r * xi).collect();
+                    let (pos, why) = place(&seeds, &res.bounds, &mut rng)?;
+                    let particles = with_velocities(Particles::new(pos, seeds, vec![0; n], &[res.material])?);
+                    let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
+                    let records = first_stage(&sim, "seed", why, obs)?;
+                    let params = GrowInPlaceParams {
+                        xi,
+                        time_constant: growth_time_constant,
+                        gravity_during_growth,
+                        quiescence,
+                        t_end,
+                        gravity: res.gravity,
+                        adaptive_step,
+                    };
+                    let protocol = GrowInPlace::new(params, res.radii.clone(), &sim)?;
+                    Prepared { sim, protocol, records, clock: None }
+                }
             };
-            obs.stage_done(&sim, &seed)?;
-            stages.push(seed);
-            let params = GrowInPlaceParams {
-                xi,
-                time_constant: growth_time_constant,
-                gravity_during_growth,
-                quiescence,
-                t_end,
-                gravity: res.gravity,
-                adaptive_step,
-            };
-            let mut gp = GrowInPlace::new(params, res.radii.clone(), &sim)?;
-            let records = run(&mut sim, &mut gp, &schedule, obs)?;
-            (sim, records, None)
+            let stages = drive(&mut prep, &schedule, obs)?;
+            (prep.sim, stages, None)
         }
     };
-    stages.extend(records);
+    let mut sim = sim;
     sim.particles.sync_predicted();
     Ok(RunOutcome {
         stages,
@@ -205,4 +238,9 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
         settled_height: settled,
         neighbor_builds: sim.neighbors().builds(),
     })
+}
+
+fn drive<L: ContactLaw, P: Protocol + Serialize>(prep: &mut Prepared<L, P>, schedule: &Schedule, obs: &mut dyn Observer) -> Result<Vec<StageRecord>> {
+    let records = std::mem::take(&mut prep.records);
+    run(&mut prep.sim, &mut prep.protocol, schedule, obs, records, prep.clock)
 }

@@ -301,10 +301,13 @@ pub struct OutputSpec {
     pub snapshot_interval: Option<f64>,
     /// Simulated time between time-series samples, s.
     pub sample_interval: f64,
+    /// Simulated time between checkpoints (`OUT.h5.checkpoint.json`), s; absent: only
+    /// when the run is interrupted.
+    pub checkpoint_interval: Option<f64>,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec { snapshot_interval: None, sample_interval: 1e-4 }
+        OutputSpec { snapshot_interval: None, sample_interval: 1e-4, checkpoint_interval: None }
     }
 }

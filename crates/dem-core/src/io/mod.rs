@@ -12,7 +12,7 @@ pub mod recorder;
 pub mod result_file;
 
 pub use initial_state::{InitialState, read_csv, read_lammps_data, write_csv, write_lammps_data};
-pub use recorder::{Recorder, snapshot_of, write_analysis};
+pub use recorder::{CheckpointFile, Recorder, checkpoint_path, snapshot_of, write_analysis};
 pub use result_file::{ResultFile, ResultWriter, RunInfo, Snapshot, StageRecord, TimeSeries};
 
 use std::path::{Path, PathBuf};

@@ -9,11 +9,42 @@ use crate::error::Result;
 use crate::protocol::{Observer, SimView, Stage, StageRecord};
 use std::path::{Path, PathBuf};
 
-/// Writes a run to `out.h5` (through `out.h5.partial`).
+/// Writes a run to `out.h5` (through `out.h5.partial`), and its checkpoints to
+/// `out.h5.checkpoint.json`.
 pub struct Recorder {
     writer: ResultWriter,
     series: TimeSeries,
     stages: Vec<StageRecord>,
+    info: RunInfo,
+    case_dir: PathBuf,
+}
+
+/// A checkpoint file: the run's state plus what the recorder wrote so far.
+#[derive(serde::Serialize, serde::Deserialize)]
+pub struct CheckpointFile {
+    /// Always `dem-checkpoint`.
+    pub format: String,
+    /// Format version (1).
+    pub version: u32,
+    /// The result file the run writes.
+    pub result: PathBuf,
+    /// Folder the case's relative paths are resolved against.
+    pub case_dir: PathBuf,
+    /// The run information (with the case text).
+    pub info: RunInfo,
+    /// Time series so far.
+    pub series: TimeSeries,
+    /// Stages finished so far.
+    pub stages: Vec<StageRecord>,
+    /// The simulation, protocol and runner state ([`crate::protocol::RunState`]).
+    pub state: serde_json::Value,
+}
+
+/// Path of the checkpoint of result file `out`.
+pub fn checkpoint_path(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".checkpoint.json");
+    PathBuf::from(s)
 }
 
 fn to_dem(e: IoError) -> crate::DemError {
@@ -37,8 +68,9 @@ pub fn snapshot_of(sim: &dyn SimView, stage: &str) -> Snapshot {
 }
 
 impl Recorder {
-    /// Starts the result file `out` with `info`.
-    pub fn create(out: &Path, info: &RunInfo) -> std::result::Result<Self, IoError> {
+    /// Starts the result file `out` with `info`; `case_dir` resolves the case's relative
+    /// paths on resume.
+    pub fn create(out: &Path, info: &RunInfo, case_dir: &Path) -> std::result::Result<Self, IoError> {
         if let Some(dir) = out.parent()
             && !dir.as_os_str().is_empty() {
                 std::fs::create_dir_all(dir).map_err(|e| IoError::Unwritable {
@@ -49,7 +81,26 @@ impl Recorder {
         let mut writer = ResultWriter::create(out)?;
         writer.write_info(info)?;
         writer.flush()?;
-        Ok(Recorder { writer, series: TimeSeries::default(), stages: Vec::new() })
+        Ok(Recorder { writer, series: TimeSeries::default(), stages: Vec::new(), info: info.clone(), case_dir: case_dir.to_path_buf() })
+    }
+
+    /// Continues a checkpointed run: the outputs so far (`snapshots` from the old partial
+    /// file, `series`, `stages`) are written first.
+    pub fn resume(
+        out: &Path,
+        cp: &CheckpointFile,
+        snapshots: &[Snapshot],
+    ) -> std::result::Result<Self, IoError> {
+        let mut r = Recorder::create(out, &cp.info, &cp.case_dir)?;
+        for s in snapshots {
+            r.writer.append_snapshot(s)?;
+        }
+        r.series = cp.series.clone();
+        r.stages = cp.stages.clone();
+        r.writer.write_stages(&r.stages)?;
+        r.writer.write_timeseries(&r.series)?;
+        r.writer.flush()?;
+        Ok(r)
     }
 
     /// Writes the final state and the analysis and moves the file into place.
@@ -96,6 +147,29 @@ impl Observer for Recorder {
     fn snapshot(&mut self, sim: &dyn SimView, stage: Stage) -> Result<()> {
         self.writer.append_snapshot(&snapshot_of(sim, stage.name())).map_err(to_dem)?;
         self.writer.flush().map_err(to_dem)
+    }
+
+    fn checkpoint(&mut self, _: &dyn SimView, state: &serde_json::Value) -> Result<()> {
+        self.writer.write_stages(&self.stages).map_err(to_dem)?;
+        self.writer.write_timeseries(&self.series).map_err(to_dem)?;
+        self.writer.flush().map_err(to_dem)?;
+        let cp = CheckpointFile {
+            format: "dem-checkpoint".into(),
+            version: 1,
+            result: self.writer.final_path().to_path_buf(),
+            case_dir: self.case_dir.clone(),
+            info: self.info.clone(),
+            series: self.series.clone(),
+            stages: self.stages.clone(),
+            state: state.clone(),
+        };
+        let path = checkpoint_path(self.writer.final_path());
+        let tmp = path.with_extension("json.tmp");
+        let text = serde_json::to_vec(&cp).map_err(|e| crate::DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
+        // Written aside and renamed: a crash while writing leaves the previous checkpoint.
+        std::fs::write(&tmp, text)
+            .and_then(|_| std::fs::rename(&tmp, &path))
+            .map_err(|e| crate::DemError::Io(format!("cannot write the checkpoint {}: {e}", path.display())))
     }
 
     fn stage_done(&mut self, _: &dyn SimView, record: &StageRecord) -> Result<()> {

@@ -62,6 +62,8 @@ pub struct GrowInPlace {
     pub growth: ExponentialGrowth,
     /// The case's time step (that of the full-size particles), s.
     pub base_dt: f64,
+    /// Step at which the adaptive time step is next updated.
+    pub next_dt_update: u64,
 }
 
 impl GrowInPlace {
@@ -78,6 +80,7 @@ impl GrowInPlace {
             clock: StageClock::begin(Stage::Grow, sim, params.quiescence.check_interval),
             growth,
             base_dt: sim.dt,
+            next_dt_update: sim.steps,
         })
     }
 
@@ -106,10 +109,17 @@ impl Protocol for GrowInPlace {
                 let g = if self.params.gravity_during_growth { self.params.gravity } else { None };
                 let mut max = max_steps;
                 if self.params.adaptive_step {
-                    // dt follows the size; short chunks keep it within ~1% of the size.
-                    let f = self.growth.factor(sim.time);
-                    sim.dt = self.base_dt * f.max(self.params.xi);
-                    max = max.min(((0.01 * self.params.time_constant / sim.dt) as u64).clamp(1, 2000));
+                    // dt follows the size, updated every `dt_period` steps (the size changes
+                    // by ~1% of T in a period). Updates fall on steps fixed by this state
+                    // alone, so the trajectory does not depend on how the runner chunks
+                    // the steps (output intervals, checkpoints).
+                    if sim.steps >= self.next_dt_update {
+                        let f = self.growth.factor(sim.time);
+                        sim.dt = self.base_dt * f.max(self.params.xi);
+                        let period = ((0.01 * self.params.time_constant / sim.dt) as u64).clamp(1, 2000);
+                        self.next_dt_update = sim.steps + period;
+                    }
+                    max = max.min(self.next_dt_update - sim.steps);
                 }
                 let n = steps_until(sim, self.growth.completion_time().min(t_end), max);
                 steps(sim, n, g, &mut self.growth);

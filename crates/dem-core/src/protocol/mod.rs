@@ -20,7 +20,7 @@ pub use free_fall::{FreeFall, FreeFallParams};
 pub use grow_in_place::{GrowInPlace, GrowInPlaceParams};
 pub use placement::{MAX_RSA_FILL, place_random};
 pub use quiescence::{Quiescence, QuietTracker};
-pub use runner::{Observer, Schedule, SimView, run};
+pub use runner::{Observer, RunState, RunnerClock, Schedule, SimView, run};
 
 use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Gravity, Growth, NoGravity};

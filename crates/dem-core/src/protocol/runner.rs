@@ -12,6 +12,7 @@ use crate::error::{DemError, Result};
 use crate::particles::Particles;
 use crate::simulation::Simulation;
 use crate::walls::BoxWalls;
+use serde::{Deserialize, Serialize};
 
 /// Read access to a running simulation, whatever its contact law.
 pub trait SimView {
@@ -79,6 +80,11 @@ pub trait Observer {
     fn stage_done(&mut self, _sim: &dyn SimView, _record: &StageRecord) -> Result<()> {
         Ok(())
     }
+    /// A checkpoint: `state` (a [`RunState`] as JSON) is everything the simulation needs to
+    /// continue; the observer adds its own data (outputs so far) and stores it.
+    fn checkpoint(&mut self, _sim: &dyn SimView, _state: &serde_json::Value) -> Result<()> {
+        Ok(())
+    }
     /// Whether the run should stop now (e.g. Ctrl-C).
     fn interrupted(&self) -> bool {
         false
@@ -94,53 +100,110 @@ pub struct Schedule {
     pub snapshot_interval: Option<f64>,
     /// Most steps per chunk (bounds the latency of progress and Ctrl-C).
     pub max_chunk: u64,
+    /// Simulated time between checkpoints, s (None: only when interrupted).
+    pub checkpoint_interval: Option<f64>,
 }
 
-/// Runs `protocol` on `sim` to its end; returns the records of the stages it ran.
-pub fn run<L: ContactLaw, P: Protocol>(
+/// When the runner next calls the observer: part of a checkpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunnerClock {
+    /// Time of the next sample, s.
+    pub next_sample: f64,
+    /// Time of the next snapshot, s.
+    pub next_snapshot: Option<f64>,
+    /// Time of the next checkpoint, s.
+    pub next_checkpoint: Option<f64>,
+}
+
+/// What a checkpoint holds besides the observer's own data: the simulation, the protocol
+/// (with its stage state) and the runner's clock. Serialised as JSON, whose numbers
+/// round-trip f64 exactly.
+#[derive(Serialize, Deserialize)]
+#[serde(bound(serialize = "P: Serialize", deserialize = "P: serde::de::DeserializeOwned"))]
+pub struct RunState<L: ContactLaw, P> {
+    /// The simulation.
+    pub sim: crate::simulation::SimState<L>,
+    /// The protocol and its stage state.
+    pub protocol: P,
+    /// Stages finished so far.
+    pub records: Vec<StageRecord>,
+    /// The runner's next events.
+    pub clock: RunnerClock,
+}
+
+/// Runs `protocol` on `sim` to its end; returns `records` (the stages before, e.g.
+/// Generate) followed by those of the stages it ran. `clock` continues a checkpointed run.
+pub fn run<L: ContactLaw, P: Protocol + Serialize>(
     sim: &mut Simulation<L>,
     protocol: &mut P,
     schedule: &Schedule,
     obs: &mut dyn Observer,
+    mut records: Vec<StageRecord>,
+    clock: Option<RunnerClock>,
 ) -> Result<Vec<StageRecord>> {
-    let mut records = Vec::new();
-    let mut next_sample = sim.time + schedule.sample_interval;
-    let mut next_snapshot = schedule.snapshot_interval.map(|dt| sim.time + dt);
-    obs.sample(sim, protocol.stage())?;
-    if next_snapshot.is_some() {
-        obs.snapshot(sim, protocol.stage())?;
-    }
+    let mut clock = match clock {
+        Some(c) => c,
+        None => {
+            let clock = RunnerClock {
+                next_sample: sim.time + schedule.sample_interval,
+                next_snapshot: schedule.snapshot_interval.map(|dt| sim.time + dt),
+                next_checkpoint: schedule.checkpoint_interval.map(|dt| sim.time + dt),
+            };
+            obs.sample(sim, protocol.stage())?;
+            if clock.next_snapshot.is_some() {
+                obs.snapshot(sim, protocol.stage())?;
+            }
+            clock
+        }
+    };
+    let checkpoint = |sim: &Simulation<L>, protocol: &P, records: &[StageRecord], clock: RunnerClock, obs: &mut dyn Observer| {
+        let state = RunState::<L, &P> { sim: sim.state(), protocol, records: records.to_vec(), clock };
+        let json = serde_json::to_value(&state).map_err(|e| DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
+        obs.checkpoint(sim, &json)
+    };
     while protocol.stage() != Stage::Done {
         if obs.interrupted() {
+            checkpoint(sim, protocol, &records, clock, obs)?;
             return Err(DemError::Interrupted { step: sim.steps, stage: protocol.stage().name().into() });
         }
-        let horizon = next_snapshot.unwrap_or(f64::INFINITY).min(next_sample);
+        let horizon = clock.next_snapshot.unwrap_or(f64::INFINITY).min(clock.next_sample).min(clock.next_checkpoint.unwrap_or(f64::INFINITY));
         let to_event = (((horizon - sim.time) / sim.dt).ceil().max(1.0)) as u64;
         let stage = protocol.stage();
         let record = protocol.advance(sim, to_event.min(schedule.max_chunk))?;
         check_guards(sim, stage)?;
         let half = 0.5 * sim.dt;
-        if sim.time >= next_sample - half {
+        if sim.time >= clock.next_sample - half {
             obs.sample(sim, protocol.stage())?;
-            while next_sample <= sim.time + half {
-                next_sample += schedule.sample_interval;
+            while clock.next_sample <= sim.time + half {
+                clock.next_sample += schedule.sample_interval;
             }
         }
-        if let (Some(t), Some(dt)) = (next_snapshot, schedule.snapshot_interval)
-            && sim.time >= t - half {
-                obs.snapshot(sim, protocol.stage())?;
-                let mut t = t;
-                while t <= sim.time + half {
-                    t += dt;
-                }
-                next_snapshot = Some(t);
-            }
+        if let (Some(t), Some(dt)) = (clock.next_snapshot, schedule.snapshot_interval)
+            && sim.time >= t - half
+        {
+            obs.snapshot(sim, protocol.stage())?;
+            clock.next_snapshot = Some(next_after(t, dt, sim.time + half));
+        }
         if let Some(rec) = record {
             obs.stage_done(sim, &rec)?;
             records.push(rec);
         }
+        if let (Some(t), Some(dt)) = (clock.next_checkpoint, schedule.checkpoint_interval)
+            && sim.time >= t - half
+            && protocol.stage() != Stage::Done
+        {
+            clock.next_checkpoint = Some(next_after(t, dt, sim.time + half));
+            checkpoint(sim, protocol, &records, clock, obs)?;
+        }
     }
     Ok(records)
+}
+
+fn next_after(mut t: f64, dt: f64, now: f64) -> f64 {
+    while t <= now {
+        t += dt;
+    }
+    t
 }
 
 fn check_guards<L: ContactLaw>(sim: &Simulation<L>, stage: Stage) -> Result<()> {

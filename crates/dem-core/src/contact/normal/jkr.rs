@@ -25,7 +25,7 @@ pub struct Jkr;
 
 /// Per-contact JKR state: whether the neck exists, and its last radius (the start of the
 /// next radius solve, which then takes two or three Newton steps instead of ten).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JkrHistory {
     /// True from touch-down until the neck breaks at delta_c.
     pub engaged: bool,

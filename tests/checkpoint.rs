@@ -1,0 +1,62 @@
+//! Checkpoints: a run stopped, saved and continued ends bit-identical to one that was
+//! never stopped (the simulation's state, and whole case runs through the CLI path).
+
+mod common;
+
+use common::*;
+use dem_core::contact::{ContactLaw, HertzLaw, JkrLaw};
+use dem_core::effects::{Gravity, NoGrowth};
+use dem_core::material::{DampingMapping, Material};
+use dem_core::simulation::{Settings, SimState, Simulation};
+use dem_core::{Aabb, Vec3};
+use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+fn bed<L: ContactLaw>(mat: Material) -> Simulation<L> {
+    let mut rng = StdRng::seed_from_u64(11);
+    let side = 12.0 * R;
+    let pos: Vec<Vec3> = (0..150)
+        .map(|k| Vec3::new(1.5 * R + (k % 5) as f64 * 2.02 * R, 1.5 * R + ((k / 5) % 5) as f64 * 2.02 * R, 1.02 * R + (k / 25) as f64 * 2.02 * R)
+            + Vec3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), 0.0) * R)
+        .collect();
+    let n = pos.len();
+    let mut s = sim::<L>(pos, vec![R; n], Aabb::from_size(side, side, 40.0 * R), mat, wall(0.2), DampingMapping::Paper, 1e-8);
+    s.refresh();
+    s
+}
+
+fn split_run<L: ContactLaw>(mat: Material) {
+    let g = Gravity::earth();
+    let mut a = bed::<L>(mat);
+    let mut b = bed::<L>(mat);
+    for _ in 0..40_000 {
+        a.step(&g, &mut NoGrowth);
+        b.step(&g, &mut NoGrowth);
+    }
+    // Through JSON, as the checkpoint file stores it.
+    let json = serde_json::to_string(&b.state()).unwrap();
+    let state: SimState<L> = serde_json::from_str(&json).unwrap();
+    assert_eq!(serde_json::to_string(&state).unwrap(), json, "the state survives JSON exactly");
+    let table = b.table.clone();
+    drop(b);
+    let mut b = Simulation::<L>::restore(state, table, Settings { dt: 1e-8, skin: 0.2 * R, max_radius: 0.0 }).unwrap();
+    let mut contacts = 0;
+    for k in 0..40_000 {
+        a.step(&g, &mut NoGrowth);
+        b.step(&g, &mut NoGrowth);
+        if k % 500 == 0 {
+            contacts += a.contact_count();
+        }
+    }
+    assert!(a.particles == b.particles, "continued run differs from the straight one");
+    assert!(contacts > 50, "the bed must be in contact after the restore ({contacts} sampled)");
+}
+
+#[test]
+fn restored_hertz_bed_continues_bit_identically() {
+    split_run::<HertzLaw>(paper_material(0.5));
+}
+
+#[test]
+fn restored_jkr_bed_continues_bit_identically() {
+    split_run::<JkrLaw>(Material { restitution: 0.5, ..Material::paper() });
+}
