@@ -45,6 +45,7 @@ fn cfg(name: &str, seed: u64) -> Config {
         rng_algorithm: RngAlgorithm::ChaCha,
         rng_seed: RngSeed::Fixed(seed),
         max_shrink_iters: 2000,
+        max_global_rejects: 100_000,
         ..Config::default()
     }
 }
@@ -149,7 +150,12 @@ fn key_name() -> impl Strategy<Value = String> {
 /// A value fitting key `k` most of the time (so that resolution is reached), else anything.
 fn value_for(k: &'static str) -> BoxedStrategy<String> {
     let typed: BoxedStrategy<String> = match k {
-        "count" | "seed" | "hold" => int_lit().boxed(),
+        "count" => prop_oneof![
+            6 => (0i64..3000).prop_map(|v| v.to_string()),
+            1 => prop::sample::select(vec!["-1", "0", "100000", "1.5", "\"300\"", "1e3"]).prop_map(str::to_string),
+        ]
+        .boxed(),
+        "seed" | "hold" => int_lit().boxed(),
         "law" => prop::sample::select(vec!["\"hertz\"", "\"jkr\"", "\"linear\"", "\"dmt\""]).prop_map(str::to_string).boxed(),
         "damping" => prop::sample::select(vec!["\"paper\"", "\"restitution_exact\"", "\"none\""]).prop_map(str::to_string).boxed(),
         "kind" => prop::sample::select(vec!["\"free_fall\"", "\"grow_in_place\"", "\"ff\""]).prop_map(str::to_string).boxed(),
@@ -163,9 +169,15 @@ fn value_for(k: &'static str) -> BoxedStrategy<String> {
             float_lit(),
             float_lit(),
         )
-            .prop_map(|(kind, a, b, c, d)| match kind {
+            .prop_map(|(kind, a, b, c, d): (&str, String, String, String, String)| match kind {
                 "uniform" => format!("{{ kind = \"uniform\", min_radius = {a}, max_radius = {b} }}"),
-                "lognormal" => format!("{{ kind = \"lognormal\", median_radius = {a}, geometric_std = {c}, min_radius = {b}, max_radius = {d} }}"),
+                // Well-conditioned cuts (see `lognormal_narrow_cut_hangs` for the others).
+                "lognormal" => format!(
+                    "{{ kind = \"lognormal\", median_radius = {a}, geometric_std = {}, min_radius = {}, max_radius = {} }}",
+                    ["1.2", "1.5", "3.0", "1.0", "0.5", "1e3"][b.len() % 6],
+                    ["0.5", "1.0", "0.9"][d.len() % 3].parse::<f64>().unwrap() * a.parse::<f64>().unwrap_or(1.0),
+                    ["2.0", "1.0", "1.1"][c.len() % 3].parse::<f64>().unwrap() * a.parse::<f64>().unwrap_or(1.0),
+                ),
                 _ => format!("{{ kind = \"{kind}\", sigma = {a} }}"),
             })
             .boxed(),
@@ -271,7 +283,7 @@ fn tame(text: &str) -> bool {
         {
             return false;
         }
-        if line.contains("lognormal") {
+        if line.contains("lognormal") && !line.contains("median_radius") {
             // Rejection sampling of a very narrow cut of a very wide log-normal takes
             // minutes: a finding of its own (see `lognormal_narrow_cut_*`).
             return false;
@@ -490,7 +502,9 @@ fn read_back(name: &str, ext: &str, bytes: &[u8], lammps: bool) -> Result<(), Te
     match r {
         Ok(s) => {
             prop_assert!(s.check().is_ok(), "{:?}", s.check());
-            prop_assert!(!s.is_empty());
+            // CSV refuses a file without rows; LAMMPS accepts "0 atoms" (resolution then
+            // refuses "no particles").
+            prop_assert!(lammps || !s.is_empty());
             OK_COUNT.fetch_add(1, Ordering::Relaxed);
         }
         Err(e) => {
@@ -585,4 +599,35 @@ fn huge_count_is_refused_cleanly() {
     let lc = load_case_str(&text, &["particles.count=2305843009213693952".into()], "fuzz", root()).unwrap();
     let r = std::panic::catch_unwind(|| Resolved::new(&lc, &Readers::none()).map(|r| r.radii.len()));
     assert!(matches!(r, Ok(Err(_))), "Resolved::new panicked (or accepted) on particles.count = 2^61");
+}
+
+/// A log-normal cut to a window far narrower than its spread: the rejection sampler in
+/// `sample_sizes` draws ~1e9 candidates per particle, so resolution (also `dem check`)
+/// hangs for hours instead of refusing the case or finishing.
+#[test]
+#[ignore = "bug: lognormal distribution with geometric_std = 1e100 and a 1e-6-wide cut hangs Resolved::new (rejection sampling, no limit)"]
+fn lognormal_narrow_cut_hangs() {
+    let text = std::fs::read_to_string(root().join("cases/quick/hertz_gp1.toml"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("diameter"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let set = vec![
+        "particles.distribution={ kind = \"lognormal\", median_radius = 1e-5, geometric_std = 1e100, min_radius = 1e-5, max_radius = 1.00000001e-5 }".to_string(),
+        "particles.count=10".into(),
+    ];
+    let lc = load_case_str(&text, &set, "fuzz", root()).unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(Resolved::new(&lc, &Readers::none()).map(|r| r.radii.len()));
+    });
+    let r = rx.recv_timeout(std::time::Duration::from_secs(10));
+    assert!(r.is_ok(), "Resolved::new did not return within 10 s (still sampling)");
+}
+
+/// Counts generated and the share that resolved / read back Ok (printed with --nocapture).
+#[test]
+fn zz_report() {
+    println!("fuzz: DEFAULT_TOTAL {DEFAULT_TOTAL}, DEM_FUZZ_CASES {:?}, Ok so far in this process {}", std::env::var("DEM_FUZZ_CASES").ok(), OK_COUNT.load(Ordering::Relaxed));
 }

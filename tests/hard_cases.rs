@@ -494,8 +494,8 @@ mod energy {
 
     type Elastic = Law<Hertz, NoDamping, Frictionless>;
 
-    /// 96 particles on a jittered 4 x 4 x 6 lattice of pitch 3 R in a 150 x 150 x 300 um
-    /// box, quick material (E = 63 MPa), small random velocities; dt 0.235 Rayleigh.
+    /// 96 particles on a jittered 4 x 4 x 6 lattice (pitch 3 R across, 3.5 R up; at least
+    /// 0.4 R apart and 0.7 R from the walls) in a 175 x 175 x 300 um box, quick material (E = 63 MPa), small random velocities; dt 0.235 Rayleigh.
     fn bed<L: ContactLaw>(mat: Material, wall_friction: f64) -> Simulation<L> {
         let mut rng = StdRng::seed_from_u64(11);
         let mut pos = Vec::new();
@@ -509,7 +509,7 @@ mod energy {
         }
         let n = pos.len();
         let dt = 0.235 * rayleigh_time_step(R, &mat);
-        let b = Aabb::from_size(150e-6, 150e-6, 300e-6);
+        let b = Aabb::from_size(14.0 * R, 14.0 * R, 300e-6);
         let mut s = sim::<L>(pos, vec![R; n], b, mat, wall(wall_friction), DampingMapping::Paper, dt);
         for v in s.particles.vel.iter_mut() {
             *v = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * 0.01;
@@ -528,6 +528,7 @@ mod energy {
         let mat = Material { youngs_modulus: 6.3e7, restitution: 1.0, friction: 0.0, surface_energy: 0.0, ..Material::paper() };
         let mut s = bed::<Elastic>(mat, 0.0);
         let e0 = total(&s);
+        assert_eq!(s.contact_energy(), 0.0, "nothing touches at the start");
         let g = Gravity::earth();
         let (mut worst, mut contacts) = (0.0f64, 0usize);
         let steps = 300_000;
