@@ -593,7 +593,6 @@ proptest! {
 /// `particles.count` so large that the radii cannot be allocated: must be refused with a
 /// message, not a panic ("capacity overflow") or an abort (allocation failure).
 #[test]
-#[ignore = "bug: particles.count = 2^61 panics with 'capacity overflow' in Resolved::new (vec![r; n]) instead of an Err"]
 fn huge_count_is_refused_cleanly() {
     let text = std::fs::read_to_string(root().join("cases/quick/hertz_gp1.toml")).unwrap();
     let lc = load_case_str(&text, &["particles.count=2305843009213693952".into()], "fuzz", root()).unwrap();
@@ -601,12 +600,10 @@ fn huge_count_is_refused_cleanly() {
     assert!(matches!(r, Ok(Err(_))), "Resolved::new panicked (or accepted) on particles.count = 2^61");
 }
 
-/// A log-normal cut to a window far narrower than its spread: the rejection sampler in
-/// `sample_sizes` draws ~1e9 candidates per particle, so resolution (also `dem check`)
-/// hangs for hours instead of refusing the case or finishing.
+/// A log-normal cut to a window far narrower than its spread: the rejection sampler must
+/// give up and refuse the case, not hang (it once drew ~1e9 candidates per particle).
 #[test]
-#[ignore = "bug: lognormal distribution with geometric_std = 1e100 and a 1e-6-wide cut hangs Resolved::new (rejection sampling, no limit)"]
-fn lognormal_narrow_cut_hangs() {
+fn lognormal_narrow_cut_is_refused_not_sampled_for_hours() {
     let text = std::fs::read_to_string(root().join("cases/quick/hertz_gp1.toml"))
         .unwrap()
         .lines()

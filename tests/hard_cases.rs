@@ -294,7 +294,6 @@ fn write_overlap_state(dir: &Path, r: f64) -> f64 {
 }
 
 #[test]
-#[ignore = "bug: an initial state with 20% overlaps is neither refused nor relaxed: the stored elastic energy launches particles at ~m/s"]
 fn overlapping_initial_state_is_relaxed_safely_or_refused() {
     let d = tmp("overlap");
     let r = 12.5e-6;
@@ -318,22 +317,6 @@ fn overlapping_initial_state_is_relaxed_safely_or_refused() {
             assert!(inv.violation.is_none(), "{}", inv.violation.unwrap());
             assert!(inv.worst_speed < 0.1, "particles launched at {:.3} m/s by the initial overlaps", inv.worst_speed);
         }
-    }
-}
-
-/// What the engine does now with that state (runs, never panics): recorded so a change of
-/// behaviour is noticed. The run itself is not checked against the invariants.
-#[test]
-fn overlapping_initial_state_current_behaviour() {
-    let d = tmp("overlap-now");
-    write_overlap_state(&d, 12.5e-6);
-    let lc = load("overlap_initial", &[], Some(&d));
-    let res = Resolved::new(&lc, &Readers::files()).expect("accepted today (no overlap check)");
-    let mut inv = Invariants::new(&res, 0.21, EnergyScale::FinalMgh(10.0));
-    let out = run_resolved(&res, &lc.case.output, &mut inv);
-    println!("overlap_initial now: {} -> {:?}", inv.report("overlap_initial"), out.as_ref().map(|o| stage_names(o).join(",")).map_err(|e| e.to_string()));
-    if let Ok(o) = &out {
-        assert!(o.final_state.positions.iter().all(|x| x.iter().all(|c| c.is_finite())));
     }
 }
 

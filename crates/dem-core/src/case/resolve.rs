@@ -164,6 +164,8 @@ impl Resolved {
             }
             let (pos, r, vel) = (readers.state)(&lc.dir.join(file))
                 .map_err(|err| DemError::invalid("particles.initial_state", err.to_string()))?;
+            crate::error::require_non_negative("particles.max_initial_overlap", p.max_initial_overlap)?;
+            check_initial_overlaps(&pos, &r, &bounds, p.max_initial_overlap)?;
             // A GP state file holds the seeds: their final size is 1/xi times theirs.
             let scale = match case.protocol {
                 ProtocolSpec::GrowInPlace { xi, .. } if xi > 0.0 => 1.0 / xi,
@@ -174,6 +176,12 @@ impl Resolved {
             let n = p.count.ok_or_else(|| DemError::invalid("particles.count", "is missing (or give initial_state)"))?;
             if n == 0 {
                 return Err(DemError::invalid("particles.count", "must be at least 1"));
+            }
+            if n > MAX_PARTICLES {
+                return Err(DemError::invalid(
+                    "particles.count",
+                    format!("{n} particles are more than this build runs ({MAX_PARTICLES}, about 24 GB of state)"),
+                ));
             }
             let radii = match (p.radius, p.diameter, p.distribution) {
                 (Some(r), None, None) => {
@@ -403,6 +411,59 @@ impl Resolved {
     }
 }
 
+/// Most particles a case may ask for.
+pub const MAX_PARTICLES: usize = 20_000_000;
+
+/// Refuses an initial state whose particles overlap each other or the walls by more than
+/// `max` (a fraction of the smaller radius).
+fn check_initial_overlaps(pos: &[Vec3], r: &[f64], bounds: &Aabb, max: f64) -> Result<()> {
+    if pos.len() != r.len() {
+        return Err(DemError::invalid("particles.initial_state", "positions and radii differ in number"));
+    }
+    let r_min = r.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut nl = crate::neighbor::NeighborList::new(1e-9 * r_min.max(1e-300));
+    nl.build(pos, r, bounds, 0.0);
+    let worst = nl
+        .pairs()
+        .map(|(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            let ov = r[i] + r[j] - (pos[j] - pos[i]).norm();
+            (ov / r[i].min(r[j]), i, j)
+        })
+        .fold((0.0, 0, 0), |a, b| if b.0 > a.0 { b } else { a });
+    if worst.0 > max {
+        return Err(DemError::invalid(
+            "particles.initial_state",
+            format!(
+                "particles {} and {} overlap by {:.1}% of the smaller radius (at most {:.1}% is accepted, \
+                 particles.max_initial_overlap): the stored elastic energy would launch them; separate them, or \
+                 start from smaller particles and grow them (grow_in_place)",
+                worst.1,
+                worst.2,
+                100.0 * worst.0,
+                100.0 * max
+            ),
+        ));
+    }
+    for (i, (x, &ri)) in pos.iter().zip(r).enumerate() {
+        for k in 0..3 {
+            let gap = (x[k] - bounds.lo[k]).min(bounds.hi[k] - x[k]);
+            if gap < ri * (1.0 - max) {
+                return Err(DemError::invalid(
+                    "particles.initial_state",
+                    format!(
+                        "particle {i} overlaps a wall by {:.1}% of its radius (at most {:.1}% is accepted, \
+                         particles.max_initial_overlap), or lies outside the container",
+                        100.0 * (1.0 - gap / ri),
+                        100.0 * max
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn sample_sizes(d: &SizeDistribution, n: usize, rng: &mut StdRng) -> Result<Vec<f64>> {
     match *d {
         SizeDistribution::Uniform { min_radius, max_radius } => {
@@ -426,7 +487,17 @@ fn sample_sizes(d: &SizeDistribution, n: usize, rng: &mut StdRng) -> Result<Vec<
             }
             let s = geometric_std.ln();
             let mut out = Vec::with_capacity(n);
+            // A cut that keeps less than 1 draw in 1000 is refused rather than sampled for
+            // hours.
+            let mut draws = 0usize;
             while out.len() < n {
+                draws += 1;
+                if draws > 1000 * n + 10_000 {
+                    return Err(DemError::invalid(
+                        "particles.distribution",
+                        "the cut [min_radius, max_radius] keeps less than 1/1000 of the log-normal distribution: widen it or narrow geometric_std",
+                    ));
+                }
                 // Box-Muller; rejection keeps the cut distribution exact.
                 let (u1, u2): (f64, f64) = (rng.random_range(f64::EPSILON..1.0), rng.random_range(0.0..1.0));
                 let z = (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos();

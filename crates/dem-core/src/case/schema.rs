@@ -67,6 +67,15 @@ pub struct ParticlesSpec {
     /// (`.data`, atom style sphere); relative to the case file.
     #[serde(default)]
     pub initial_state: Option<String>,
+    /// Largest overlap accepted in an initial state, as a fraction of the smaller radius
+    /// (particle-particle) or of the radius (particle-wall). Larger overlaps store elastic
+    /// energy that launches particles on the first step, so such states are refused.
+    #[serde(default = "default_max_initial_overlap")]
+    pub max_initial_overlap: f64,
+}
+
+fn default_max_initial_overlap() -> f64 {
+    0.01
 }
 
 /// Distribution of particle radii.
