@@ -139,3 +139,118 @@ fn sigint_stops_the_run_with_130_and_keeps_the_partial_file() {
     assert_eq!(out.status.code(), Some(2), "no final state yet: refused cleanly");
     assert!(String::from_utf8_lossy(&out.stderr).contains("no final state"));
 }
+
+#[cfg(unix)]
+#[test]
+fn interrupted_then_resumed_run_equals_a_straight_run() {
+    use dem_core::io::ResultFile;
+    let d = tmp("resume");
+    let (straight, cut) = (d.join("straight.h5"), d.join("cut.h5"));
+    let args = |out: &Path| {
+        vec![
+            "run".to_string(),
+            "cases/quick/hertz_ff.toml".into(),
+            "--quiet".into(),
+            "--threads".into(),
+            "1".into(),
+            "-o".into(),
+            out.to_str().unwrap().into(),
+            "--set".into(),
+            "output.checkpoint_interval=0.002".into(),
+            "--set".into(),
+            "particles.count=120".into(),
+        ]
+    };
+    let out = Command::new(env!("CARGO_BIN_EXE_dem")).args(args(&straight)).current_dir(root()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let child = Command::new(env!("CARGO_BIN_EXE_dem"))
+        .args(args(&cut))
+        .current_dir(root())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let cp = d.join("cut.h5.checkpoint.json");
+    // Interrupt once the first periodic checkpoint exists (the run is under way).
+    for _ in 0..600 {
+        if cp.exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if out.status.code() == Some(0) {
+        eprintln!("the run finished before the interrupt; resume not exercised this time");
+        return;
+    }
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("dem run --resume"), "{err}");
+    let out = dem(&["run", "--resume", cp.to_str().unwrap(), "--quiet", "--threads", "2"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!cp.exists(), "a finished run removes its checkpoint");
+    let (a, b) = (ResultFile::open(&straight).unwrap(), ResultFile::open(&cut).unwrap());
+    let (fa, fb) = (a.final_state().unwrap().unwrap(), b.final_state().unwrap().unwrap());
+    assert_eq!(fa.positions, fb.positions, "bit-identical final positions");
+    assert_eq!(fa.velocities, fb.velocities);
+    assert_eq!(fa.step, fb.step);
+    assert_eq!(a.timeseries().unwrap().time, b.timeseries().unwrap().time);
+    assert_eq!(a.snapshot_count().unwrap(), b.snapshot_count().unwrap());
+}
+
+/// SIGKILL at several moments: whatever was flushed stays readable (the `.partial` result
+/// and its snapshots), and the last checkpoint, if one was written, resumes to the end.
+#[cfg(unix)]
+#[test]
+fn sigkill_at_any_moment_leaves_readable_snapshots_and_a_resumable_checkpoint() {
+    use dem_core::io::ResultFile;
+    let (mut partials, mut resumed) = (0, 0);
+    for (k, delay_ms) in [150u64, 700, 1500, 2600].into_iter().enumerate() {
+        let d = tmp(&format!("kill{k}"));
+        let h5 = d.join("k.h5");
+        let child = Command::new(env!("CARGO_BIN_EXE_dem"))
+            .args([
+                "run",
+                "cases/quick/hertz_gp1.toml",
+                "--quiet",
+                "--threads",
+                "1",
+                "-o",
+                h5.to_str().unwrap(),
+                "--set",
+                "output.snapshot_interval=0.001",
+                "--set",
+                "output.checkpoint_interval=0.001",
+                "--set",
+                "particles.count=150",
+            ])
+            .current_dir(root())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = Command::new("kill").args(["-KILL", &child.id().to_string()]).status();
+        let _ = child.wait_with_output();
+        if h5.exists() {
+            continue; // finished before the kill
+        }
+        let partial = d.join("k.h5.partial");
+        if partial.exists() {
+            let f = ResultFile::open(&partial).unwrap_or_else(|e| panic!("kill after {delay_ms} ms: partial unreadable: {e}"));
+            for i in 0..f.snapshot_count().unwrap() {
+                let s = f.snapshot(i).unwrap();
+                assert_eq!(s.positions.len(), 150);
+            }
+            partials += 1;
+        }
+        let cp = d.join("k.h5.checkpoint.json");
+        if cp.exists() {
+            let out = dem(&["run", "--resume", cp.to_str().unwrap(), "--quiet"]);
+            assert!(out.status.success(), "kill after {delay_ms} ms: resume failed: {}", String::from_utf8_lossy(&out.stderr));
+            assert!(h5.exists());
+            resumed += 1;
+        }
+    }
+    assert!(partials >= 2 && resumed >= 1, "kills must land mid-run: {partials} partial files read, {resumed} resumed");
+}

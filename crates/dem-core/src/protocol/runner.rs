@@ -1,10 +1,12 @@
 //! Drives a protocol to its end: chunks of steps between output events, stage records,
 //! samples and snapshots handed to an [`Observer`], and run-time guards.
 //!
-//! Guards, checked after every chunk: no position or velocity is NaN or infinite, and no
-//! particle centre is outside the container by more than its radius. A failing guard stops
-//! the run with [`DemError::Unstable`], naming the particle, the step, the stage and the
-//! likely cause.
+//! Guards, checked after every chunk: no position or velocity is NaN or infinite; no
+//! particle centre is outside the container by more than its radius; no particle travels
+//! more than half its radius per step (runaway energy); no overlap exceeds a quarter of the
+//! smaller radius. A failing guard stops the run with [`DemError::Unstable`], naming the
+//! particle, the step, the stage and the likely cause; the last periodic checkpoint (if
+//! `checkpoint_interval` is set) holds the last good state.
 
 use super::{Protocol, Stage, StageRecord};
 use crate::contact::ContactLaw;
@@ -206,35 +208,61 @@ fn next_after(mut t: f64, dt: f64, now: f64) -> f64 {
     t
 }
 
+/// Largest particle-particle overlap the guard lets pass, as a fraction of the smaller
+/// radius: well beyond any physical packing (a JKR neck at 1 J/m2 reaches ~7%), so a
+/// larger one means the contact law is under-resolved.
+pub const GUARD_MAX_OVERLAP: f64 = 0.25;
+/// Largest distance a particle may travel in one step, as a fraction of its radius: beyond
+/// it contacts are stepped over.
+pub const GUARD_MAX_STEP_TRAVEL: f64 = 0.5;
+
 fn check_guards<L: ContactLaw>(sim: &Simulation<L>, stage: Stage) -> Result<()> {
     let p = &sim.particles;
     let b = &sim.walls.bounds;
+    let unstable = |reason: String| Err(DemError::Unstable { step: sim.steps, reason });
     for i in 0..p.len() {
         let (x, v) = (p.pos[i], p.vel[i]);
         if !(x.iter().chain(v.iter()).all(|c| c.is_finite())) {
-            return Err(DemError::Unstable {
-                step: sim.steps,
-                reason: format!(
-                    "particle {i} has a non-finite position or velocity in stage {}: the time step {:e} s \
-                     is probably too large for this stiffness (compare it with the Rayleigh step)",
-                    stage.name(),
-                    sim.dt
-                ),
-            });
+            return unstable(format!(
+                "particle {i} has a non-finite position or velocity in stage {}: the time step {:e} s \
+                 is probably too large for this stiffness (compare it with the Rayleigh step)",
+                stage.name(),
+                sim.dt
+            ));
         }
         let r = p.radius[i];
         if (0..3).any(|k| x[k] < b.lo[k] - r || x[k] > b.hi[k] + r) {
-            return Err(DemError::Unstable {
-                step: sim.steps,
-                reason: format!(
-                    "particle {i} left the container at {:?} in stage {}: it passed through a wall, \
-                     usually because the time step {:e} s is too large for the impact speed {:.3e} m/s",
-                    [x.x, x.y, x.z],
-                    stage.name(),
-                    sim.dt,
-                    v.norm()
-                ),
-            });
+            return unstable(format!(
+                "particle {i} left the container at {:?} in stage {}: it passed through a wall, \
+                 usually because the time step {:e} s is too large for the impact speed {:.3e} m/s",
+                [x.x, x.y, x.z],
+                stage.name(),
+                sim.dt,
+                v.norm()
+            ));
+        }
+        if v.norm() * sim.dt > GUARD_MAX_STEP_TRAVEL * r {
+            return unstable(format!(
+                "particle {i} moves {:.3e} m/s in stage {}, more than half its radius per step: runaway \
+                 kinetic energy, usually from overlaps too stiff for the time step {:e} s",
+                v.norm(),
+                stage.name(),
+                sim.dt
+            ));
+        }
+    }
+    for (i, j) in sim.neighbors().pairs() {
+        let (i, j) = (i as usize, j as usize);
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let overlap = ri + rj - (p.pos[j] - p.pos[i]).norm();
+        if overlap > GUARD_MAX_OVERLAP * ri.min(rj) {
+            return unstable(format!(
+                "particles {i} and {j} overlap by {:.0}% of the smaller radius in stage {}: the contact is \
+                 under-resolved; lower the time step {:e} s (or the impact speed / growth rate)",
+                100.0 * overlap / ri.min(rj),
+                stage.name(),
+                sim.dt
+            ));
         }
     }
     Ok(())
