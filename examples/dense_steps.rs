@@ -1,6 +1,8 @@
-//! Steps the anchors' dense 5000-particle state (Hertz-Mindlin, paper material, dt 1e-8):
-//! `cargo run --release --example dense_steps -- [steps] [law]` prints particle-steps/s;
-//! a target for profilers (`perf record`).
+//! Steps one of the anchors' 5000-particle states (paper material, dt 1e-8, skin 2.5e-6 m,
+//! gravity, 200 untimed steps first so tangential history exists):
+//! `cargo run --release --example dense_steps -- [steps] [law] [state]` prints
+//! particle-steps/s; law: hertz (default), jkr, linear, frictionless; state: dense_gp1
+//! (default) or dilute_ff. Used by `benches/compare/peers.sh` and as a profiler target.
 
 use dem_core::contact::{ContactLaw, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw};
 use dem_core::effects::{Gravity, NoGrowth};
@@ -10,12 +12,12 @@ use dem_core::simulation::{Settings, Simulation};
 use dem_core::walls::BoxWalls;
 use std::time::Instant;
 
-fn run<L: ContactLaw>(steps: u64, surface_energy: f64) {
-    let path = ["../shared/anchors/data/dense_gp1.data", "shared/anchors/data/dense_gp1.data"]
+fn run<L: ContactLaw>(steps: u64, surface_energy: f64, state: &str) {
+    let path = [format!("../shared/anchors/data/{state}.data"), format!("shared/anchors/data/{state}.data")]
         .into_iter()
         .find(|p| std::path::Path::new(p).exists())
-        .expect("../shared/anchors/data/dense_gp1.data");
-    let s = dem_core::io::read_lammps_data(path).expect("readable state");
+        .unwrap_or_else(|| panic!("../shared/anchors/data/{state}.data not found"));
+    let s = dem_core::io::read_lammps_data(&path).expect("readable state");
     let m = Material { surface_energy, ..Material::paper() };
     let n = s.len();
     let particles = Particles::new(s.positions, s.radii, vec![0; n], &[m]).unwrap();
@@ -35,7 +37,7 @@ fn run<L: ContactLaw>(steps: u64, surface_energy: f64) {
     }
     let secs = t.elapsed().as_secs_f64();
     println!(
-        "{}: {} particles, {} steps, {:.3} s, {:.3e} particle-steps/s, {} contacts, {} listed pairs, {} builds",
+        "{state} {}: {} particles, {} steps, {:.3} s, {:.3e} particle-steps/s, {} contacts, {} listed pairs, {} builds",
         L::name(),
         n,
         steps,
@@ -50,11 +52,12 @@ fn run<L: ContactLaw>(steps: u64, surface_energy: f64) {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(2000);
+    let state = args.get(3).map(String::as_str).unwrap_or("dense_gp1");
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     pool.install(|| match args.get(2).map(String::as_str).unwrap_or("hertz") {
-        "linear" => run::<LinearLaw>(steps, 0.0),
-        "jkr" => run::<JkrLaw>(steps, 0.0199),
-        "frictionless" => run::<FrictionlessHertzLaw>(steps, 0.0),
-        _ => run::<HertzLaw>(steps, 0.0),
+        "linear" => run::<LinearLaw>(steps, 0.0, state),
+        "jkr" => run::<JkrLaw>(steps, 0.0199, state),
+        "frictionless" => run::<FrictionlessHertzLaw>(steps, 0.0, state),
+        _ => run::<HertzLaw>(steps, 0.0, state),
     });
 }
