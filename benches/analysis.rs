@@ -16,7 +16,11 @@ fn packing() -> (Vec<Vec3>, Vec<f64>, Aabb) {
         for j in 0..cells {
             for k in 0..cells {
                 for b in &basis {
-                    let jit = Vec3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02));
+                    let jit = Vec3::new(
+                        rng.random_range(-0.02..0.02),
+                        rng.random_range(-0.02..0.02),
+                        rng.random_range(-0.02..0.02),
+                    );
                     pos.push((Vec3::new(i as f64, j as f64, k as f64) + b) * a + Vec3::repeat(0.6) + jit);
                 }
             }
@@ -32,7 +36,9 @@ fn bench(c: &mut Criterion) {
     let p = Packing::new(&pos, &rad, b).unwrap();
     let mut g = c.benchmark_group("analysis");
     g.sample_size(10);
-    g.bench_function(format!("analyze_{}", pos.len()), |bch| bch.iter(|| analyze(&p, &AnalysisOptions::default()).unwrap()));
+    g.bench_function(format!("analyze_{}", pos.len()), |bch| {
+        bch.iter(|| analyze(&p, &AnalysisOptions::default()).unwrap())
+    });
     g.finish();
 }
 

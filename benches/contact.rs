@@ -2,9 +2,9 @@
 //! history), on a fixed set of contacts with realistic overlaps and velocities.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use dem_core::Vec3;
 use dem_core::contact::{ContactGeometry, ContactLaw, HertzLaw, JkrLaw, LinearLaw};
 use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
-use dem_core::Vec3;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use std::hint::black_box;
 
@@ -14,13 +14,18 @@ fn contacts() -> Vec<ContactGeometry> {
     let mut rng = StdRng::seed_from_u64(1);
     (0..N)
         .map(|_| {
-            let n = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)).normalize();
+            let n = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+                .normalize();
             ContactGeometry {
                 overlap: rng.random_range(1e-10..2e-8),
                 normal: n,
                 r_eff: 6.25e-6,
                 m_eff: 1.02e-11,
-                v_rel: Vec3::new(rng.random_range(-1e-2..1e-2), rng.random_range(-1e-2..1e-2), rng.random_range(-1e-2..1e-2)),
+                v_rel: Vec3::new(
+                    rng.random_range(-1e-2..1e-2),
+                    rng.random_range(-1e-2..1e-2),
+                    rng.random_range(-1e-2..1e-2),
+                ),
             }
         })
         .collect()

@@ -14,7 +14,9 @@ use std::path::PathBuf;
 
 fn anchor(name: &str) -> Option<PathBuf> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    [root.join("../shared/anchors/data").join(name), root.join("shared/anchors/data").join(name)].into_iter().find(|p| p.exists())
+    [root.join("../shared/anchors/data").join(name), root.join("shared/anchors/data").join(name)]
+        .into_iter()
+        .find(|p| p.exists())
 }
 
 /// A Hertz-Mindlin simulation of an anchor state, with `pre` steps run so tangential
@@ -25,7 +27,9 @@ pub fn simulation(name: &str, pre: usize) -> Option<Simulation<HertzLaw>> {
     let n = s.len();
     let particles = Particles::new(s.positions, s.radii, vec![0; n], &[m]).ok()?;
     let walls = [WallMaterial::default(); 6];
-    let table = PairTable::new(&[m], &walls, MixingOptions::default(), |e| HertzLaw::damping_factors(e, DampingMapping::Paper)).ok()?;
+    let table =
+        PairTable::new(&[m], &walls, MixingOptions::default(), |e| HertzLaw::damping_factors(e, DampingMapping::Paper))
+            .ok()?;
     let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius: 0.0 };
     let mut sim = Simulation::new(particles, BoxWalls::closed(s.bounds?), table, settings).ok()?;
     let g = Gravity::earth();

@@ -23,7 +23,11 @@ fn tmp(name: &str) -> PathBuf {
 #[test]
 fn gp_height_from_an_ff_result() {
     let d = tmp("height");
-    let ff = load_case_file(&root().join("cases/quick/hertz_ff.toml"), &["protocol.t_end=0.001".into(), "particles.count=40".into()]).unwrap();
+    let ff = load_case_file(
+        &root().join("cases/quick/hertz_ff.toml"),
+        &["protocol.t_end=0.001".into(), "particles.count=40".into()],
+    )
+    .unwrap();
     let h5 = d.join("ff.h5");
     let done = execute(&ff, &h5, &mut Quiet, &AnalysisOptions::default()).unwrap();
     let top = done.outcome.final_state.bounds.hi.z;
@@ -69,7 +73,12 @@ fn ff_from_a_csv_state_keeps_its_velocities() {
     let mut csv = String::from("x,y,z,r,vx,vy,vz\n");
     for k in 0..20 {
         let (i, j) = (k % 4, k / 4);
-        csv += &format!("{},{},{},12.5e-6,0.0,0.0,-0.05\n", 20e-6 + i as f64 * 30e-6, 20e-6 + (j % 4) as f64 * 30e-6, 100e-6 + j as f64 * 40e-6);
+        csv += &format!(
+            "{},{},{},12.5e-6,0.0,0.0,-0.05\n",
+            20e-6 + i as f64 * 30e-6,
+            20e-6 + (j % 4) as f64 * 30e-6,
+            100e-6 + j as f64 * 40e-6
+        );
     }
     std::fs::write(d.join("state.csv"), csv).unwrap();
     let text = std::fs::read_to_string(root().join("cases/quick/linear_ff.toml"))
@@ -78,8 +87,13 @@ fn ff_from_a_csv_state_keeps_its_velocities() {
         .filter(|l| !l.starts_with("count") && !l.starts_with("diameter"))
         .collect::<Vec<_>>()
         .join("\n");
-    let lc = load_case_str(&text, &["particles.initial_state=\"state.csv\"".into(), "protocol.t_end=2e-4".into()], "csv", d.clone())
-        .unwrap();
+    let lc = load_case_str(
+        &text,
+        &["particles.initial_state=\"state.csv\"".into(), "protocol.t_end=2e-4".into()],
+        "csv",
+        d.clone(),
+    )
+    .unwrap();
     let done = execute(&lc, &d.join("out.h5"), &mut Quiet, &AnalysisOptions::default()).unwrap();
     assert_eq!(done.outcome.stages[0].end_reason, "read 20 particles from the initial state");
     // Falling at 0.05 m/s plus g t: after 2e-4 s nobody has touched anything yet.
@@ -89,6 +103,7 @@ fn ff_from_a_csv_state_keeps_its_velocities() {
 
 #[test]
 fn protocol_state_round_trips_through_serde() {
+    use dem_core::contact::ContactLaw;
     use dem_core::contact::HertzLaw;
     use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
     use dem_core::particles::Particles;
@@ -96,20 +111,44 @@ fn protocol_state_round_trips_through_serde() {
     use dem_core::simulation::{Settings, Simulation};
     use dem_core::walls::BoxWalls;
     use dem_core::{Aabb, Vec3};
-    use dem_core::contact::ContactLaw;
     let m = Material::paper();
     let p = Particles::new(vec![Vec3::repeat(5e-5)], vec![1e-5], vec![0], &[m]).unwrap();
-    let t = PairTable::new(&[m], &[WallMaterial::default(); 6], MixingOptions::default(), |e| HertzLaw::damping_factors(e, DampingMapping::Paper)).unwrap();
-    let sim = Simulation::<HertzLaw>::new(p, BoxWalls::closed(Aabb::from_size(1e-4, 1e-4, 1e-4)), t, Settings { dt: 1e-8, skin: 1e-6, max_radius: 0.0 }).unwrap();
+    let t = PairTable::new(&[m], &[WallMaterial::default(); 6], MixingOptions::default(), |e| {
+        HertzLaw::damping_factors(e, DampingMapping::Paper)
+    })
+    .unwrap();
+    let sim = Simulation::<HertzLaw>::new(
+        p,
+        BoxWalls::closed(Aabb::from_size(1e-4, 1e-4, 1e-4)),
+        t,
+        Settings { dt: 1e-8, skin: 1e-6, max_radius: 0.0 },
+    )
+    .unwrap();
     let ff = FreeFall::new(
-        FreeFallParams { plate_velocity: -2e-3, compaction_ratio: 0.943, plate_gap: 1e-6, quiescence: Quiescence::default(), relax_until_quiescent: true, t_end: 0.1, gravity: None },
+        FreeFallParams {
+            plate_velocity: -2e-3,
+            compaction_ratio: 0.943,
+            plate_gap: 1e-6,
+            quiescence: Quiescence::default(),
+            relax_until_quiescent: true,
+            t_end: 0.1,
+            gravity: None,
+        },
         &sim,
     )
     .unwrap();
     let back: FreeFall = serde_json::from_str(&serde_json::to_string(&ff).unwrap()).unwrap();
     assert_eq!(back, ff);
     let gp = GrowInPlace::new(
-        GrowInPlaceParams { xi: 0.01, time_constant: 1e-3, gravity_during_growth: false, quiescence: Quiescence::default(), t_end: 0.1, gravity: None, adaptive_step: true },
+        GrowInPlaceParams {
+            xi: 0.01,
+            time_constant: 1e-3,
+            gravity_during_growth: false,
+            quiescence: Quiescence::default(),
+            t_end: 0.1,
+            gravity: None,
+            adaptive_step: true,
+        },
         vec![1e-5],
         &sim,
     )

@@ -15,11 +15,17 @@ fn bed<L: ContactLaw>(mat: Material) -> Simulation<L> {
     let mut rng = StdRng::seed_from_u64(11);
     let side = 12.0 * R;
     let pos: Vec<Vec3> = (0..150)
-        .map(|k| Vec3::new(1.5 * R + (k % 5) as f64 * 2.02 * R, 1.5 * R + ((k / 5) % 5) as f64 * 2.02 * R, 1.02 * R + (k / 25) as f64 * 2.02 * R)
-            + Vec3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), 0.0) * R)
+        .map(|k| {
+            Vec3::new(
+                1.5 * R + (k % 5) as f64 * 2.02 * R,
+                1.5 * R + ((k / 5) % 5) as f64 * 2.02 * R,
+                1.02 * R + (k / 25) as f64 * 2.02 * R,
+            ) + Vec3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), 0.0) * R
+        })
         .collect();
     let n = pos.len();
-    let mut s = sim::<L>(pos, vec![R; n], Aabb::from_size(side, side, 40.0 * R), mat, wall(0.2), DampingMapping::Paper, 1e-8);
+    let mut s =
+        sim::<L>(pos, vec![R; n], Aabb::from_size(side, side, 40.0 * R), mat, wall(0.2), DampingMapping::Paper, 1e-8);
     s.refresh();
     s
 }

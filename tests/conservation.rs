@@ -16,7 +16,15 @@ type ElasticGas = Law<Hertz, NoDamping, Frictionless>;
 fn free_fall_matches_the_parabola() {
     let b = Aabb::from_size(1e-3, 1e-3, 1e-2);
     let z0 = 9e-3;
-    let mut s = sim::<ElasticGas>(vec![Vec3::new(5e-4, 5e-4, z0)], vec![R], b, paper_material(1.0), wall(0.0), DampingMapping::Paper, 1e-6);
+    let mut s = sim::<ElasticGas>(
+        vec![Vec3::new(5e-4, 5e-4, z0)],
+        vec![R],
+        b,
+        paper_material(1.0),
+        wall(0.0),
+        DampingMapping::Paper,
+        1e-6,
+    );
     s.particles.vel[0] = Vec3::new(1e-3, 0.0, 0.05);
     s.refresh();
     let g = Gravity::earth();
@@ -42,7 +50,8 @@ fn elastic_gas_keeps_its_energy() {
     for i in 0..10 {
         for j in 0..10 {
             for k in 0..10 {
-                let jitter = Vec3::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
+                let jitter =
+                    Vec3::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
                 pos.push(Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * pitch + jitter * 0.2 * R);
             }
         }

@@ -89,8 +89,23 @@ fn int_lit() -> impl Strategy<Value = String> {
 
 fn word() -> impl Strategy<Value = String> {
     prop::sample::select(vec![
-        "hertz", "jkr", "linear", "Hertz", "", "free_fall", "grow_in_place", "paper", "restitution_exact", "uniform",
-        "lognormal", "x.csv", "state.data", "../nope", "out/ff.h5", "\u{e9}\u{4e2d}", "a\\\"b",
+        "hertz",
+        "jkr",
+        "linear",
+        "Hertz",
+        "",
+        "free_fall",
+        "grow_in_place",
+        "paper",
+        "restitution_exact",
+        "uniform",
+        "lognormal",
+        "x.csv",
+        "state.data",
+        "../nope",
+        "out/ff.h5",
+        "\u{e9}\u{4e2d}",
+        "a\\\"b",
     ])
     .prop_map(|s| format!("\"{s}\""))
 }
@@ -126,8 +141,18 @@ const SECTIONS: &[(&str, &[&str])] = &[
     (
         "protocol",
         &[
-            "kind", "t_end", "xi", "growth_time_constant", "gravity_during_growth", "adaptive_step", "quiescence",
-            "plate_velocity", "compaction_ratio", "plate_gap", "relax_until_quiescent", "fill_height",
+            "kind",
+            "t_end",
+            "xi",
+            "growth_time_constant",
+            "gravity_during_growth",
+            "adaptive_step",
+            "quiescence",
+            "plate_velocity",
+            "compaction_ratio",
+            "plate_gap",
+            "relax_until_quiescent",
+            "fill_height",
         ],
     ),
     ("output", &["sample_interval", "snapshot_interval"]),
@@ -135,8 +160,25 @@ const SECTIONS: &[(&str, &[&str])] = &[
 
 fn all_keys() -> Vec<&'static str> {
     let mut v: Vec<&str> = SECTIONS.iter().flat_map(|s| s.1.iter().copied()).collect();
-    v.extend(["name", "seed", "description", "kind", "min_radius", "max_radius", "median_radius", "geometric_std",
-        "max_speed", "rms_speed", "check_interval", "hold", "floor", "top", "x_min", "work_of_adhesion", "bogus"]);
+    v.extend([
+        "name",
+        "seed",
+        "description",
+        "kind",
+        "min_radius",
+        "max_radius",
+        "median_radius",
+        "geometric_std",
+        "max_speed",
+        "rms_speed",
+        "check_interval",
+        "hold",
+        "floor",
+        "top",
+        "x_min",
+        "work_of_adhesion",
+        "bogus",
+    ]);
     v
 }
 
@@ -199,8 +241,8 @@ fn section(name: &'static str, keys: &'static [&'static str]) -> impl Strategy<V
         .iter()
         .map(|&k| prop::option::weighted(0.6, value_for(k)).prop_map(move |v| v.map(|v| format!("{k} = {v}"))).boxed())
         .collect();
-    (entries, prop::collection::vec((key_name(), any_lit()), 0..2), prop::bool::weighted(0.92))
-        .prop_map(move |(e, extra, present)| {
+    (entries, prop::collection::vec((key_name(), any_lit()), 0..2), prop::bool::weighted(0.92)).prop_map(
+        move |(e, extra, present)| {
             if !present {
                 return String::new();
             }
@@ -217,7 +259,8 @@ fn section(name: &'static str, keys: &'static [&'static str]) -> impl Strategy<V
                 }
             }
             s
-        })
+        },
+    )
 }
 
 fn case_document() -> impl Strategy<Value = String> {
@@ -263,7 +306,12 @@ fn resolve(lc: &LoadedCase) -> bool {
         Ok(res) => {
             // What a resolved case guarantees.
             assert!(res.dt.is_finite() && res.dt > 0.0, "dt {}", res.dt);
-            assert!(res.dt <= res.rayleigh_dt || lc.case.time.allow_beyond_critical, "dt {} beyond {}", res.dt, res.rayleigh_dt);
+            assert!(
+                res.dt <= res.rayleigh_dt || lc.case.time.allow_beyond_critical,
+                "dt {} beyond {}",
+                res.dt,
+                res.rayleigh_dt
+            );
             assert!(!res.radii.is_empty() && res.radii.iter().all(|r| r.is_finite() && *r > 0.0));
             assert!(res.skin.is_finite() && res.skin > 0.0);
             let s = res.bounds.size();
@@ -318,9 +366,36 @@ enum Edit {
 }
 
 const TOKENS: &[&[u8]] = &[
-    b"=", b"[", b"]", b"\"", b"{", b"}", b".", b",", b"#", b"\n", b" ", b"-", b"e", b"0", b"9", b"1e400", b"nan",
-    b"inf", b"true", b"[[x]]", b"\xc3\xa9", b"\xff", b"\x00", b"'''", b"\"\"\"", b"\\u00", b"count = 0\n",
-    b"[protocol]\n", b"law = \"jkr\"\n", b"step = 1e-3\n",
+    b"=",
+    b"[",
+    b"]",
+    b"\"",
+    b"{",
+    b"}",
+    b".",
+    b",",
+    b"#",
+    b"\n",
+    b" ",
+    b"-",
+    b"e",
+    b"0",
+    b"9",
+    b"1e400",
+    b"nan",
+    b"inf",
+    b"true",
+    b"[[x]]",
+    b"\xc3\xa9",
+    b"\xff",
+    b"\x00",
+    b"'''",
+    b"\"\"\"",
+    b"\\u00",
+    b"count = 0\n",
+    b"[protocol]\n",
+    b"law = \"jkr\"\n",
+    b"step = 1e-3\n",
 ];
 
 fn edit() -> impl Strategy<Value = Edit> {
@@ -464,7 +539,15 @@ proptest! {
 
 fn base_state() -> InitialState {
     let n = 20;
-    let positions: Vec<Vec3> = (0..n).map(|i| Vec3::new(1e-5 + 3e-5 * (i % 4) as f64, 1e-5 + 3e-5 * (i / 4 % 4) as f64, 1e-5 + 3e-5 * (i / 16) as f64 + 1.0 / 3.0 * 1e-7)).collect();
+    let positions: Vec<Vec3> = (0..n)
+        .map(|i| {
+            Vec3::new(
+                1e-5 + 3e-5 * (i % 4) as f64,
+                1e-5 + 3e-5 * (i / 4 % 4) as f64,
+                1e-5 + 3e-5 * (i / 16) as f64 + 1.0 / 3.0 * 1e-7,
+            )
+        })
+        .collect();
     InitialState {
         radii: (0..n).map(|i| 12.5e-6 * (1.0 + 0.01 * i as f64)).collect(),
         velocities: Some((0..n).map(|i| Vec3::new(0.0, -1e-3 * i as f64, 0.1 / 7.0)).collect()),
@@ -495,7 +578,10 @@ fn base_files() -> &'static (Vec<u8>, Vec<u8>) {
 /// readers' guarantees, Err must name the file.
 fn read_back(name: &str, ext: &str, bytes: &[u8], lammps: bool) -> Result<(), TestCaseError> {
     thread_local! { static N: std::cell::Cell<u64> = const { std::cell::Cell::new(0) }; }
-    let k = N.with(|n| { n.set(n.get() + 1); n.get() });
+    let k = N.with(|n| {
+        n.set(n.get() + 1);
+        n.get()
+    });
     let p = scratch(name).join(format!("f{}.{ext}", k % 8));
     std::fs::write(&p, bytes).unwrap();
     let r = if lammps { read_lammps_data(&p) } else { read_csv(&p) };
@@ -516,9 +602,34 @@ fn read_back(name: &str, ext: &str, bytes: &[u8], lammps: bool) -> Result<(), Te
 }
 
 const NUM_TOKENS: &[&[u8]] = &[
-    b",", b"\n", b" ", b"#", b"-", b"e", b"E", b"0", b"1", b".", b"nan", b"inf", b"1e309", b"-0", b"+", b"\t",
-    b"Atoms", b"Atoms # sphere", b"Velocities", b"atoms", b"atom types", b"xlo xhi", b"xy xz yz", b"99999999999999999999",
-    b"18446744073709551615", b"4294967296", b"\r\n", b"\xff",
+    b",",
+    b"\n",
+    b" ",
+    b"#",
+    b"-",
+    b"e",
+    b"E",
+    b"0",
+    b"1",
+    b".",
+    b"nan",
+    b"inf",
+    b"1e309",
+    b"-0",
+    b"+",
+    b"\t",
+    b"Atoms",
+    b"Atoms # sphere",
+    b"Velocities",
+    b"atoms",
+    b"atom types",
+    b"xlo xhi",
+    b"xy xz yz",
+    b"99999999999999999999",
+    b"18446744073709551615",
+    b"4294967296",
+    b"\r\n",
+    b"\xff",
 ];
 
 fn reader_edit() -> impl Strategy<Value = Edit> {
@@ -626,5 +737,9 @@ fn lognormal_narrow_cut_is_refused_not_sampled_for_hours() {
 /// Counts generated and the share that resolved / read back Ok (printed with --nocapture).
 #[test]
 fn zz_report() {
-    println!("fuzz: DEFAULT_TOTAL {DEFAULT_TOTAL}, DEM_FUZZ_CASES {:?}, Ok so far in this process {}", std::env::var("DEM_FUZZ_CASES").ok(), OK_COUNT.load(Ordering::Relaxed));
+    println!(
+        "fuzz: DEFAULT_TOTAL {DEFAULT_TOTAL}, DEM_FUZZ_CASES {:?}, Ok so far in this process {}",
+        std::env::var("DEM_FUZZ_CASES").ok(),
+        OK_COUNT.load(Ordering::Relaxed)
+    );
 }

@@ -143,7 +143,11 @@ impl Observer for Invariants {
         let ov = sim.max_overlap().max(wall_overlap);
         self.worst_overlap = self.worst_overlap.max(ov);
         if !(ov < self.overlap_frac * self.d_min) {
-            self.fail(format!("step {step} t {t:e} {stage:?}: overlap {ov:e} m = {:.4} d > {}", ov / self.d_min, self.overlap_frac));
+            self.fail(format!(
+                "step {step} t {t:e} {stage:?}: overlap {ov:e} m = {:.4} d > {}",
+                ov / self.d_min,
+                self.overlap_frac
+            ));
         }
         let ke = p.kinetic_energy();
         self.worst_ke = self.worst_ke.max(ke);
@@ -164,7 +168,12 @@ fn run_case(lc: &LoadedCase, overlap_frac: f64, scale: EnergyScale) -> (Resolved
     let out = run_resolved(&res, &lc.case.output, &mut inv);
     let wall = t0.elapsed().as_secs_f64();
     let steps = out.as_ref().map(|o| o.steps).unwrap_or(0);
-    println!("{} | {steps} steps, {wall:.2} s wall, dt {:.3e} s = {:.3} Rayleigh", inv.report(&res.name), res.dt, res.dt / res.rayleigh_dt);
+    println!(
+        "{} | {steps} steps, {wall:.2} s wall, dt {:.3e} s = {:.3} Rayleigh",
+        inv.report(&res.name),
+        res.dt,
+        res.dt / res.rayleigh_dt
+    );
     (res, out, inv)
 }
 
@@ -262,7 +271,12 @@ fn jkr_growth_at_fixed_step_stops_cleanly() {
             assert!(reason.contains("particle "), "the message names a particle: {reason}");
             assert!(step > 0);
         }
-        Ok(o) => panic!("{}: expected DemError::Unstable, the run finished: {:?} ({})", res.name, o.stages, inv.report(&res.name)),
+        Ok(o) => panic!(
+            "{}: expected DemError::Unstable, the run finished: {:?} ({})",
+            res.name,
+            o.stages,
+            inv.report(&res.name)
+        ),
         Err(e) => panic!("{}: expected DemError::Unstable, got {e}", res.name),
     }
     // Samples before the guard fired were finite (the guard runs after every chunk).
@@ -339,7 +353,9 @@ fn step_at_11_rayleigh_is_refused_unless_allowed() {
     // An explicit step beyond it too.
     let rayleigh = Resolved::new(&load("dt_near_critical", &[], None), &Readers::none()).unwrap().rayleigh_dt;
     let step = format!("time.step={:e}", 1.1 * rayleigh);
-    let text = std::fs::read_to_string(root().join("cases/hard/dt_near_critical.toml")).unwrap().replace("rayleigh_fraction = 0.9", "");
+    let text = std::fs::read_to_string(root().join("cases/hard/dt_near_critical.toml"))
+        .unwrap()
+        .replace("rayleigh_fraction = 0.9", "");
     let lc2 = load_case_str(&text, &[step.clone()], "dt", root()).unwrap();
     let msg2 = Resolved::new(&lc2, &Readers::none()).unwrap_err().to_string();
     assert!(msg2.starts_with("time.step:"), "{msg2}");
@@ -362,7 +378,12 @@ fn corner_pile_in_one_grid_cell() {
     for k in 0..3 {
         for j in 0..4 {
             for i in 0..4 {
-                csv += &format!("{:e},{:e},{:e},{r:e}\n", r + 2.0 * r * i as f64, r + 2.0 * r * j as f64, r + 2.0 * r * k as f64);
+                csv += &format!(
+                    "{:e},{:e},{:e},{r:e}\n",
+                    r + 2.0 * r * i as f64,
+                    r + 2.0 * r * j as f64,
+                    r + 2.0 * r * k as f64
+                );
                 n += 1;
             }
         }
@@ -413,11 +434,20 @@ impl Observer for Frozen {
             let rel = (x - x0).norm() / x0.norm();
             self.worst = self.worst.max(rel);
             if rel > 1e-15 || p.vel[i] != Vec3::zeros() {
-                self.moving.get_or_insert(format!("step {} {stage:?}: particle {i} moved {rel:e} rel, v {:?}", sim.steps(), p.vel[i]));
+                self.moving.get_or_insert(format!(
+                    "step {} {stage:?}: particle {i} moved {rel:e} rel, v {:?}",
+                    sim.steps(),
+                    p.vel[i]
+                ));
             }
         }
         if p.kinetic_energy() != 0.0 || sim.contact_count() != 0 {
-            self.moving.get_or_insert(format!("step {}: KE {:e}, {} contacts", sim.steps(), p.kinetic_energy(), sim.contact_count()));
+            self.moving.get_or_insert(format!(
+                "step {}: KE {:e}, {} contacts",
+                sim.steps(),
+                p.kinetic_energy(),
+                sim.contact_count()
+            ));
         }
         Ok(())
     }
@@ -437,7 +467,13 @@ fn at_rest_without_gravity_nothing_moves_case() {
     let res = Resolved::new(&lc, &Readers::files()).unwrap();
     let mut obs = Frozen { pos0: pos.clone(), samples: 0, worst: 0.0, moving: None };
     let out = run_resolved(&res, &lc.case.output, &mut obs).unwrap();
-    println!("at_rest: {} steps, {} samples, worst relative move {:e}, stages {:?}", out.steps, obs.samples, obs.worst, stage_names(&out));
+    println!(
+        "at_rest: {} steps, {} samples, worst relative move {:e}, stages {:?}",
+        out.steps,
+        obs.samples,
+        obs.worst,
+        stage_names(&out)
+    );
     assert!(obs.moving.is_none(), "{}", obs.moving.unwrap());
     assert!(out.steps > 1000 && obs.samples > 5);
     assert_eq!(out.final_state.positions, pos, "bit-identical positions");
@@ -447,7 +483,7 @@ fn at_rest_without_gravity_nothing_moves_case() {
 #[test]
 fn at_rest_without_gravity_nothing_moves_every_law() {
     use common::*;
-    use dem_core::contact::{HertzLaw, JkrLaw, LinearLaw, ContactLaw};
+    use dem_core::contact::{ContactLaw, HertzLaw, JkrLaw, LinearLaw};
     use dem_core::effects::{NoGravity, NoGrowth};
     use dem_core::material::DampingMapping;
     use dem_core::simulation::Simulation;
@@ -456,7 +492,8 @@ fn at_rest_without_gravity_nothing_moves_every_law() {
         let pos = at_rest_positions(r);
         let n = pos.len();
         let b = dem_core::Aabb::from_size(0.1e-3, 0.1e-3, 0.1e-3);
-        let mut s: Simulation<L> = sim::<L>(pos.clone(), vec![r; n], b, paper_material(0.95), wall(0.3), DampingMapping::Paper, 1e-8);
+        let mut s: Simulation<L> =
+            sim::<L>(pos.clone(), vec![r; n], b, paper_material(0.95), wall(0.3), DampingMapping::Paper, 1e-8);
         for _ in 0..20_000 {
             s.step(&NoGravity, &mut NoGrowth);
         }
@@ -494,8 +531,18 @@ mod energy {
         for k in 0..6 {
             for j in 0..4 {
                 for i in 0..4 {
-                    let jit = Vec3::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3)) * R;
-                    pos.push(Vec3::new(2.0 * R + 3.0 * R * i as f64, 2.0 * R + 3.0 * R * j as f64, 2.0 * R + 3.5 * R * k as f64) + jit);
+                    let jit = Vec3::new(
+                        rng.random_range(-0.3..0.3),
+                        rng.random_range(-0.3..0.3),
+                        rng.random_range(-0.3..0.3),
+                    ) * R;
+                    pos.push(
+                        Vec3::new(
+                            2.0 * R + 3.0 * R * i as f64,
+                            2.0 * R + 3.0 * R * j as f64,
+                            2.0 * R + 3.5 * R * k as f64,
+                        ) + jit,
+                    );
                 }
             }
         }
@@ -504,7 +551,8 @@ mod energy {
         let b = Aabb::from_size(14.0 * R, 14.0 * R, 300e-6);
         let mut s = sim::<L>(pos, vec![R; n], b, mat, wall(wall_friction), DampingMapping::Paper, dt);
         for v in s.particles.vel.iter_mut() {
-            *v = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * 0.01;
+            *v =
+                Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * 0.01;
         }
         s.refresh();
         s
@@ -517,7 +565,13 @@ mod energy {
 
     #[test]
     fn elastic_frictionless_bed_conserves_energy() {
-        let mat = Material { youngs_modulus: 6.3e7, restitution: 1.0, friction: 0.0, surface_energy: 0.0, ..Material::paper() };
+        let mat = Material {
+            youngs_modulus: 6.3e7,
+            restitution: 1.0,
+            friction: 0.0,
+            surface_energy: 0.0,
+            ..Material::paper()
+        };
         let mut s = bed::<Elastic>(mat, 0.0);
         let e0 = total(&s);
         assert_eq!(s.contact_energy(), 0.0, "nothing touches at the start");
@@ -531,14 +585,23 @@ mod energy {
                 contacts += s.contact_count();
             }
         }
-        println!("elastic bed: {steps} steps ({:.1} ms), energy error {worst:e}, {contacts} contacts over the samples", s.time * 1e3);
+        println!(
+            "elastic bed: {steps} steps ({:.1} ms), energy error {worst:e}, {contacts} contacts over the samples",
+            s.time * 1e3
+        );
         assert!(contacts > 20, "the particles must collide ({contacts} sampled contacts)");
         assert!(worst < 0.01, "energy changed by {worst:e}");
     }
 
     #[test]
     fn damped_bed_never_gains_energy() {
-        let mat = Material { youngs_modulus: 6.3e7, restitution: 0.8, friction: 0.3, surface_energy: 0.0, ..Material::paper() };
+        let mat = Material {
+            youngs_modulus: 6.3e7,
+            restitution: 0.8,
+            friction: 0.3,
+            surface_energy: 0.0,
+            ..Material::paper()
+        };
         let mut s = bed::<HertzLaw>(mat, 0.3);
         let e0 = total(&s);
         let g = Gravity::earth();

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use dem_core::contact::{ContactLaw, Hertz, HertzLaw, Law, LinearLaw, NoDamping, Frictionless};
+use dem_core::contact::{ContactLaw, Frictionless, Hertz, HertzLaw, Law, LinearLaw, NoDamping};
 use dem_core::effects::{NoGravity, NoGrowth};
 use dem_core::material::{DampingMapping, Material, effective_modulus};
 use dem_core::timestep::{hertz_contact_duration, hertz_max_overlap};
@@ -132,4 +132,3 @@ fn hertz_restitution_exact_mapping_gives_back_e() {
         }
     }
 }
-

@@ -4,10 +4,10 @@
 mod common;
 
 use common::*;
+use dem_core::Vec3;
 use dem_core::contact::{Jkr, JkrLaw};
 use dem_core::material::{DampingMapping, Material, PairParams};
 use dem_core::simulation::Simulation;
-use dem_core::Vec3;
 use std::f64::consts::PI;
 
 /// Moves particle 1 so the overlap is `d` and returns the repulsive normal force on it.

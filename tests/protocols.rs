@@ -1,8 +1,8 @@
 //! The nine quick cases end to end through the protocols, and determinism.
 
+use dem_core::Result;
 use dem_core::case::{ProtocolSpec, Readers, Resolved, RunOutcome, load_case_file, run_resolved};
 use dem_core::protocol::{Observer, SimView, Stage};
-use dem_core::Result;
 use std::path::Path;
 
 /// Records the bed centroid height while the particles grow.
@@ -36,7 +36,10 @@ fn check_common(name: &str, res: &Resolved, out: &RunOutcome) {
     let b = f.bounds;
     for (i, (x, r)) in f.positions.iter().zip(&f.radii).enumerate() {
         assert!(x.iter().all(|c| c.is_finite()), "{name}: particle {i} not finite");
-        assert!((0..3).all(|k| x[k] >= b.lo[k] - 1e-3 * r && x[k] <= b.hi[k] + 1e-3 * r), "{name}: particle {i} outside {b:?}: {x:?}");
+        assert!(
+            (0..3).all(|k| x[k] >= b.lo[k] - 1e-3 * r && x[k] <= b.hi[k] + 1e-3 * r),
+            "{name}: particle {i} outside {b:?}: {x:?}"
+        );
     }
     assert_eq!(f.radii, res.radii, "{name}: every radius at its target");
     let last = out.stages.last().unwrap();
@@ -115,7 +118,12 @@ fn quick_jkr_gp2() {
 #[test]
 fn same_case_same_state_for_any_thread_count() {
     // A short GP1 run with 2400 particles, so the passes run in parallel (>= 2048).
-    let set = ["protocol.t_end=0.0015", "protocol.growth_time_constant=3e-4", "particles.count=2400", "container.size=[0.3e-3, 0.3e-3, 0.3e-3]"];
+    let set = [
+        "protocol.t_end=0.0015",
+        "protocol.growth_time_constant=3e-4",
+        "particles.count=2400",
+        "container.size=[0.3e-3, 0.3e-3, 0.3e-3]",
+    ];
     let runs: Vec<RunOutcome> = [1usize, 2, 2]
         .iter()
         .map(|&t| {

@@ -7,11 +7,22 @@ use std::path::Path;
 
 /// Prints the headline figures of an analysis.
 pub fn print_summary(a: &AnalysisReport) {
-    let peaks: Vec<String> =
-        a.rdf_window_peaks.iter().map(|p| p.as_ref().map_or("-".to_string(), |p| format!("{:.3} (g {:.2})", p.r, p.g))).collect();
+    let peaks: Vec<String> = a
+        .rdf_window_peaks
+        .iter()
+        .map(|p| p.as_ref().map_or("-".to_string(), |p| format!("{:.3} (g {:.2})", p.r, p.g)))
+        .collect();
     println!("  particles {}", a.n_particles);
-    println!("  porosity {:.4} (mean of {} cells {:.4})", a.porosity, a.porosity_cells.len() * a.porosity_cells.first().map_or(0, |v| v.len() * v.first().map_or(0, Vec::len)), a.porosity_cells_mean);
-    println!("  coordination {:.3} +- {:.3} (cutoff factor applied; {} wall contacts)", a.cn_mean, a.cn_std, a.cn_wall_contacts);
+    println!(
+        "  porosity {:.4} (mean of {} cells {:.4})",
+        a.porosity,
+        a.porosity_cells.len() * a.porosity_cells.first().map_or(0, |v| v.len() * v.first().map_or(0, Vec::len)),
+        a.porosity_cells_mean
+    );
+    println!(
+        "  coordination {:.3} +- {:.3} (cutoff factor applied; {} wall contacts)",
+        a.cn_mean, a.cn_std, a.cn_wall_contacts
+    );
     println!("  RDF peaks near 1, sqrt 3, 2 d: {}", peaks.join(", "));
 }
 
@@ -27,7 +38,14 @@ fn parse_grid(s: &str) -> Result<[usize; 3], CliError> {
     }
 }
 
-pub fn analyze_command(path: &Path, json: bool, cn_cutoff: f64, grid: &str, rdf_max: f64, rdf_bins: usize) -> Result<(), CliError> {
+pub fn analyze_command(
+    path: &Path,
+    json: bool,
+    cn_cutoff: f64,
+    grid: &str,
+    rdf_max: f64,
+    rdf_bins: usize,
+) -> Result<(), CliError> {
     let grid = parse_grid(grid)?;
     let file = ResultFile::open(path).map_err(|e| CliError::input(e.to_string()))?;
     let last = file
@@ -36,7 +54,8 @@ pub fn analyze_command(path: &Path, json: bool, cn_cutoff: f64, grid: &str, rdf_
         .ok_or_else(|| CliError::input(format!("{}: the run has no final state (unfinished?)", path.display())))?;
     drop(file);
     let opts = AnalysisOptions { cn_cutoff, grid, rdf_max, rdf_bins, ..AnalysisOptions::default() };
-    let packing = Packing::new(&last.positions, &last.radii, last.bounds).map_err(|e| CliError::input(e.to_string()))?;
+    let packing =
+        Packing::new(&last.positions, &last.radii, last.bounds).map_err(|e| CliError::input(e.to_string()))?;
     let report = analyze(&packing, &opts).map_err(|e| CliError::input(e.to_string()))?;
     let mut w = ResultWriter::open_existing(path).map_err(|e| CliError::failure(e.to_string()))?;
     write_analysis(&mut w, &report).map_err(|e| CliError::failure(e.to_string()))?;

@@ -13,8 +13,14 @@ pub fn check(path: &Path, json: bool, set: &[String]) -> Result<(), CliError> {
         return Ok(());
     }
     println!("case              {} ({})", r.name, path.display());
-    println!("particles         {} (radius {:.4e} .. {:.4e} m, mass {:.4e} kg)", r.n_particles, r.radius_min, r.radius_max, r.particle_mass);
-    println!("container         {:.4e} x {:.4e} x {:.4e} m (final solid fraction {:.3})", r.container[0], r.container[1], r.container[2], r.solid_fraction_final_box);
+    println!(
+        "particles         {} (radius {:.4e} .. {:.4e} m, mass {:.4e} kg)",
+        r.n_particles, r.radius_min, r.radius_max, r.particle_mass
+    );
+    println!(
+        "container         {:.4e} x {:.4e} x {:.4e} m (final solid fraction {:.3})",
+        r.container[0], r.container[1], r.container[2], r.solid_fraction_final_box
+    );
     println!("contact law       {} (damping: {})", r.contact_law, r.damping);
     println!("protocol          {}", r.protocol);
     println!("effects on        {}", r.effects.join(", "));

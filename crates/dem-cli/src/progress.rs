@@ -1,7 +1,7 @@
 //! Progress bar of a run: stage, simulated time, particle-steps per second and ETA.
 
-use dem_core::protocol::{Observer, SimView, Stage, StageRecord};
 use dem_core::Result;
+use dem_core::protocol::{Observer, SimView, Stage, StageRecord};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -7,7 +7,13 @@ use dem_core::analysis::AnalysisOptions;
 use dem_core::case::{Executed, ProtocolSpec, Readers, Resolved, execute, law_name, load_case_file};
 use std::path::{Path, PathBuf};
 
-pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[String], quiet: bool) -> Result<(), CliError> {
+pub fn run(
+    path: &Path,
+    output: Option<PathBuf>,
+    threads: Option<usize>,
+    set: &[String],
+    quiet: bool,
+) -> Result<(), CliError> {
     let lc = load_case_file(path, set)?;
     // Resolve once up front so bad input fails before any thread or file is made.
     let res = Resolved::new(&lc, &Readers::files())?;
@@ -27,7 +33,9 @@ pub fn run(path: &Path, output: Option<PathBuf>, threads: Option<usize>, set: &[
         pool.current_num_threads(),
         out.display()
     ));
-    let done = with_interrupt(&mut progress, &out, |progress| pool.install(|| execute(&lc, &out, progress, &AnalysisOptions::default())))?;
+    let done = with_interrupt(&mut progress, &out, |progress| {
+        pool.install(|| execute(&lc, &out, progress, &AnalysisOptions::default()))
+    })?;
     summary(&done);
     Ok(())
 }

@@ -237,7 +237,8 @@ fn sigkill_at_any_moment_leaves_readable_snapshots_and_a_resumable_checkpoint() 
         }
         let partial = d.join("k.h5.partial");
         if partial.exists() {
-            let f = ResultFile::open(&partial).unwrap_or_else(|e| panic!("kill after {delay_ms} ms: partial unreadable: {e}"));
+            let f = ResultFile::open(&partial)
+                .unwrap_or_else(|e| panic!("kill after {delay_ms} ms: partial unreadable: {e}"));
             for i in 0..f.snapshot_count().unwrap() {
                 let s = f.snapshot(i).unwrap();
                 assert_eq!(s.positions.len(), 150);
@@ -247,7 +248,11 @@ fn sigkill_at_any_moment_leaves_readable_snapshots_and_a_resumable_checkpoint() 
         let cp = d.join("k.h5.checkpoint.json");
         if cp.exists() {
             let out = dem(&["run", "--resume", cp.to_str().unwrap(), "--quiet"]);
-            assert!(out.status.success(), "kill after {delay_ms} ms: resume failed: {}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.status.success(),
+                "kill after {delay_ms} ms: resume failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             assert!(h5.exists());
             resumed += 1;
         }

@@ -16,7 +16,12 @@ pub const PARALLEL_MIN: usize = 2048;
 
 /// v += h (F/m + g); omega += h T/I when `ROTATE`. With `PREDICT` (the first half kick
 /// of a step) it also sets the contact velocities to v + 2h a, the estimate of v(t + dt).
-pub fn kick<B: BodyForce, const ROTATE: bool, const PREDICT: bool>(p: &mut Particles, h: f64, body: &B, parallel: bool) {
+pub fn kick<B: BodyForce, const ROTATE: bool, const PREDICT: bool>(
+    p: &mut Particles,
+    h: f64,
+    body: &B,
+    parallel: bool,
+) {
     let g = body.acceleration();
     let lin = |((v, vp), (f, im)): ((&mut Vec3, &mut Vec3), (&Vec3, &f64))| {
         let mut a = f * *im;

@@ -109,12 +109,13 @@ impl WallMaterial {
             require_positive(&format!("{field}.youngs_modulus"), e)?;
         }
         if let Some(nu) = self.poisson_ratio
-            && !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
-                return Err(DemError::invalid(
-                    format!("{field}.poisson_ratio"),
-                    format!("must lie in (-1, 0.5), got {nu}"),
-                ));
-            }
+            && !(nu.is_finite() && nu > -1.0 && nu < 0.5)
+        {
+            return Err(DemError::invalid(
+                format!("{field}.poisson_ratio"),
+                format!("must lie in (-1, 0.5), got {nu}"),
+            ));
+        }
         if let Some(e) = self.restitution {
             validate_restitution(&format!("{field}.restitution"), e)?;
         }
@@ -279,15 +280,7 @@ impl PairTable {
                 let e = (a.restitution * b.restitution).sqrt();
                 let mu = (a.friction * b.friction).sqrt();
                 let w = 2.0 * (a.surface_energy * b.surface_energy).sqrt();
-                pairs.push(mix(
-                    a.youngs_modulus,
-                    a.poisson_ratio,
-                    b.youngs_modulus,
-                    b.poisson_ratio,
-                    e,
-                    mu,
-                    w,
-                ));
+                pairs.push(mix(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio, e, mu, w));
             }
         }
         let walls = materials

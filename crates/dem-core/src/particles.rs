@@ -58,9 +58,9 @@ impl Particles {
         }
         let mut density = Vec::with_capacity(n);
         for (i, (&m, &r)) in material.iter().zip(&radius).enumerate() {
-            let mat = materials.get(m as usize).ok_or_else(|| {
-                DemError::invalid(format!("particles[{i}].material"), format!("no material {m}"))
-            })?;
+            let mat = materials
+                .get(m as usize)
+                .ok_or_else(|| DemError::invalid(format!("particles[{i}].material"), format!("no material {m}")))?;
             if !(r.is_finite() && r > 0.0) {
                 return Err(DemError::invalid(format!("particles[{i}].radius"), format!("must be > 0, got {r}")));
             }

@@ -159,7 +159,12 @@ impl<L: ContactLaw> Simulation<L> {
         if state.pairs.windows(2).any(|w| w[0] >= w[1]) || state.pairs.iter().any(|&(i, j)| i >= j || j as usize >= n) {
             return Err(DemError::invalid("checkpoint", "pair list is not sorted or names unknown particles"));
         }
-        let mut sim = Simulation::new(state.particles.clone(), state.walls.clone(), table, Settings { dt: state.dt, ..settings })?;
+        let mut sim = Simulation::new(
+            state.particles.clone(),
+            state.walls.clone(),
+            table,
+            Settings { dt: state.dt, ..settings },
+        )?;
         // Rows of the saved list, for the remap onto the new one.
         let mut rows = vec![0u32; n + 1];
         for &(i, _) in &state.pairs {
@@ -269,18 +274,25 @@ impl<L: ContactLaw> Simulation<L> {
         let (dt, reach, table, nl) = (self.dt, self.reach, &self.table, &self.neighbors);
         let p = &self.particles;
         const CH: usize = 1024;
-        self.pair_out.par_chunks_mut(CH).zip(self.history.par_chunks_mut(CH)).enumerate().for_each(|(c, (outs, hs))| {
-            for (o, (out, h)) in outs.iter_mut().zip(hs.iter_mut()).enumerate() {
-                let k = c * CH + o;
-                *out = pair_force::<L>(p, table, nl.is[k] as usize, nl.js[k] as usize, h, dt, reach);
-            }
-        });
+        self.pair_out.par_chunks_mut(CH).zip(self.history.par_chunks_mut(CH)).enumerate().for_each(
+            |(c, (outs, hs))| {
+                for (o, (out, h)) in outs.iter_mut().zip(hs.iter_mut()).enumerate() {
+                    let k = c * CH + o;
+                    *out = pair_force::<L>(p, table, nl.is[k] as usize, nl.js[k] as usize, h, dt, reach);
+                }
+            },
+        );
         let pair_out = &self.pair_out;
         let walls = &self.walls;
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
         let p = &self.particles;
-        (force.par_iter_mut(), torque.par_iter_mut(), self.wall_history.par_iter_mut(), self.plate_force.par_iter_mut())
+        (
+            force.par_iter_mut(),
+            torque.par_iter_mut(),
+            self.wall_history.par_iter_mut(),
+            self.plate_force.par_iter_mut(),
+        )
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (f, t, wh, pf))| {

@@ -55,11 +55,12 @@ impl BoxWalls {
         let mut z = self.bounds.hi.z + v * dt;
         let mut stopped = false;
         if let Some(stop) = self.plate.stop_at
-            && ((v < 0.0 && z <= stop) || (v > 0.0 && z >= stop)) {
-                z = stop;
-                self.plate.velocity = 0.0;
-                stopped = true;
-            }
+            && ((v < 0.0 && z <= stop) || (v > 0.0 && z >= stop))
+        {
+            z = stop;
+            self.plate.velocity = 0.0;
+            stopped = true;
+        }
         self.bounds.hi.z = z;
         stopped
     }

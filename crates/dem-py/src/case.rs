@@ -40,13 +40,9 @@ impl CaseSource {
 
 /// JSON object text -> TOML text (the same table).
 fn json_to_toml(json: &str) -> PyResult<String> {
-    let table: toml::Table = serde_json::from_str(json).map_err(|e| {
-        errors::config(format!(
-            "<dict>: not a case table: {e} (None values have no TOML form)"
-        ))
-    })?;
-    toml::to_string(&table)
-        .map_err(|e| errors::config(format!("<dict>: cannot be written as TOML: {e}")))
+    let table: toml::Table = serde_json::from_str(json)
+        .map_err(|e| errors::config(format!("<dict>: not a case table: {e} (None values have no TOML form)")))?;
+    toml::to_string(&table).map_err(|e| errors::config(format!("<dict>: cannot be written as TOML: {e}")))
 }
 
 /// Resolves `lc` as a run would (reads initial-state files), without running it.
@@ -57,11 +53,7 @@ pub fn resolve(lc: &LoadedCase) -> PyResult<Resolved> {
 /// `dem check`: the derived figures of a case, as JSON text (the CLI's `check --json`).
 #[pyfunction]
 #[pyo3(signature = (path=None, json=None, overrides=Vec::new()))]
-pub fn check(
-    path: Option<PathBuf>,
-    json: Option<String>,
-    overrides: Vec<String>,
-) -> PyResult<String> {
+pub fn check(path: Option<PathBuf>, json: Option<String>, overrides: Vec<String>) -> PyResult<String> {
     let lc = CaseSource::from_args(path, json)?.load(&overrides)?;
     let report = resolve(&lc)?.check_report();
     serde_json::to_string(&report).map_err(|e| errors::raise(errors::Kind::Base, e.to_string()))

@@ -12,9 +12,7 @@ use std::path::PathBuf;
 /// `(N, 3)` C-contiguous float64 array of `v`.
 pub fn vec3_array<'py>(py: Python<'py>, v: &[Vec3]) -> Bound<'py, PyArray2<f64>> {
     let flat: Vec<f64> = v.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
-    ndarray::Array2::from_shape_vec((v.len(), 3), flat)
-        .expect("3 values per row")
-        .into_pyarray(py)
+    ndarray::Array2::from_shape_vec((v.len(), 3), flat).expect("3 values per row").into_pyarray(py)
 }
 
 fn f64_array<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
@@ -61,10 +59,7 @@ pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
         None => {
             return Err(errors::raise(
                 errors::Kind::File,
-                format!(
-                    "'{}' holds no particle state (the run stopped before its first snapshot)",
-                    path.display()
-                ),
+                format!("'{}' holds no particle state (the run stopped before its first snapshot)", path.display()),
             ));
         }
     }

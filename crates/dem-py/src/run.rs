@@ -97,20 +97,11 @@ pub fn run(
     partial.push(".partial");
     let partial = PathBuf::from(partial);
     let stop = Arc::new(AtomicBool::new(false));
-    let watch = Watch {
-        stop: stop.clone(),
-        tx: tx.clone(),
-        progress,
-    };
+    let watch = Watch { stop: stop.clone(), tx: tx.clone(), progress };
     let worker = std::thread::Builder::new()
         .name("dem-run".into())
         .spawn(move || work(lc, out, threads, watch, tx))
-        .map_err(|e| {
-            errors::raise(
-                errors::Kind::Base,
-                format!("cannot start the run thread: {e}"),
-            )
-        })?;
+        .map_err(|e| errors::raise(errors::Kind::Base, format!("cannot start the run thread: {e}")))?;
     let outcome = wait(py, &Mutex::new(rx), &stop, &partial);
     let _ = py.detach(|| worker.join());
     outcome
@@ -123,11 +114,8 @@ fn work(lc: LoadedCase, out: PathBuf, threads: Option<usize>, mut watch: Watch, 
         if let Some(t) = threads {
             b = b.num_threads(t);
         }
-        let pool = b
-            .build()
-            .map_err(|e| DemError::Io(format!("cannot start threads: {e}")))?;
-        pool.install(|| execute(&lc, &out, &mut watch, &AnalysisOptions::default()))
-            .map(|done| done.path)
+        let pool = b.build().map_err(|e| DemError::Io(format!("cannot start threads: {e}")))?;
+        pool.install(|| execute(&lc, &out, &mut watch, &AnalysisOptions::default())).map(|done| done.path)
     }));
     let msg = match run {
         Ok(r) => Msg::Done(r),
@@ -142,33 +130,19 @@ fn work(lc: LoadedCase, out: PathBuf, threads: Option<usize>, mut watch: Watch, 
 }
 
 /// The calling thread: relays progress, polls signals, returns the outcome.
-fn wait(
-    py: Python<'_>,
-    rx: &Mutex<Receiver<Msg>>,
-    stop: &AtomicBool,
-    partial: &Path,
-) -> PyResult<PathBuf> {
+fn wait(py: Python<'_>, rx: &Mutex<Receiver<Msg>>, stop: &AtomicBool, partial: &Path) -> PyResult<PathBuf> {
     let mut pending: Option<PyErr> = None;
     loop {
         // (A Mutex because `detach` needs a Sync receiver; only this thread locks it.)
-        let msg = py.detach(|| {
-            rx.lock()
-                .map_err(|_| RecvTimeoutError::Disconnected)?
-                .recv_timeout(SIGNAL_POLL)
-        });
+        let msg = py.detach(|| rx.lock().map_err(|_| RecvTimeoutError::Disconnected)?.recv_timeout(SIGNAL_POLL));
         match msg {
             Ok(Msg::Line(s)) => write_stderr(py, &s),
             Ok(Msg::Done(r)) => {
                 return match (r, pending) {
                     // The signal's own exception (KeyboardInterrupt from the default handler).
                     // Ctrl-C: say where it stopped and where the file is.
-                    (Err(i @ DemError::Interrupted { .. }), Some(e))
-                        if e.is_instance_of::<PyKeyboardInterrupt>(py) =>
-                    {
-                        Err(PyKeyboardInterrupt::new_err(format!(
-                            "{i}; what was written is in {}",
-                            partial.display()
-                        )))
+                    (Err(i @ DemError::Interrupted { .. }), Some(e)) if e.is_instance_of::<PyKeyboardInterrupt>(py) => {
+                        Err(PyKeyboardInterrupt::new_err(format!("{i}; what was written is in {}", partial.display())))
                     }
                     // Another exception raised by a signal handler: that one.
                     (Err(DemError::Interrupted { .. }), Some(e)) => Err(e),
@@ -186,10 +160,7 @@ fn wait(
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => {
-                return Err(errors::raise(
-                    errors::Kind::Base,
-                    "internal error: the run thread ended without a result",
-                ));
+                return Err(errors::raise(errors::Kind::Base, "internal error: the run thread ended without a result"));
             }
         }
         if pending.is_none()

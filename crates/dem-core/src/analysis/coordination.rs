@@ -26,10 +26,7 @@ pub struct CoordinationOptions {
 
 impl Default for CoordinationOptions {
     fn default() -> Self {
-        Self {
-            cutoff_factor: 1.01,
-            wall_exclusion: 0.0,
-        }
+        Self { cutoff_factor: 1.01, wall_exclusion: 0.0 }
     }
 }
 
@@ -55,33 +52,19 @@ pub struct CoordinationResult {
 fn validate(p: &Packing, o: &CoordinationOptions) -> Result<(), AnalysisError> {
     check_positive("cn_cutoff", o.cutoff_factor)?;
     if !o.wall_exclusion.is_finite() {
-        return Err(AnalysisError::NotFinite {
-            arg: "wall_exclusion",
-            index: 0,
-            value: o.wall_exclusion,
-        });
+        return Err(AnalysisError::NotFinite { arg: "wall_exclusion", index: 0, value: o.wall_exclusion });
     }
     if o.wall_exclusion < 0.0 {
-        return Err(AnalysisError::Negative {
-            arg: "wall_exclusion",
-            value: o.wall_exclusion,
-        });
+        return Err(AnalysisError::Negative { arg: "wall_exclusion", value: o.wall_exclusion });
     }
     let _ = p;
     Ok(())
 }
 
-fn finish(
-    p: &Packing,
-    o: &CoordinationOptions,
-    per_particle: Vec<usize>,
-) -> Result<CoordinationResult, AnalysisError> {
+fn finish(p: &Packing, o: &CoordinationOptions, per_particle: Vec<usize>) -> Result<CoordinationResult, AnalysisError> {
     let c = p.container();
-    let included: Vec<bool> = p
-        .positions()
-        .iter()
-        .map(|x| o.wall_exclusion == 0.0 || p.wall_distance(x) > o.wall_exclusion)
-        .collect();
+    let included: Vec<bool> =
+        p.positions().iter().map(|x| o.wall_exclusion == 0.0 || p.wall_distance(x) > o.wall_exclusion).collect();
     let wall_contacts = p
         .positions()
         .iter()
@@ -95,47 +78,22 @@ fn finish(
                 .sum::<usize>()
         })
         .sum();
-    let counts: Vec<usize> = per_particle
-        .iter()
-        .zip(&included)
-        .filter(|(_, inc)| **inc)
-        .map(|(n, _)| *n)
-        .collect();
+    let counts: Vec<usize> = per_particle.iter().zip(&included).filter(|(_, inc)| **inc).map(|(n, _)| *n).collect();
     if counts.is_empty() {
-        return Err(AnalysisError::TooFew {
-            arg: "particles beyond wall_exclusion",
-            min: 1,
-            value: 0,
-        });
+        return Err(AnalysisError::TooFew { arg: "particles beyond wall_exclusion", min: 1, value: 0 });
     }
     let n = counts.len() as f64;
     let mean = counts.iter().sum::<usize>() as f64 / n;
-    let std = (counts
-        .iter()
-        .map(|&c| (c as f64 - mean).powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt();
+    let std = (counts.iter().map(|&c| (c as f64 - mean).powi(2)).sum::<f64>() / n).sqrt();
     let mut histogram = vec![0usize; counts.iter().copied().max().unwrap_or(0) + 1];
     for &c in &counts {
         histogram[c] += 1;
     }
-    Ok(CoordinationResult {
-        per_particle,
-        included,
-        n_included: counts.len(),
-        mean,
-        std,
-        histogram,
-        wall_contacts,
-    })
+    Ok(CoordinationResult { per_particle, included, n_included: counts.len(), mean, std, histogram, wall_contacts })
 }
 
 /// Coordination numbers via a cell list.
-pub fn coordination(
-    p: &Packing,
-    o: &CoordinationOptions,
-) -> Result<CoordinationResult, AnalysisError> {
+pub fn coordination(p: &Packing, o: &CoordinationOptions) -> Result<CoordinationResult, AnalysisError> {
     validate(p, o)?;
     let (pos, rad) = (p.positions(), p.radii());
     let f = o.cutoff_factor;
@@ -158,10 +116,7 @@ pub fn coordination(
 }
 
 /// Coordination numbers by checking every pair: the O(N^2) test oracle.
-pub fn coordination_brute_force(
-    p: &Packing,
-    o: &CoordinationOptions,
-) -> Result<CoordinationResult, AnalysisError> {
+pub fn coordination_brute_force(p: &Packing, o: &CoordinationOptions) -> Result<CoordinationResult, AnalysisError> {
     validate(p, o)?;
     let (pos, rad) = (p.positions(), p.radii());
     let mut per_particle = vec![0usize; pos.len()];
@@ -190,10 +145,7 @@ mod tests {
         let p = Packing::new(&pos, &rad, c).unwrap();
         // Excluding one lattice constant from the walls leaves only particles with complete
         // shells of neighbours.
-        let o = CoordinationOptions {
-            cutoff_factor: 1.01,
-            wall_exclusion: lattice.constant(1.0),
-        };
+        let o = CoordinationOptions { cutoff_factor: 1.01, wall_exclusion: lattice.constant(1.0) };
         let r = coordination(&p, &o).unwrap();
         let z = lattice.coordination();
         assert!(r.n_included > 50);
@@ -203,10 +155,7 @@ mod tests {
         // Without the exclusion the wall particles pull the mean down.
         let all = coordination(&p, &CoordinationOptions::default()).unwrap();
         assert!(all.mean < z as f64 && all.n_included == pos.len());
-        assert_eq!(
-            all,
-            coordination_brute_force(&p, &CoordinationOptions::default()).unwrap()
-        );
+        assert_eq!(all, coordination_brute_force(&p, &CoordinationOptions::default()).unwrap());
     }
 
     #[test]
@@ -230,21 +179,12 @@ mod tests {
         let n = 3000;
         let c = Aabb::from_size(12.0, 10.0, 9.0);
         let pos: Vec<Vec3> = (0..n)
-            .map(|_| {
-                Vec3::new(
-                    rng.random_range(0.0..12.0),
-                    rng.random_range(0.0..10.0),
-                    rng.random_range(0.0..9.0),
-                )
-            })
+            .map(|_| Vec3::new(rng.random_range(0.0..12.0), rng.random_range(0.0..10.0), rng.random_range(0.0..9.0)))
             .collect();
         let rad: Vec<f64> = (0..n).map(|_| rng.random_range(0.15..0.6)).collect();
         let p = Packing::new(&pos, &rad, c).unwrap();
         for (f, w) in [(1.0, 0.0), (1.01, 0.0), (1.005, 1.5)] {
-            let o = CoordinationOptions {
-                cutoff_factor: f,
-                wall_exclusion: w,
-            };
+            let o = CoordinationOptions { cutoff_factor: f, wall_exclusion: w };
             let fast = coordination(&p, &o).unwrap();
             let slow = coordination_brute_force(&p, &o).unwrap();
             assert_eq!(fast, slow);
@@ -256,24 +196,13 @@ mod tests {
     fn wall_contacts_and_cutoff() {
         let c = Aabb::from_size(2.0, 2.0, 2.0);
         // In a corner (3 walls), on a face (1), and a pair at 1.005 (r1 + r2).
-        let pos = [
-            Vec3::new(0.3, 0.3, 0.3),
-            Vec3::new(1.0, 1.5, 1.0),
-            Vec3::new(1.0, 1.5 - 1.005 * 0.75, 1.0),
-        ];
+        let pos = [Vec3::new(0.3, 0.3, 0.3), Vec3::new(1.0, 1.5, 1.0), Vec3::new(1.0, 1.5 - 1.005 * 0.75, 1.0)];
         let rad = [0.3, 0.5, 0.25];
         let p = Packing::new(&pos, &rad, c).unwrap();
         let r = coordination(&p, &CoordinationOptions::default()).unwrap();
         assert_eq!(r.wall_contacts, 4);
         assert_eq!(r.per_particle, vec![0, 1, 1]);
-        let strict = coordination(
-            &p,
-            &CoordinationOptions {
-                cutoff_factor: 1.0,
-                wall_exclusion: 0.0,
-            },
-        )
-        .unwrap();
+        let strict = coordination(&p, &CoordinationOptions { cutoff_factor: 1.0, wall_exclusion: 0.0 }).unwrap();
         assert_eq!(strict.per_particle, vec![0, 0, 0]);
         assert_eq!(r.histogram, vec![1, 2]);
         assert!((r.std - (2.0f64 / 9.0).sqrt()).abs() < 1e-15);
@@ -284,33 +213,10 @@ mod tests {
         let pos = [Vec3::new(0.5, 0.5, 0.5)];
         let rad = [0.1];
         let p = Packing::new(&pos, &rad, Aabb::from_size(1.0, 1.0, 1.0)).unwrap();
-        let bad = |f, w| {
-            coordination(
-                &p,
-                &CoordinationOptions {
-                    cutoff_factor: f,
-                    wall_exclusion: w,
-                },
-            )
-        };
-        assert!(matches!(
-            bad(0.0, 0.0),
-            Err(AnalysisError::NonPositive {
-                arg: "cn_cutoff",
-                ..
-            })
-        ));
-        assert!(matches!(
-            bad(f64::NAN, 0.0),
-            Err(AnalysisError::NotFinite {
-                arg: "cn_cutoff",
-                ..
-            })
-        ));
-        assert!(matches!(
-            bad(1.0, -1.0),
-            Err(AnalysisError::Negative { .. })
-        ));
+        let bad = |f, w| coordination(&p, &CoordinationOptions { cutoff_factor: f, wall_exclusion: w });
+        assert!(matches!(bad(0.0, 0.0), Err(AnalysisError::NonPositive { arg: "cn_cutoff", .. })));
+        assert!(matches!(bad(f64::NAN, 0.0), Err(AnalysisError::NotFinite { arg: "cn_cutoff", .. })));
+        assert!(matches!(bad(1.0, -1.0), Err(AnalysisError::Negative { .. })));
         assert!(matches!(bad(1.0, 0.6), Err(AnalysisError::TooFew { .. })));
     }
 }

@@ -29,20 +29,12 @@ impl CuboidGrid {
         for (k, &n) in dims.iter().enumerate() {
             if n == 0 {
                 let arg = ["grid[0] (nx)", "grid[1] (ny)", "grid[2] (nz)"][k];
-                return Err(AnalysisError::TooFew {
-                    arg,
-                    min: 1,
-                    value: 0,
-                });
+                return Err(AnalysisError::TooFew { arg, min: 1, value: 0 });
             }
         }
         let total = dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]);
         if total > MAX_CELLS {
-            return Err(AnalysisError::TooMany {
-                arg: "grid (nx * ny * nz)",
-                max: MAX_CELLS,
-                value: total,
-            });
+            return Err(AnalysisError::TooMany { arg: "grid (nx * ny * nz)", max: MAX_CELLS, value: total });
         }
         Ok(Self { container, dims })
     }
@@ -70,11 +62,7 @@ impl CuboidGrid {
     /// Edge lengths of one cell.
     pub fn cell_size(&self) -> Vec3 {
         let s = self.container.size();
-        Vec3::new(
-            s.x / self.dims[0] as f64,
-            s.y / self.dims[1] as f64,
-            s.z / self.dims[2] as f64,
-        )
+        Vec3::new(s.x / self.dims[0] as f64, s.y / self.dims[1] as f64, s.z / self.dims[2] as f64)
     }
 
     /// Volume of one cell.
@@ -84,16 +72,8 @@ impl CuboidGrid {
 
     /// Coordinate of plane `i` (0..=n) on `axis`.
     pub fn plane(&self, axis: usize, i: usize) -> f64 {
-        let (lo, hi, n) = (
-            self.container.lo[axis],
-            self.container.hi[axis],
-            self.dims[axis],
-        );
-        if i >= n {
-            hi
-        } else {
-            lo + (hi - lo) * i as f64 / n as f64
-        }
+        let (lo, hi, n) = (self.container.lo[axis], self.container.hi[axis], self.dims[axis]);
+        if i >= n { hi } else { lo + (hi - lo) * i as f64 / n as f64 }
     }
 
     /// Cell index on `axis` of coordinate `x`, clamped into the grid.
@@ -110,23 +90,13 @@ impl CuboidGrid {
 
     /// Flat index of the cell holding `p` (clamped).
     pub fn flat_of(&self, p: &Vec3) -> usize {
-        self.flat(
-            self.cell_of(0, p.x),
-            self.cell_of(1, p.y),
-            self.cell_of(2, p.z),
-        )
+        self.flat(self.cell_of(0, p.x), self.cell_of(1, p.y), self.cell_of(2, p.z))
     }
 
     /// Reshape a flat per-cell vector into nested `[nx][ny][nz]`.
     pub fn nested(&self, flat: &[f64]) -> Vec<Vec<Vec<f64>>> {
         let [nx, ny, nz] = self.dims;
-        (0..nx)
-            .map(|i| {
-                (0..ny)
-                    .map(|j| (0..nz).map(|k| flat[self.flat(i, j, k)]).collect())
-                    .collect()
-            })
-            .collect()
+        (0..nx).map(|i| (0..ny).map(|j| (0..nz).map(|k| flat[self.flat(i, j, k)]).collect()).collect()).collect()
     }
 
     /// Cell ranges (inclusive, per axis) touched by the box `[lo, hi]` clipped to the
@@ -154,11 +124,7 @@ impl CuboidGrid {
         if range.iter().all(|&(a, b)| a == b) {
             let (i, j, k) = (range[0].0, range[1].0, range[2].0);
             let lo = Vec3::new(self.plane(0, i), self.plane(1, j), self.plane(2, k));
-            let hi = Vec3::new(
-                self.plane(0, i + 1),
-                self.plane(1, j + 1),
-                self.plane(2, k + 1),
-            );
+            let hi = Vec3::new(self.plane(0, i + 1), self.plane(1, j + 1), self.plane(2, k + 1));
             let v = sphere_box_volume(center, r, &lo, &hi);
             if v > 0.0 {
                 f(self.flat(i, j, k), v);
@@ -193,14 +159,8 @@ mod tests {
     #[test]
     fn zero_dims_rejected() {
         let c = Aabb::from_size(1.0, 1.0, 1.0);
-        assert!(matches!(
-            CuboidGrid::new(c, [1, 0, 1]),
-            Err(AnalysisError::TooFew { .. })
-        ));
-        assert!(matches!(
-            CuboidGrid::new(c, [1 << 30, 1 << 30, 1 << 30]),
-            Err(AnalysisError::TooMany { .. })
-        ));
+        assert!(matches!(CuboidGrid::new(c, [1, 0, 1]), Err(AnalysisError::TooFew { .. })));
+        assert!(matches!(CuboidGrid::new(c, [1 << 30, 1 << 30, 1 << 30]), Err(AnalysisError::TooMany { .. })));
     }
 
     #[test]
@@ -240,12 +200,7 @@ mod tests {
         g.split_sphere(&c, r, |cell, v| {
             let (i, j, k) = (cell / 9, (cell / 3) % 3, cell % 3);
             let lo = Vec3::new(i as f64, j as f64, k as f64);
-            let q = crate::analysis::sphere_box::tests::quadrature_volume(
-                &c,
-                r,
-                &lo,
-                &(lo + Vec3::repeat(1.0)),
-            );
+            let q = crate::analysis::sphere_box::tests::quadrature_volume(&c, r, &lo, &(lo + Vec3::repeat(1.0)));
             assert!((v - q).abs() < 1e-12, "cell {cell}: {v} vs {q}");
             total += v;
         });

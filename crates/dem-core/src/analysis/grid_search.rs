@@ -35,35 +35,17 @@ impl<'a> CellList<'a> {
         }
         let ext = hi - lo;
         let max_cells = 2 * points.len() + 8;
-        let mut reach = if reach.is_finite() && reach > 0.0 {
-            reach
-        } else {
-            f64::INFINITY
-        };
+        let mut reach = if reach.is_finite() && reach > 0.0 { reach } else { f64::INFINITY };
         let dims = loop {
-            let d: [usize; 3] =
-                std::array::from_fn(|k| ((ext[k] / reach).floor() as usize).clamp(1, 1 << 20));
+            let d: [usize; 3] = std::array::from_fn(|k| ((ext[k] / reach).floor() as usize).clamp(1, 1 << 20));
             if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= max_cells {
                 break d;
             }
             // Sparse sets in a big box would otherwise allocate mostly empty cells.
             reach *= 1.25;
         };
-        let inv_cell = Vec3::from_fn(|k, _| {
-            if ext[k] > 0.0 {
-                dims[k] as f64 / ext[k]
-            } else {
-                0.0
-            }
-        });
-        let mut list = Self {
-            points,
-            origin: lo,
-            inv_cell,
-            dims,
-            start: Vec::new(),
-            items: Vec::new(),
-        };
+        let inv_cell = Vec3::from_fn(|k, _| if ext[k] > 0.0 { dims[k] as f64 / ext[k] } else { 0.0 });
+        let mut list = Self { points, origin: lo, inv_cell, dims, start: Vec::new(), items: Vec::new() };
         let n_cells = dims[0] * dims[1] * dims[2];
         let cell_of: Vec<usize> = points.iter().map(|p| list.flat(list.cell(p))).collect();
         let mut start = vec![0usize; n_cells + 1];
@@ -86,11 +68,7 @@ impl<'a> CellList<'a> {
 
     fn coord(&self, k: usize, x: f64) -> usize {
         let t = ((x - self.origin[k]) * self.inv_cell[k]).floor();
-        if t <= 0.0 {
-            0
-        } else {
-            (t as usize).min(self.dims[k] - 1)
-        }
+        if t <= 0.0 { 0 } else { (t as usize).min(self.dims[k] - 1) }
     }
 
     fn cell(&self, p: &Vec3) -> [usize; 3] {
@@ -132,13 +110,7 @@ mod tests {
     fn queries_match_brute_force() {
         let mut rng = StdRng::seed_from_u64(5);
         let pts: Vec<Vec3> = (0..2000)
-            .map(|_| {
-                Vec3::new(
-                    rng.random_range(0.0..10.0),
-                    rng.random_range(0.0..3.0),
-                    rng.random_range(-1.0..1.0),
-                )
-            })
+            .map(|_| Vec3::new(rng.random_range(0.0..10.0), rng.random_range(0.0..3.0), rng.random_range(-1.0..1.0)))
             .collect();
         let list = CellList::new(&pts, 0.7);
         for radius in [0.3, 0.7, 2.5] {
@@ -146,9 +118,7 @@ mod tests {
                 let mut got = Vec::new();
                 list.for_each_within(&pts[i], radius, |j, _| got.push(j));
                 got.sort();
-                let want: Vec<usize> = (0..pts.len())
-                    .filter(|&j| (pts[j] - pts[i]).norm() <= radius)
-                    .collect();
+                let want: Vec<usize> = (0..pts.len()).filter(|&j| (pts[j] - pts[i]).norm() <= radius).collect();
                 assert_eq!(got, want);
             }
         }

@@ -94,24 +94,9 @@ impl Overlap {
         let h = (r1 - x1).max(r2 - x2);
         let rb = (rho * rho + h * h).sqrt();
         let c0 = c1 + e * x1;
-        let lo = (c0 - Vec3::repeat(rb))
-            .sup(&(c1 - Vec3::repeat(r1)))
-            .sup(&(c2 - Vec3::repeat(r2)));
-        let hi = (c0 + Vec3::repeat(rb))
-            .inf(&(c1 + Vec3::repeat(r1)))
-            .inf(&(c2 + Vec3::repeat(r2)));
-        Some(Overlap::Lens(Lens {
-            volume: lens_volume(r1, r2, d),
-            c1: *c1,
-            r1,
-            c2: *c2,
-            r2,
-            e,
-            x1,
-            d,
-            lo,
-            hi,
-        }))
+        let lo = (c0 - Vec3::repeat(rb)).sup(&(c1 - Vec3::repeat(r1))).sup(&(c2 - Vec3::repeat(r2)));
+        let hi = (c0 + Vec3::repeat(rb)).inf(&(c1 + Vec3::repeat(r1))).inf(&(c2 + Vec3::repeat(r2)));
+        Some(Overlap::Lens(Lens { volume: lens_volume(r1, r2, d), c1: *c1, r1, c2: *c2, r2, e, x1, d, lo, hi }))
     }
 
     /// Volume of the overlap.
@@ -126,12 +111,7 @@ impl Overlap {
     /// Split among `grid` cells: `sub(cell, volume)` for the apportioned volume and
     /// `bound(cell, volume)` for every cell whose share is approximate (the lens volume is
     /// the most that cell can be off by).
-    pub fn split(
-        &self,
-        grid: &CuboidGrid,
-        mut sub: impl FnMut(usize, f64),
-        mut bound: impl FnMut(usize, f64),
-    ) {
+    pub fn split(&self, grid: &CuboidGrid, mut sub: impl FnMut(usize, f64), mut bound: impl FnMut(usize, f64)) {
         match self {
             Overlap::Contained { center, r } => grid.split_sphere(center, *r, sub),
             Overlap::Lens(l) => {
@@ -163,22 +143,10 @@ impl Overlap {
 
 /// 4-point Gauss-Legendre on [0, 1].
 const GL4: [(f64, f64); 4] = [
-    (
-        0.5 - 0.5 * 0.861_136_311_594_052_6,
-        0.5 * 0.347_854_845_137_453_9,
-    ),
-    (
-        0.5 - 0.5 * 0.339_981_043_584_856_3,
-        0.5 * 0.652_145_154_862_546_1,
-    ),
-    (
-        0.5 + 0.5 * 0.339_981_043_584_856_3,
-        0.5 * 0.652_145_154_862_546_1,
-    ),
-    (
-        0.5 + 0.5 * 0.861_136_311_594_052_6,
-        0.5 * 0.347_854_845_137_453_9,
-    ),
+    (0.5 - 0.5 * 0.861_136_311_594_052_6, 0.5 * 0.347_854_845_137_453_9),
+    (0.5 - 0.5 * 0.339_981_043_584_856_3, 0.5 * 0.652_145_154_862_546_1),
+    (0.5 + 0.5 * 0.339_981_043_584_856_3, 0.5 * 0.652_145_154_862_546_1),
+    (0.5 + 0.5 * 0.861_136_311_594_052_6, 0.5 * 0.347_854_845_137_453_9),
 ];
 const N_ANGLE: usize = 16;
 
@@ -187,17 +155,10 @@ impl Lens {
     /// integrates the quadratic disc area exactly).
     pub fn quadrature(&self, mut f: impl FnMut(Vec3, f64)) {
         let e = self.e;
-        let helper = if e.x.abs() < 0.9 {
-            Vec3::x()
-        } else {
-            Vec3::y()
-        };
+        let helper = if e.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
         let e1 = e.cross(&helper).normalize();
         let e2 = e.cross(&e1);
-        let caps = [
-            (self.c1, self.r1, e, self.x1),
-            (self.c2, self.r2, -e, self.d - self.x1),
-        ];
+        let caps = [(self.c1, self.r1, e, self.x1), (self.c2, self.r2, -e, self.d - self.x1)];
         for (c, r, n, u0) in caps {
             let h = r - u0;
             for &(tu, wu) in &GL4 {
@@ -256,10 +217,7 @@ mod tests {
             let x1 = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
             let caps = crate::analysis::sphere_box::cap_volume(r1, r1 - x1)
                 + crate::analysis::sphere_box::cap_volume(r2, r2 - (d - x1));
-            assert!(
-                (lens_volume(r1, r2, d) - caps).abs() < 1e-13,
-                "{r1} {r2} {d}"
-            );
+            assert!((lens_volume(r1, r2, d) - caps).abs() < 1e-13, "{r1} {r2} {d}");
         }
         assert_eq!(lens_volume(0.5, 0.5, 1.0), 0.0);
         assert!((lens_volume(0.5, 0.2, 0.1) - sphere_volume(0.2)).abs() < 1e-15);
@@ -278,11 +236,8 @@ mod tests {
         let bv = (hi - lo).product();
         let hits = (0..n)
             .filter(|_| {
-                let p = Vec3::new(
-                    rng.random_range(lo.x..hi.x),
-                    rng.random_range(lo.y..hi.y),
-                    rng.random_range(lo.z..hi.z),
-                );
+                let p =
+                    Vec3::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y), rng.random_range(lo.z..hi.z));
                 (p - c1).norm() <= r1 && (p - c2).norm() <= r2
             })
             .count();
@@ -294,18 +249,12 @@ mod tests {
     #[test]
     fn quadrature_weights_sum_and_points_lie_in_lens() {
         let (c1, r1, c2, r2) = (Vec3::new(0.1, 0.2, 0.3), 0.5, Vec3::new(0.6, 0.5, 0.1), 0.3);
-        let Some(Overlap::Lens(l)) = Overlap::between(&c1, r1, &c2, r2) else {
-            panic!("no lens")
-        };
+        let Some(Overlap::Lens(l)) = Overlap::between(&c1, r1, &c2, r2) else { panic!("no lens") };
         let mut sum = 0.0;
         let mut centroid = Vec3::zeros();
         l.quadrature(|p, w| {
             assert!((p - c1).norm() <= r1 + 1e-12 && (p - c2).norm() <= r2 + 1e-12);
-            assert!(
-                p.iter()
-                    .enumerate()
-                    .all(|(k, &x)| x >= l.lo[k] - 1e-12 && x <= l.hi[k] + 1e-12)
-            );
+            assert!(p.iter().enumerate().all(|(k, &x)| x >= l.lo[k] - 1e-12 && x <= l.hi[k] + 1e-12));
             sum += w;
             centroid += p * w;
         });
@@ -321,13 +270,7 @@ mod tests {
     fn lens_split_by_plane_is_close_to_half() {
         // Equal spheres, symmetric about x = 1: each half-space gets half the lens.
         let g = CuboidGrid::new(Aabb::from_size(2.0, 2.0, 2.0), [2, 1, 1]).unwrap();
-        let o = Overlap::between(
-            &Vec3::new(0.55, 1.0, 1.0),
-            0.5,
-            &Vec3::new(1.45, 1.0, 1.0),
-            0.5,
-        )
-        .unwrap();
+        let o = Overlap::between(&Vec3::new(0.55, 1.0, 1.0), 0.5, &Vec3::new(1.45, 1.0, 1.0), 0.5).unwrap();
         let mut got = [0.0f64; 2];
         let mut bound = [0.0f64; 2];
         o.split(&g, |c, v| got[c] += v, |c, v| bound[c] += v);
@@ -338,11 +281,7 @@ mod tests {
         // the quadrature share must be within the stated bound (the lens volume), and in
         // fact much closer.
         for plane in [1.01, 1.02, 1.035] {
-            let g = CuboidGrid::new(
-                Aabb::new(Vec3::zeros(), Vec3::new(2.0 * plane, 2.0, 2.0)),
-                [2, 1, 1],
-            )
-            .unwrap();
+            let g = CuboidGrid::new(Aabb::new(Vec3::zeros(), Vec3::new(2.0 * plane, 2.0, 2.0)), [2, 1, 1]).unwrap();
             let mut got = [0.0f64; 2];
             o.split(&g, |c, v| got[c] += v, |_, _| {});
             let exact_right = crate::analysis::sphere_box::cap_volume(0.5, 1.05 - plane);
@@ -357,13 +296,7 @@ mod tests {
         let mut rng = StdRng::seed_from_u64(2);
         let n = 800;
         let pos: Vec<Vec3> = (0..n)
-            .map(|_| {
-                Vec3::new(
-                    rng.random_range(0.0..8.0),
-                    rng.random_range(0.0..8.0),
-                    rng.random_range(0.0..8.0),
-                )
-            })
+            .map(|_| Vec3::new(rng.random_range(0.0..8.0), rng.random_range(0.0..8.0), rng.random_range(0.0..8.0)))
             .collect();
         let rad: Vec<f64> = (0..n).map(|_| rng.random_range(0.2..0.6)).collect();
         let got = overlapping_pairs(&pos, &rad);
@@ -377,14 +310,8 @@ mod tests {
         }
         assert_eq!(got, want);
         assert!(!want.is_empty());
-        let vol: f64 = got
-            .iter()
-            .map(|&(i, j)| lens_volume(rad[i], rad[j], (pos[i] - pos[j]).norm()))
-            .sum();
-        let vol_bf: f64 = want
-            .iter()
-            .map(|&(i, j)| lens_volume(rad[i], rad[j], (pos[i] - pos[j]).norm()))
-            .sum();
+        let vol: f64 = got.iter().map(|&(i, j)| lens_volume(rad[i], rad[j], (pos[i] - pos[j]).norm())).sum();
+        let vol_bf: f64 = want.iter().map(|&(i, j)| lens_volume(rad[i], rad[j], (pos[i] - pos[j]).norm())).sum();
         assert!((vol - vol_bf).abs() < 1e-12);
     }
 }

@@ -22,9 +22,7 @@ pub mod sphere_box;
 #[cfg(test)]
 pub(crate) mod test_lattices;
 
-pub use coordination::{
-    CoordinationOptions, CoordinationResult, coordination, coordination_brute_force,
-};
+pub use coordination::{CoordinationOptions, CoordinationResult, coordination, coordination_brute_force};
 pub use cuboid_grid::CuboidGrid;
 pub use lens::lens_volume;
 pub use porosity::{PorosityResult, porosity};
@@ -115,18 +113,10 @@ pub enum AnalysisError {
 /// Check that a scalar option is finite and strictly positive.
 pub(crate) fn check_positive(arg: &'static str, value: f64) -> Result<(), AnalysisError> {
     if !value.is_finite() {
-        return Err(AnalysisError::NotFinite {
-            arg,
-            index: 0,
-            value,
-        });
+        return Err(AnalysisError::NotFinite { arg, index: 0, value });
     }
     if value <= 0.0 {
-        return Err(AnalysisError::NonPositive {
-            arg,
-            index: 0,
-            value,
-        });
+        return Err(AnalysisError::NonPositive { arg, index: 0, value });
     }
     Ok(())
 }
@@ -145,11 +135,7 @@ pub struct Packing<'a> {
 
 impl<'a> Packing<'a> {
     /// Validate and wrap the arrays.
-    pub fn new(
-        positions: &'a [Vec3],
-        radii: &'a [f64],
-        container: Aabb,
-    ) -> Result<Self, AnalysisError> {
+    pub fn new(positions: &'a [Vec3], radii: &'a [f64], container: Aabb) -> Result<Self, AnalysisError> {
         if positions.len() != radii.len() {
             return Err(AnalysisError::LengthMismatch {
                 a: "positions",
@@ -160,38 +146,22 @@ impl<'a> Packing<'a> {
         }
         for (index, p) in positions.iter().enumerate() {
             if let Some(&value) = p.iter().find(|v| !v.is_finite()) {
-                return Err(AnalysisError::NotFinite {
-                    arg: "positions",
-                    index,
-                    value,
-                });
+                return Err(AnalysisError::NotFinite { arg: "positions", index, value });
             }
         }
         for (index, &value) in radii.iter().enumerate() {
             if !value.is_finite() {
-                return Err(AnalysisError::NotFinite {
-                    arg: "radii",
-                    index,
-                    value,
-                });
+                return Err(AnalysisError::NotFinite { arg: "radii", index, value });
             }
             if value <= 0.0 {
-                return Err(AnalysisError::NonPositive {
-                    arg: "radii",
-                    index,
-                    value,
-                });
+                return Err(AnalysisError::NonPositive { arg: "radii", index, value });
             }
         }
         for axis in 0..3 {
             let (lo, hi) = (container.lo[axis], container.hi[axis]);
             if !lo.is_finite() || !hi.is_finite() {
                 let value = if lo.is_finite() { hi } else { lo };
-                return Err(AnalysisError::NotFinite {
-                    arg: "container",
-                    index: axis,
-                    value,
-                });
+                return Err(AnalysisError::NotFinite { arg: "container", index: axis, value });
             }
             // `!(lo < hi)` rather than `lo >= hi` is unnecessary here (both finite), but the
             // strict test keeps zero-thickness boxes out: they would divide by zero later.
@@ -199,11 +169,7 @@ impl<'a> Packing<'a> {
                 return Err(AnalysisError::EmptyBox { axis, lo, hi });
             }
         }
-        Ok(Self {
-            positions,
-            radii,
-            container,
-        })
+        Ok(Self { positions, radii, container })
     }
 
     /// Sphere centres.
@@ -239,9 +205,7 @@ impl<'a> Packing<'a> {
     /// Distance from `p` to the nearest of the six container walls; negative outside.
     pub fn wall_distance(&self, p: &Vec3) -> f64 {
         let c = &self.container;
-        (0..3)
-            .map(|k| (p[k] - c.lo[k]).min(c.hi[k] - p[k]))
-            .fold(f64::INFINITY, f64::min)
+        (0..3).map(|k| (p[k] - c.lo[k]).min(c.hi[k] - p[k])).fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -254,38 +218,14 @@ mod tests {
         let box1 = Aabb::from_size(1.0, 1.0, 1.0);
         let p = [Vec3::new(0.5, 0.5, 0.5)];
         assert!(Packing::new(&p, &[0.1], box1).is_ok());
-        assert!(matches!(
-            Packing::new(&p, &[0.1, 0.2], box1),
-            Err(AnalysisError::LengthMismatch { .. })
-        ));
-        assert!(matches!(
-            Packing::new(&p, &[0.0], box1),
-            Err(AnalysisError::NonPositive { arg: "radii", .. })
-        ));
-        assert!(matches!(
-            Packing::new(&p, &[f64::NAN], box1),
-            Err(AnalysisError::NotFinite { arg: "radii", .. })
-        ));
+        assert!(matches!(Packing::new(&p, &[0.1, 0.2], box1), Err(AnalysisError::LengthMismatch { .. })));
+        assert!(matches!(Packing::new(&p, &[0.0], box1), Err(AnalysisError::NonPositive { arg: "radii", .. })));
+        assert!(matches!(Packing::new(&p, &[f64::NAN], box1), Err(AnalysisError::NotFinite { arg: "radii", .. })));
         let q = [Vec3::new(f64::NAN, 0.5, 0.5)];
-        assert!(matches!(
-            Packing::new(&q, &[0.1], box1),
-            Err(AnalysisError::NotFinite {
-                arg: "positions",
-                ..
-            })
-        ));
+        assert!(matches!(Packing::new(&q, &[0.1], box1), Err(AnalysisError::NotFinite { arg: "positions", .. })));
         let flat = Aabb::from_size(1.0, 0.0, 1.0);
-        assert!(matches!(
-            Packing::new(&p, &[0.1], flat),
-            Err(AnalysisError::EmptyBox { axis: 1, .. })
-        ));
+        assert!(matches!(Packing::new(&p, &[0.1], flat), Err(AnalysisError::EmptyBox { axis: 1, .. })));
         let nan_box = Aabb::new(Vec3::zeros(), Vec3::new(1.0, f64::NAN, 1.0));
-        assert!(matches!(
-            Packing::new(&p, &[0.1], nan_box),
-            Err(AnalysisError::NotFinite {
-                arg: "container",
-                ..
-            })
-        ));
+        assert!(matches!(Packing::new(&p, &[0.1], nan_box), Err(AnalysisError::NotFinite { arg: "container", .. })));
     }
 }

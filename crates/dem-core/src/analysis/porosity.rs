@@ -44,11 +44,7 @@ pub(crate) struct SolidCells {
 
 impl SolidCells {
     pub fn solid(&self) -> Vec<f64> {
-        self.sphere
-            .iter()
-            .zip(&self.lens)
-            .map(|(s, l)| s - l)
-            .collect()
+        self.sphere.iter().zip(&self.lens).map(|(s, l)| s - l).collect()
     }
 }
 
@@ -81,9 +77,7 @@ where
 pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid) -> SolidCells {
     let (pos, rad) = (p.positions(), p.radii());
     let n_cells = grid.len();
-    let sphere = accumulate(pos.len(), n_cells, |i, acc| {
-        grid.split_sphere(&pos[i], rad[i], |c, v| acc[c] += v)
-    });
+    let sphere = accumulate(pos.len(), n_cells, |i, acc| grid.split_sphere(&pos[i], rad[i], |c, v| acc[c] += v));
     let pairs = overlapping_pairs(pos, rad);
     let overlap = |k: usize| {
         let (i, j) = pairs[k];
@@ -99,12 +93,7 @@ pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid) -> SolidCells {
             o.split(grid, |_, _| {}, |c, v| acc[c] += v);
         }
     });
-    SolidCells {
-        sphere,
-        lens,
-        bound,
-        n_overlaps: pairs.len(),
-    }
+    SolidCells { sphere, lens, bound, n_overlaps: pairs.len() }
 }
 
 /// Exact global porosity of the packing (see the module docs for the one approximation).
@@ -139,11 +128,7 @@ pub(crate) mod tests {
         let (pos, rad, c) = lattice_packing(Lattice::SimpleCubic, 1.0, [5, 4, 3], [0.5, 0.5, 0.5]);
         let p = Packing::new(&pos, &rad, c).unwrap();
         let r = porosity(&p);
-        assert!(
-            (r.porosity - (1.0 - std::f64::consts::PI / 6.0)).abs() < 1e-12,
-            "{}",
-            r.porosity
-        );
+        assert!((r.porosity - (1.0 - std::f64::consts::PI / 6.0)).abs() < 1e-12, "{}", r.porosity);
         assert!(r.lens_volume.abs() < 1e-12);
     }
 
@@ -163,8 +148,7 @@ pub(crate) mod tests {
         let c = Aabb::from_size(3.0, 3.0, 3.0);
         let r = porosity(&Packing::new(&pos, &rad, c).unwrap());
         let d = (pos[1] - pos[0]).norm();
-        let want =
-            sphere_volume(0.4) + sphere_volume(0.3) - crate::analysis::lens_volume(0.4, 0.3, d);
+        let want = sphere_volume(0.4) + sphere_volume(0.3) - crate::analysis::lens_volume(0.4, 0.3, d);
         assert!((r.solid_volume - want).abs() < 1e-14);
         assert_eq!(r.n_overlaps, 1);
         assert_eq!(r.lens_error_bound, 0.0);
@@ -181,27 +165,11 @@ pub(crate) mod tests {
         let mut tries = 0;
         while hulls.len() < 30 && tries < 100_000 {
             tries += 1;
-            let m = Vec3::new(
-                rng.random_range(-0.3..6.3),
-                rng.random_range(-0.3..5.3),
-                rng.random_range(-0.3..4.3),
-            );
+            let m = Vec3::new(rng.random_range(-0.3..6.3), rng.random_range(-0.3..5.3), rng.random_range(-0.3..4.3));
             let r1: f64 = rng.random_range(0.25..0.6);
-            let r2: f64 = if hulls.is_empty() {
-                0.1
-            } else {
-                rng.random_range(0.25..0.6)
-            };
-            let d = if hulls.is_empty() {
-                0.2
-            } else {
-                rng.random_range(0.5..0.95) * (r1 + r2)
-            };
-            let u = Vec3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
+            let r2: f64 = if hulls.is_empty() { 0.1 } else { rng.random_range(0.25..0.6) };
+            let d = if hulls.is_empty() { 0.2 } else { rng.random_range(0.5..0.95) * (r1 + r2) };
+            let u = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
             if u.norm() < 0.1 {
                 continue;
             }
@@ -230,16 +198,8 @@ pub(crate) mod tests {
         let m = 1_000_000;
         let mut hits = 0usize;
         for _ in 0..m {
-            let q = Vec3::new(
-                rng.random_range(0.0..6.0),
-                rng.random_range(0.0..5.0),
-                rng.random_range(0.0..4.0),
-            );
-            if pos
-                .iter()
-                .zip(&rad)
-                .any(|(x, &s)| (q - x).norm_squared() <= s * s)
-            {
+            let q = Vec3::new(rng.random_range(0.0..6.0), rng.random_range(0.0..5.0), rng.random_range(0.0..4.0));
+            if pos.iter().zip(&rad).any(|(x, &s)| (q - x).norm_squared() <= s * s) {
                 hits += 1;
             }
         }

@@ -32,11 +32,7 @@ pub struct RdfOptions {
 
 impl Default for RdfOptions {
     fn default() -> Self {
-        Self {
-            r_max: 3.0,
-            bins: 300,
-            peak_threshold: 1.2,
-        }
+        Self { r_max: 3.0, bins: 300, peak_threshold: 1.2 }
     }
 }
 
@@ -71,29 +67,15 @@ pub const PEAK_WINDOWS: [(f64, f64); 3] = [(0.9, 1.1), (1.6, 1.8), (1.9, 2.1)];
 pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
     check_positive("rdf_max", o.r_max)?;
     if o.bins == 0 {
-        return Err(AnalysisError::TooFew {
-            arg: "rdf_bins",
-            min: 1,
-            value: 0,
-        });
+        return Err(AnalysisError::TooFew { arg: "rdf_bins", min: 1, value: 0 });
     }
     if !o.peak_threshold.is_finite() {
-        return Err(AnalysisError::NotFinite {
-            arg: "rdf_peak_threshold",
-            index: 0,
-            value: o.peak_threshold,
-        });
+        return Err(AnalysisError::NotFinite { arg: "rdf_peak_threshold", index: 0, value: o.peak_threshold });
     }
     let c = p.container();
-    let inside: Vec<usize> = (0..p.len())
-        .filter(|&i| c.contains(&p.positions()[i]))
-        .collect();
+    let inside: Vec<usize> = (0..p.len()).filter(|&i| c.contains(&p.positions()[i])).collect();
     if inside.len() < 2 {
-        return Err(AnalysisError::TooFew {
-            arg: "particles inside the container (rdf)",
-            min: 2,
-            value: inside.len(),
-        });
+        return Err(AnalysisError::TooFew { arg: "particles inside the container (rdf)", min: 2, value: inside.len() });
     }
     let pos: Vec<_> = inside.iter().map(|&i| p.positions()[i]).collect();
     let d = 2.0 * inside.iter().map(|&i| p.radii()[i]).sum::<f64>() / inside.len() as f64;
@@ -119,11 +101,7 @@ pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
                 let wall = p.wall_distance(&x);
                 for (k, e) in edge.iter_mut().enumerate() {
                     let r = k as f64 * dr;
-                    *e = if r <= wall {
-                        sphere_volume(r)
-                    } else {
-                        sphere_box_volume(&x, r, &c.lo, &c.hi)
-                    };
+                    *e = if r <= wall { sphere_volume(r) } else { sphere_box_volume(&x, r, &c.lo, &c.hi) };
                 }
                 for k in 0..nb {
                     vols[k] += (edge[k + 1] - edge[k]).max(0.0);
@@ -141,18 +119,8 @@ pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
         }
     }
     let rho = (pos.len() - 1) as f64 / c.volume();
-    let g: Vec<f64> = (0..nb)
-        .map(|k| {
-            if vols[k] > 0.0 {
-                counts[k] as f64 / (rho * vols[k])
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let r: Vec<f64> = (0..nb)
-        .map(|k| (k as f64 + 0.5) * o.r_max / nb as f64)
-        .collect();
+    let g: Vec<f64> = (0..nb).map(|k| if vols[k] > 0.0 { counts[k] as f64 / (rho * vols[k]) } else { 0.0 }).collect();
+    let r: Vec<f64> = (0..nb).map(|k| (k as f64 + 0.5) * o.r_max / nb as f64).collect();
     let peaks = find_peaks(&r, &g, o.peak_threshold);
     let window_peaks = PEAK_WINDOWS
         .iter()
@@ -163,13 +131,7 @@ pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
                 .map(|k| RdfPeak { r: r[k], g: g[k] })
         })
         .collect();
-    Ok(RdfResult {
-        r,
-        g,
-        mean_diameter: d,
-        peaks,
-        window_peaks,
-    })
+    Ok(RdfResult { r, g, mean_diameter: d, peaks, window_peaks })
 }
 
 fn find_peaks(r: &[f64], g: &[f64], threshold: f64) -> Vec<RdfPeak> {
@@ -200,13 +162,7 @@ mod tests {
         let l = (n as f64).cbrt();
         let c = Aabb::from_size(l, l, l);
         let pos: Vec<Vec3> = (0..n)
-            .map(|_| {
-                Vec3::new(
-                    rng.random_range(0.0..l),
-                    rng.random_range(0.0..l),
-                    rng.random_range(0.0..l),
-                )
-            })
+            .map(|_| Vec3::new(rng.random_range(0.0..l), rng.random_range(0.0..l), rng.random_range(0.0..l)))
             .collect();
         let rad = vec![0.5; n];
         let p = Packing::new(&pos, &rad, c).unwrap();
@@ -234,12 +190,7 @@ mod tests {
 
     #[test]
     fn fcc_peaks() {
-        let (pos, rad, c) = lattice_packing(
-            Lattice::FaceCentredCubic,
-            1.0,
-            [8, 8, 8],
-            [0.25, 0.25, 0.25],
-        );
+        let (pos, rad, c) = lattice_packing(Lattice::FaceCentredCubic, 1.0, [8, 8, 8], [0.25, 0.25, 0.25]);
         let p = Packing::new(&pos, &rad, c).unwrap();
         let res = rdf(&p, &RdfOptions::default()).unwrap();
         let dr = 0.01;
@@ -270,30 +221,12 @@ mod tests {
         let pos = [Vec3::new(0.5, 0.5, 0.5), Vec3::new(0.2, 0.5, 0.5)];
         let rad = [0.1, 0.1];
         let p = Packing::new(&pos, &rad, Aabb::from_size(1.0, 1.0, 1.0)).unwrap();
+        assert!(matches!(rdf(&p, &RdfOptions { bins: 0, ..Default::default() }), Err(AnalysisError::TooFew { .. })));
         assert!(matches!(
-            rdf(
-                &p,
-                &RdfOptions {
-                    bins: 0,
-                    ..Default::default()
-                }
-            ),
-            Err(AnalysisError::TooFew { .. })
-        ));
-        assert!(matches!(
-            rdf(
-                &p,
-                &RdfOptions {
-                    r_max: -1.0,
-                    ..Default::default()
-                }
-            ),
+            rdf(&p, &RdfOptions { r_max: -1.0, ..Default::default() }),
             Err(AnalysisError::NonPositive { .. })
         ));
         let one = Packing::new(&pos[..1], &rad[..1], Aabb::from_size(1.0, 1.0, 1.0)).unwrap();
-        assert!(matches!(
-            rdf(&one, &RdfOptions::default()),
-            Err(AnalysisError::TooFew { .. })
-        ));
+        assert!(matches!(rdf(&one, &RdfOptions::default()), Err(AnalysisError::TooFew { .. })));
     }
 }

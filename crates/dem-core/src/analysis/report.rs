@@ -93,18 +93,9 @@ pub struct AnalysisReport {
 
 /// Run every analysis of SPEC section 4 on `packing`.
 pub fn analyze(packing: &Packing, o: &AnalysisOptions) -> Result<AnalysisReport, AnalysisError> {
-    let cn_opts = CoordinationOptions {
-        cutoff_factor: o.cn_cutoff,
-        wall_exclusion: o.wall_exclusion,
-    };
-    let rdf_opts = RdfOptions {
-        r_max: o.rdf_max,
-        bins: o.rdf_bins,
-        peak_threshold: o.rdf_peak_threshold,
-    };
-    let band = o
-        .mid_band
-        .unwrap_or(packing.container().size().z / o.grid[2].max(1) as f64);
+    let cn_opts = CoordinationOptions { cutoff_factor: o.cn_cutoff, wall_exclusion: o.wall_exclusion };
+    let rdf_opts = RdfOptions { r_max: o.rdf_max, bins: o.rdf_bins, peak_threshold: o.rdf_peak_threshold };
+    let band = o.mid_band.unwrap_or(packing.container().size().z / o.grid[2].max(1) as f64);
     let cells = spatial_porosity(packing, o.grid)?;
     let cn = coordination(packing, &cn_opts)?;
     let maps = spatial_coordination(packing, &cn, [o.grid[0], o.grid[1]], band)?;
@@ -144,17 +135,9 @@ mod tests {
 
     #[test]
     fn fcc_report() {
-        let (pos, rad, c) = lattice_packing(
-            Lattice::FaceCentredCubic,
-            1.0,
-            [10, 10, 14],
-            [0.37, 0.21, 0.13],
-        );
+        let (pos, rad, c) = lattice_packing(Lattice::FaceCentredCubic, 1.0, [10, 10, 14], [0.37, 0.21, 0.13]);
         let p = Packing::new(&pos, &rad, c).unwrap();
-        let o = AnalysisOptions {
-            wall_exclusion: Lattice::FaceCentredCubic.constant(1.0),
-            ..Default::default()
-        };
+        let o = AnalysisOptions { wall_exclusion: Lattice::FaceCentredCubic.constant(1.0), ..Default::default() };
         let r = analyze(&p, &o).unwrap();
         assert_eq!(r.n_particles, pos.len());
         assert_eq!(r.cn_mean, 12.0);
@@ -177,38 +160,20 @@ mod tests {
         let p = Packing::new(&pos, &rad, Aabb::from_size(1.0, 1.0, 1.0)).unwrap();
         let bad = |o: AnalysisOptions| analyze(&p, &o).unwrap_err();
         assert!(matches!(
-            bad(AnalysisOptions {
-                grid: [10, 10, 0],
-                ..Default::default()
-            }),
+            bad(AnalysisOptions { grid: [10, 10, 0], ..Default::default() }),
             AnalysisError::TooFew { .. }
         ));
         assert!(matches!(
-            bad(AnalysisOptions {
-                cn_cutoff: -1.0,
-                ..Default::default()
-            }),
-            AnalysisError::NonPositive {
-                arg: "cn_cutoff",
-                ..
-            }
+            bad(AnalysisOptions { cn_cutoff: -1.0, ..Default::default() }),
+            AnalysisError::NonPositive { arg: "cn_cutoff", .. }
         ));
         assert!(matches!(
-            bad(AnalysisOptions {
-                rdf_max: f64::NAN,
-                ..Default::default()
-            }),
+            bad(AnalysisOptions { rdf_max: f64::NAN, ..Default::default() }),
             AnalysisError::NotFinite { arg: "rdf_max", .. }
         ));
         assert!(matches!(
-            bad(AnalysisOptions {
-                mid_band: Some(0.0),
-                ..Default::default()
-            }),
-            AnalysisError::NonPositive {
-                arg: "mid_band",
-                ..
-            }
+            bad(AnalysisOptions { mid_band: Some(0.0), ..Default::default() }),
+            AnalysisError::NonPositive { arg: "mid_band", .. }
         ));
         assert!(analyze(&p, &AnalysisOptions::default()).is_ok());
     }
@@ -216,23 +181,13 @@ mod tests {
     /// Jittered FCC of `~n` spheres of diameter about 1, few small overlaps.
     fn jittered_fcc(n_target: usize, seed: u64) -> (Vec<Vec3>, Vec<f64>, Aabb) {
         let m = ((n_target as f64 / 4.0).cbrt()).ceil() as usize;
-        let (mut pos, _, c) = lattice_packing(
-            Lattice::FaceCentredCubic,
-            1.0,
-            [m, m, m],
-            [0.25, 0.25, 0.25],
-        );
+        let (mut pos, _, c) = lattice_packing(Lattice::FaceCentredCubic, 1.0, [m, m, m], [0.25, 0.25, 0.25]);
         let mut rng = StdRng::seed_from_u64(seed);
         for x in &mut pos {
-            *x += Vec3::new(
-                rng.random_range(-0.03..0.03),
-                rng.random_range(-0.03..0.03),
-                rng.random_range(-0.03..0.03),
-            );
+            *x +=
+                Vec3::new(rng.random_range(-0.03..0.03), rng.random_range(-0.03..0.03), rng.random_range(-0.03..0.03));
         }
-        let rad = (0..pos.len())
-            .map(|_| rng.random_range(0.46..0.5))
-            .collect();
+        let rad = (0..pos.len()).map(|_| rng.random_range(0.46..0.5)).collect();
         (pos, rad, c)
     }
 
@@ -240,26 +195,15 @@ mod tests {
     fn jittered_report_is_consistent() {
         let (pos, rad, c) = jittered_fcc(4000, 3);
         let p = Packing::new(&pos, &rad, c).unwrap();
-        let r = analyze(
-            &p,
-            &AnalysisOptions {
-                grid: [4, 4, 5],
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let r = analyze(&p, &AnalysisOptions { grid: [4, 4, 5], ..Default::default() }).unwrap();
         assert!(r.n_overlaps > 0);
         assert!(
             (r.porosity_cells_mean - r.porosity).abs()
                 < 1e-12 + r.porosity_lens_error_bound + r.porosity_cells_lens_error_bound
         );
         assert!(r.cn_mean > 0.0 && r.cn_mean < 12.0);
-        let json_ok = r.rdf_g.iter().all(|g| g.is_finite())
-            && r.porosity_cells
-                .iter()
-                .flatten()
-                .flatten()
-                .all(|v| v.is_finite());
+        let json_ok =
+            r.rdf_g.iter().all(|g| g.is_finite()) && r.porosity_cells.iter().flatten().flatten().all(|v| v.is_finite());
         assert!(json_ok);
     }
 

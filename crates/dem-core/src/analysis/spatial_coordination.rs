@@ -74,19 +74,8 @@ pub fn spatial_coordination(
             })
             .collect()
     };
-    let counts = |w: usize| -> Vec<Vec<usize>> {
-        (0..nx)
-            .map(|i| cnt[w][i * ny..(i + 1) * ny].to_vec())
-            .collect()
-    };
-    Ok(SpatialCoordination {
-        dims,
-        band,
-        mid: map(0),
-        column: map(1),
-        mid_counts: counts(0),
-        column_counts: counts(1),
-    })
+    let counts = |w: usize| -> Vec<Vec<usize>> { (0..nx).map(|i| cnt[w][i * ny..(i + 1) * ny].to_vec()).collect() };
+    Ok(SpatialCoordination { dims, band, mid: map(0), column: map(1), mid_counts: counts(0), column_counts: counts(1) })
 }
 
 #[cfg(test)]
@@ -101,8 +90,7 @@ mod tests {
         // 10 x 10 x 14 simple cubic: interior columns average over 12 interior layers (6)
         // and 2 wall layers (5); at mid-height interior cells are exactly 6, edge cells 5,
         // corner cells 4.
-        let (pos, rad, c) =
-            lattice_packing(Lattice::SimpleCubic, 1.0, [10, 10, 14], [0.5, 0.5, 0.5]);
+        let (pos, rad, c) = lattice_packing(Lattice::SimpleCubic, 1.0, [10, 10, 14], [0.5, 0.5, 0.5]);
         let p = Packing::new(&pos, &rad, c).unwrap();
         let cn = coordination(&p, &CoordinationOptions::default()).unwrap();
         let s = spatial_coordination(&p, &cn, [10, 10], 14.0 / 14.0).unwrap();
@@ -127,13 +115,7 @@ mod tests {
         let s = spatial_coordination(&p, &cn, [2, 2], 0.1).unwrap();
         assert_eq!(s.mid[0][0], Some(0.0));
         assert_eq!(s.mid[1][1], None);
-        assert!(matches!(
-            spatial_coordination(&p, &cn, [0, 2], 0.1),
-            Err(AnalysisError::TooFew { .. })
-        ));
-        assert!(matches!(
-            spatial_coordination(&p, &cn, [2, 2], 0.0),
-            Err(AnalysisError::NonPositive { .. })
-        ));
+        assert!(matches!(spatial_coordination(&p, &cn, [0, 2], 0.1), Err(AnalysisError::TooFew { .. })));
+        assert!(matches!(spatial_coordination(&p, &cn, [2, 2], 0.0), Err(AnalysisError::NonPositive { .. })));
     }
 }

@@ -45,18 +45,10 @@ pub fn spatial_porosity(p: &Packing, grid: [usize; 3]) -> Result<SpatialPorosity
     let cv = g.cell_volume();
     let phi: Vec<f64> = solid.iter().map(|s| 1.0 - s / cv).collect();
     let [nx, ny, nz] = grid;
-    let layers: Vec<usize> = if nz % 2 == 1 {
-        vec![nz / 2]
-    } else {
-        vec![nz / 2 - 1, nz / 2]
-    };
+    let layers: Vec<usize> = if nz % 2 == 1 { vec![nz / 2] } else { vec![nz / 2 - 1, nz / 2] };
     let mid_slice = (0..nx)
         .map(|i| {
-            (0..ny)
-                .map(|j| {
-                    layers.iter().map(|&k| phi[g.flat(i, j, k)]).sum::<f64>() / layers.len() as f64
-                })
-                .collect()
+            (0..ny).map(|j| layers.iter().map(|&k| phi[g.flat(i, j, k)]).sum::<f64>() / layers.len() as f64).collect()
         })
         .collect();
     Ok(SpatialPorosity {
@@ -93,21 +85,14 @@ mod tests {
                     let interior = i > 0 && i < 9 && j > 0 && j < 9 && k > 0 && k < 13;
                     let e = (s.porosity[i][j][k] - want).abs();
                     if interior {
-                        assert!(
-                            e < 1e-10,
-                            "{lattice:?} cell {i},{j},{k}: {} vs {want}",
-                            s.porosity[i][j][k]
-                        );
+                        assert!(e < 1e-10, "{lattice:?} cell {i},{j},{k}: {} vs {want}", s.porosity[i][j][k]);
                     } else if e > 1e-3 {
                         boundary_differs = true;
                     }
                 }
             }
         }
-        assert!(
-            boundary_differs,
-            "walls should cut spheres in the boundary cells"
-        );
+        assert!(boundary_differs, "walls should cut spheres in the boundary cells");
         let g = porosity(&p);
         assert!((s.solid_total - g.solid_volume).abs() < 1e-10 * g.solid_volume);
         assert!((s.mean - g.porosity).abs() < 1e-12);
@@ -161,11 +146,7 @@ mod tests {
                 &Vec3::new(lo, 0.0, 0.0),
                 &Vec3::new(hi, 1.0, 1.0),
             );
-            assert!(
-                (s.solid[i][0][0] - q).abs() < 1e-14,
-                "{} vs {q}",
-                s.solid[i][0][0]
-            );
+            assert!((s.solid[i][0][0] - q).abs() < 1e-14, "{} vs {q}", s.solid[i][0][0]);
         }
     }
 
@@ -183,18 +164,10 @@ mod tests {
         let g3 = CuboidGrid::new(c, [4, 3, 5]).unwrap();
         let (mut hits, mut tot) = (vec![0usize; 60], vec![0usize; 60]);
         for _ in 0..1_000_000 {
-            let q = Vec3::new(
-                rng.random_range(0.0..6.0),
-                rng.random_range(0.0..5.0),
-                rng.random_range(0.0..4.0),
-            );
+            let q = Vec3::new(rng.random_range(0.0..6.0), rng.random_range(0.0..5.0), rng.random_range(0.0..4.0));
             let cell = g3.flat_of(&q);
             tot[cell] += 1;
-            if pos
-                .iter()
-                .zip(&rad)
-                .any(|(x, &r)| (q - x).norm_squared() <= r * r)
-            {
+            if pos.iter().zip(&rad).any(|(x, &r)| (q - x).norm_squared() <= r * r) {
                 hits[cell] += 1;
             }
         }
@@ -202,11 +175,7 @@ mod tests {
         for cell in 0..60 {
             let phi = 1.0 - hits[cell] as f64 / tot[cell] as f64;
             let se = (phi * (1.0 - phi) / tot[cell] as f64).sqrt().max(1e-6);
-            assert!(
-                (flat[cell] - phi).abs() < 4.0 * se,
-                "cell {cell}: {} vs MC {phi} (se {se})",
-                flat[cell]
-            );
+            assert!((flat[cell] - phi).abs() < 4.0 * se, "cell {cell}: {} vs MC {phi} (se {se})", flat[cell]);
         }
     }
 
@@ -214,9 +183,6 @@ mod tests {
     fn bad_grid_is_an_error() {
         let pos = [Vec3::new(0.5, 0.5, 0.5)];
         let p = Packing::new(&pos, &[0.1], Aabb::from_size(1.0, 1.0, 1.0)).unwrap();
-        assert!(matches!(
-            spatial_porosity(&p, [10, 0, 14]),
-            Err(AnalysisError::TooFew { .. })
-        ));
+        assert!(matches!(spatial_porosity(&p, [10, 0, 14]), Err(AnalysisError::TooFew { .. })));
     }
 }

@@ -48,8 +48,8 @@ fn asin_term(r: f64, a: f64, z: f64) -> f64 {
     let m = m2.sqrt();
     let s = sqrt_c(m2 - z * z);
     let by_parts = (r2 * z - z * z * z / 3.0) * asin_c(a / sqrt_c(r2 - z * z));
-    let rest = a * ((m2 / 6.0 - 2.0 * r2 / 3.0) * asin_c(z / m) - z * s / 6.0)
-        + 2.0 * r2 * r / 3.0 * (a * z).atan2(r * s);
+    let rest =
+        a * ((m2 / 6.0 - 2.0 * r2 / 3.0) * asin_c(z / m) - z * s / 6.0) + 2.0 * r2 * r / 3.0 * (a * z).atan2(r * s);
     by_parts - rest
 }
 
@@ -71,8 +71,7 @@ fn corner(r: f64, a: f64, b: f64, c: f64) -> f64 {
     let zm = zm2.sqrt();
     let f = |z: f64| {
         a * b * z - 0.5 * b * sqrt_term(r2 - b * b, z) - 0.5 * a * sqrt_term(r2 - a * a, z)
-            + 0.5
-                * (FRAC_PI_2 * (r2 * z - z * z * z / 3.0) - asin_term(r, a, z) - asin_term(r, b, z))
+            + 0.5 * (FRAC_PI_2 * (r2 * z - z * z * z / 3.0) - asin_term(r, a, z) - asin_term(r, b, z))
     };
     (f(zm) - f(c)).max(0.0)
 }
@@ -150,9 +149,7 @@ pub fn sphere_box_volume(center: &Vec3, r: f64, lo: &Vec3, hi: &Vec3) -> f64 {
     // Caps cut off on the same axis never overlap (l < h); caps on different axes are
     // disjoint iff both are at most hemispheres and their planes meet outside the ball.
     let disjoint = cut.iter().enumerate().all(|(i, &(ki, ti))| {
-        cut[i + 1..]
-            .iter()
-            .all(|&(kj, tj)| ki == kj || (ti >= 0.0 && tj >= 0.0 && ti * ti + tj * tj >= r * r))
+        cut[i + 1..].iter().all(|&(kj, tj)| ki == kj || (ti >= 0.0 && tj >= 0.0 && ti * ti + tj * tj >= r * r))
     });
     if disjoint {
         let removed: f64 = cut.iter().map(|&(_, t)| cap_volume(r, r - t)).sum();
@@ -176,13 +173,7 @@ pub fn sphere_box_volume(center: &Vec3, r: f64, lo: &Vec3, hi: &Vec3) -> f64 {
 ///
 /// The pieces are differences of one table of orthant volumes, so they sum exactly (up to
 /// rounding) to the volume inside `[bx[0], bx[last]] x ...`.
-pub fn sphere_lattice_volumes(
-    r: f64,
-    bx: &[f64],
-    by: &[f64],
-    bz: &[f64],
-    mut f: impl FnMut(usize, usize, usize, f64),
-) {
+pub fn sphere_lattice_volumes(r: f64, bx: &[f64], by: &[f64], bz: &[f64], mut f: impl FnMut(usize, usize, usize, f64)) {
     let (nx, ny, nz) = (bx.len(), by.len(), bz.len());
     if nx < 2 || ny < 2 || nz < 2 {
         return;
@@ -307,11 +298,7 @@ pub(crate) mod tests {
         assert!((sphere_orthant_volume(r, -r, -r, -r) - v).abs() < 1e-13 * v);
         let mut rng = StdRng::seed_from_u64(7);
         for _ in 0..200 {
-            let (a, b, c) = (
-                rng.random_range(-r..r),
-                rng.random_range(-r..r),
-                rng.random_range(-r..r),
-            );
+            let (a, b, c) = (rng.random_range(-r..r), rng.random_range(-r..r), rng.random_range(-r..r));
             let w = sphere_orthant_volume(r, a, b, c);
             for p in [(b, c, a), (c, a, b), (b, a, c), (a, c, b)] {
                 assert!((sphere_orthant_volume(r, p.0, p.1, p.2) - w).abs() < 1e-12 * v);
@@ -350,21 +337,12 @@ pub(crate) mod tests {
         // Boxes whose corner or edge sits inside the sphere: two and three walls cut it.
         let c = Vec3::zeros();
         let r = 1.0;
-        for &(x, y, z) in &[
-            (0.3, 0.2, 0.1),
-            (0.6, 0.6, 0.3),
-            (-0.1, 0.5, -0.4),
-            (0.0, 0.0, 0.0),
-            (0.57, 0.57, 0.57),
-        ] {
+        for &(x, y, z) in &[(0.3, 0.2, 0.1), (0.6, 0.6, 0.3), (-0.1, 0.5, -0.4), (0.0, 0.0, 0.0), (0.57, 0.57, 0.57)] {
             let lo = Vec3::new(x, y, z);
             let hi = Vec3::new(5.0, 5.0, 5.0);
             let exact = sphere_box_volume(&c, r, &lo, &hi);
             let quad = quadrature_volume(&c, r, &lo, &hi);
-            assert!(
-                (exact - quad).abs() < 1e-12,
-                "{x} {y} {z}: {exact} vs {quad}"
-            );
+            assert!((exact - quad).abs() < 1e-12, "{x} {y} {z}: {exact} vs {quad}");
             let edge = sphere_box_volume(&c, r, &Vec3::new(x, y, -5.0), &hi);
             let quad_edge = quadrature_volume(&c, r, &Vec3::new(x, y, -5.0), &hi);
             assert!((edge - quad_edge).abs() < 1e-12);
@@ -378,19 +356,9 @@ pub(crate) mod tests {
         for &t in &[-0.45, -0.1, 0.0, 0.2, 0.49] {
             // Independent: integrate pi (r^2 - z^2) from t to r.
             let cap = PI * ((r * r * r - r * r * r / 3.0) - (r * r * t - t * t * t / 3.0));
-            let v = sphere_box_volume(
-                &c,
-                r,
-                &Vec3::new(-9.0, -9.0, c.z + t),
-                &Vec3::new(9.0, 9.0, 9.0),
-            );
+            let v = sphere_box_volume(&c, r, &Vec3::new(-9.0, -9.0, c.z + t), &Vec3::new(9.0, 9.0, 9.0));
             assert!((v - cap).abs() < 1e-14, "{t}: {v} vs {cap}");
-            let vx = sphere_box_volume(
-                &c,
-                r,
-                &Vec3::new(c.x + t, -9.0, -9.0),
-                &Vec3::new(9.0, 9.0, 9.0),
-            );
+            let vx = sphere_box_volume(&c, r, &Vec3::new(c.x + t, -9.0, -9.0), &Vec3::new(9.0, 9.0, 9.0));
             assert!((vx - cap).abs() < 1e-14);
             // Same cap through the general (orthant) route.
             assert!((sphere_orthant_volume(r, -r, t, -r) - cap).abs() < 1e-13);
@@ -409,21 +377,14 @@ pub(crate) mod tests {
         let box_v = (hi - lo).product();
         let hits = (0..n)
             .filter(|_| {
-                let p = Vec3::new(
-                    rng.random_range(lo.x..hi.x),
-                    rng.random_range(lo.y..hi.y),
-                    rng.random_range(lo.z..hi.z),
-                );
+                let p =
+                    Vec3::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y), rng.random_range(lo.z..hi.z));
                 p.norm_squared() <= r * r
             })
             .count();
         let p = hits as f64 / n as f64;
         let se = box_v * (p * (1.0 - p) / n as f64).sqrt();
-        assert!(
-            (p * box_v - exact).abs() < 4.0 * se,
-            "{exact} vs {}",
-            p * box_v
-        );
+        assert!((p * box_v - exact).abs() < 4.0 * se, "{exact} vs {}", p * box_v);
     }
 
     #[test]
@@ -440,12 +401,7 @@ pub(crate) mod tests {
             assert!((v - direct).abs() < 1e-13, "{i}{j}{k}");
             total += v;
         });
-        let whole = sphere_box_volume(
-            &Vec3::zeros(),
-            r,
-            &Vec3::new(-1.0, -1.0, -0.8),
-            &Vec3::new(1.0, 1.0, 0.9),
-        );
+        let whole = sphere_box_volume(&Vec3::zeros(), r, &Vec3::new(-1.0, -1.0, -0.8), &Vec3::new(1.0, 1.0, 0.9));
         assert!((total - whole).abs() < 1e-13);
     }
 }

@@ -17,12 +17,7 @@ impl Lattice {
         match self {
             Lattice::SimpleCubic => vec![[0.0, 0.0, 0.0]],
             Lattice::BodyCentredCubic => vec![[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]],
-            Lattice::FaceCentredCubic => vec![
-                [0.0, 0.0, 0.0],
-                [0.5, 0.5, 0.0],
-                [0.5, 0.0, 0.5],
-                [0.0, 0.5, 0.5],
-            ],
+            Lattice::FaceCentredCubic => vec![[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]],
         }
     }
 
@@ -63,11 +58,7 @@ pub(crate) fn lattice_packing(
     offset: [f64; 3],
 ) -> (Vec<Vec3>, Vec<f64>, Aabb) {
     let a = lattice.constant(d);
-    let size = Vec3::new(
-        cells[0] as f64 * a,
-        cells[1] as f64 * a,
-        cells[2] as f64 * a,
-    );
+    let size = Vec3::new(cells[0] as f64 * a, cells[1] as f64 * a, cells[2] as f64 * a);
     let container = Aabb::new(Vec3::zeros(), size);
     let mut pos = Vec::new();
     for i in -1..=cells[0] as i64 {

@@ -75,9 +75,10 @@ pub fn execute(lc: &LoadedCase, out: &Path, extra: &mut dyn Observer, analysis: 
 /// result's `.partial` file are kept.
 pub fn resume(checkpoint: &Path, extra: &mut dyn Observer, analysis: &AnalysisOptions) -> Result<Executed> {
     let source = checkpoint.display().to_string();
-    let text = std::fs::read(checkpoint).map_err(|e| DemError::invalid(source.clone(), format!("cannot read the checkpoint: {e}")))?;
-    let cp: CheckpointFile =
-        serde_json::from_slice(&text).map_err(|e| DemError::invalid(source.clone(), format!("not a checkpoint: {e}")))?;
+    let text = std::fs::read(checkpoint)
+        .map_err(|e| DemError::invalid(source.clone(), format!("cannot read the checkpoint: {e}")))?;
+    let cp: CheckpointFile = serde_json::from_slice(&text)
+        .map_err(|e| DemError::invalid(source.clone(), format!("not a checkpoint: {e}")))?;
     if cp.format != "dem-checkpoint" || cp.version != 1 {
         return Err(DemError::invalid(source, format!("unknown checkpoint format {} v{}", cp.format, cp.version)));
     }
@@ -106,7 +107,8 @@ pub fn resume(checkpoint: &Path, extra: &mut dyn Observer, analysis: &AnalysisOp
 
 fn finish(rec: Recorder, res: Resolved, outcome: RunOutcome, analysis: &AnalysisOptions) -> Result<Executed> {
     let f = &outcome.final_state;
-    let packing = Packing::new(&f.positions, &f.radii, f.bounds).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
+    let packing =
+        Packing::new(&f.positions, &f.radii, f.bounds).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
     let report = analyze(&packing, analysis).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
     let last = Snapshot {
         step: outcome.steps,

@@ -34,13 +34,19 @@ pub fn load_case_file(path: &Path, overrides: &[String]) -> Result<LoadedCase> {
 
 /// Parses case text; `source` names it in errors, `dir` resolves its relative paths.
 pub fn load_case_str(text: &str, overrides: &[String], source: &str, dir: PathBuf) -> Result<LoadedCase> {
-    let mut table: toml::Table =
-        text.parse().map_err(|e: toml::de::Error| DemError::invalid(source, format!("not valid TOML: {}", e.message())))?;
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| DemError::invalid(source, format!("not valid TOML: {}", e.message())))?;
     for o in overrides {
         apply_override(&mut table, o).map_err(|r| DemError::invalid(format!("--set {o}"), r))?;
     }
     let case = case_from_table(table.clone(), source)?;
-    Ok(LoadedCase { case, text: toml::to_string(&table).unwrap_or_else(|_| text.to_string()), dir, source: source.into() })
+    Ok(LoadedCase {
+        case,
+        text: toml::to_string(&table).unwrap_or_else(|_| text.to_string()),
+        dir,
+        source: source.into(),
+    })
 }
 
 /// Deserialises a table into a [`Case`], naming the dotted path of a bad field.

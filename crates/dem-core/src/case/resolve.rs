@@ -2,8 +2,8 @@
 //! effects), with every check that can be made before the run, and the derived figures
 //! `dem check` prints.
 
-use super::schema::{Case, LawKind, ProtocolSpec, SizeDistribution};
 use super::LoadedCase;
+use super::schema::{Case, LawKind, ProtocolSpec, SizeDistribution};
 use crate::effects::Gravity;
 use crate::error::{DemError, Result, require_positive};
 use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, effective_modulus};
@@ -119,7 +119,10 @@ impl Resolved {
             (l, _) => l,
         };
         if law == LawKind::Jkr && case.material.surface_energy <= 0.0 {
-            return Err(DemError::invalid("material.surface_energy", "contact.law = \"jkr\" needs a surface energy > 0"));
+            return Err(DemError::invalid(
+                "material.surface_energy",
+                "contact.law = \"jkr\" needs a surface energy > 0",
+            ));
         }
         let gravity = if e.gravity {
             let g = Vec3::from(e.gravity_acceleration);
@@ -134,7 +137,8 @@ impl Resolved {
         let c = &case.container;
         let mut size = Vec3::from(c.size);
         if let Some(h) = &c.height_from {
-            size.z = (readers.height)(&lc.dir.join(h)).map_err(|err| DemError::invalid("container.height_from", err.to_string()))?
+            size.z = (readers.height)(&lc.dir.join(h))
+                .map_err(|err| DemError::invalid("container.height_from", err.to_string()))?
                 - c.origin[2];
         }
         for (k, axis) in ["L", "W", "H"].iter().enumerate() {
@@ -173,7 +177,8 @@ impl Resolved {
             };
             (r.iter().map(|r| r * scale).collect(), Some(GivenState { positions: pos, velocities: vel }))
         } else {
-            let n = p.count.ok_or_else(|| DemError::invalid("particles.count", "is missing (or give initial_state)"))?;
+            let n =
+                p.count.ok_or_else(|| DemError::invalid("particles.count", "is missing (or give initial_state)"))?;
             if n == 0 {
                 return Err(DemError::invalid("particles.count", "must be at least 1"));
             }
@@ -288,15 +293,19 @@ impl Resolved {
                 if solid / bounds.volume() >= 0.74 {
                     return Err(DemError::invalid(
                         "particles.count",
-                        format!("the grown particles would fill {:.3} of the box, beyond any sphere packing", solid / bounds.volume()),
+                        format!(
+                            "the grown particles would fill {:.3} of the box, beyond any sphere packing",
+                            solid / bounds.volume()
+                        ),
                     ));
                 }
             }
         }
         if let Some(g) = &given
-            && g.positions.len() != radii.len() {
-                return Err(DemError::invalid("particles.initial_state", "positions and radii differ in number"));
-            }
+            && g.positions.len() != radii.len()
+        {
+            return Err(DemError::invalid("particles.initial_state", "positions and radii differ in number"));
+        }
         let mixing = MixingOptions {
             impact_velocity: case.contact.impact_velocity,
             kt_ratio: case.contact.kt_ratio,
@@ -382,7 +391,9 @@ impl Resolved {
         };
         let protocol = match self.protocol {
             ProtocolSpec::FreeFall { .. } => "free_fall",
-            ProtocolSpec::GrowInPlace { gravity_during_growth: true, .. } => "grow_in_place (GP1: gravity during growth)",
+            ProtocolSpec::GrowInPlace { gravity_during_growth: true, .. } => {
+                "grow_in_place (GP1: gravity during growth)"
+            }
             ProtocolSpec::GrowInPlace { .. } => "grow_in_place (GP2: gravity after growth)",
         };
         let solid: f64 = self.radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
@@ -471,7 +482,9 @@ fn sample_sizes(d: &SizeDistribution, n: usize, rng: &mut StdRng) -> Result<Vec<
             if !(max_radius >= min_radius && max_radius.is_finite()) {
                 return Err(DemError::invalid("particles.distribution.max_radius", "must be >= min_radius"));
             }
-            Ok((0..n).map(|_| if max_radius > min_radius { rng.random_range(min_radius..max_radius) } else { min_radius }).collect())
+            Ok((0..n)
+                .map(|_| if max_radius > min_radius { rng.random_range(min_radius..max_radius) } else { min_radius })
+                .collect())
         }
         SizeDistribution::Lognormal { median_radius, geometric_std, min_radius, max_radius } => {
             require_positive("particles.distribution.median_radius", median_radius)?;

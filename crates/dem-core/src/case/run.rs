@@ -81,11 +81,21 @@ pub fn run_resolved(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer)
 }
 
 /// Continues `res` from `state`, the `state` of a checkpoint written by this engine.
-pub fn resume_resolved(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer, state: &serde_json::Value) -> Result<RunOutcome> {
+pub fn resume_resolved(
+    res: &Resolved,
+    output: &OutputSpec,
+    obs: &mut dyn Observer,
+    state: &serde_json::Value,
+) -> Result<RunOutcome> {
     dispatch(res, output, obs, Some(state))
 }
 
-fn dispatch(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer, state: Option<&serde_json::Value>) -> Result<RunOutcome> {
+fn dispatch(
+    res: &Resolved,
+    output: &OutputSpec,
+    obs: &mut dyn Observer,
+    state: Option<&serde_json::Value>,
+) -> Result<RunOutcome> {
     match (res.law, res.friction) {
         (LawKind::Linear, true) => run_law::<LinearLaw>(res, output, obs, state),
         (LawKind::Linear, false) => run_law::<FrictionlessLinearLaw>(res, output, obs, state),
@@ -127,14 +137,22 @@ fn restore<L: ContactLaw, P: serde::de::DeserializeOwned>(
     Ok(Prepared { sim, protocol: st.protocol, records: st.records, clock: Some(st.clock) })
 }
 
-fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Observer, state: Option<&serde_json::Value>) -> Result<RunOutcome> {
+fn run_law<L: ContactLaw>(
+    res: &Resolved,
+    output: &OutputSpec,
+    obs: &mut dyn Observer,
+    state: Option<&serde_json::Value>,
+) -> Result<RunOutcome> {
     let t0 = Instant::now();
     let table = PairTable::new(&[res.material], &res.walls, res.mixing, |e| L::damping_factors(e, res.damping))?;
     let mut rng = StdRng::seed_from_u64(res.seed);
     let n = res.radii.len();
     let r_max = res.radii.iter().copied().fold(0.0, f64::max);
     crate::error::require_positive("output.sample_interval", output.sample_interval)?;
-    for (field, v) in [("output.snapshot_interval", output.snapshot_interval), ("output.checkpoint_interval", output.checkpoint_interval)] {
+    for (field, v) in [
+        ("output.snapshot_interval", output.snapshot_interval),
+        ("output.checkpoint_interval", output.checkpoint_interval),
+    ] {
         if let Some(v) = v {
             crate::error::require_positive(field, v)?;
         }
@@ -149,14 +167,24 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
     let place = |radii: &[f64], region: &Aabb, rng: &mut StdRng| -> Result<(Vec<Vec3>, String)> {
         match &res.given {
             Some(g) => Ok((g.positions.clone(), format!("read {n} particles from the initial state"))),
-            None => Ok((place_random(radii, region, rng, "particles.count")?, format!("placed {n} particles at random without overlap"))),
+            None => Ok((
+                place_random(radii, region, rng, "particles.count")?,
+                format!("placed {n} particles at random without overlap"),
+            )),
         }
     };
-    let first_stage = |sim: &Simulation<L>, name: &str, why: String, obs: &mut dyn Observer| -> Result<Vec<StageRecord>> {
-        let rec = StageRecord { name: name.into(), steps: 0, sim_time: 0.0, wall_seconds: t0.elapsed().as_secs_f64(), end_reason: why };
-        obs.stage_done(sim, &rec)?;
-        Ok(vec![rec])
-    };
+    let first_stage =
+        |sim: &Simulation<L>, name: &str, why: String, obs: &mut dyn Observer| -> Result<Vec<StageRecord>> {
+            let rec = StageRecord {
+                name: name.into(),
+                steps: 0,
+                sim_time: 0.0,
+                wall_seconds: t0.elapsed().as_secs_f64(),
+                end_reason: why,
+            };
+            obs.stage_done(sim, &rec)?;
+            Ok(vec![rec])
+        };
     let with_velocities = |mut p: Particles| {
         if let Some(v) = res.given.as_ref().and_then(|g| g.velocities.clone()) {
             p.vel = v;
@@ -181,7 +209,8 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
                         region.hi.z = (region.lo.z + h).min(region.hi.z);
                     }
                     let (pos, why) = place(&res.radii, &region, &mut rng)?;
-                    let particles = with_velocities(Particles::new(pos, res.radii.clone(), vec![0; n], &[res.material])?);
+                    let particles =
+                        with_velocities(Particles::new(pos, res.radii.clone(), vec![0; n], &[res.material])?);
                     let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
                     let records = first_stage(&sim, "generate", why, obs)?;
                     let params = FreeFallParams {
@@ -200,7 +229,14 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
             let stages = drive(&mut prep, &schedule, obs)?;
             (prep.sim, stages, prep.protocol.settled_height)
         }
-        ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, gravity_during_growth, adaptive_step, quiescence } => {
+        ProtocolSpec::GrowInPlace {
+            t_end,
+            xi,
+            growth_time_constant,
+            gravity_during_growth,
+            adaptive_step,
+            quiescence,
+        } => {
             let mut prep: Prepared<L, GrowInPlace> = match state {
                 Some(s) => restore(s, table, settings)?,
                 None => {
@@ -240,7 +276,11 @@ fn run_law<L: ContactLaw>(res: &Resolved, output: &OutputSpec, obs: &mut dyn Obs
     })
 }
 
-fn drive<L: ContactLaw, P: Protocol + Serialize>(prep: &mut Prepared<L, P>, schedule: &Schedule, obs: &mut dyn Observer) -> Result<Vec<StageRecord>> {
+fn drive<L: ContactLaw, P: Protocol + Serialize>(
+    prep: &mut Prepared<L, P>,
+    schedule: &Schedule,
+    obs: &mut dyn Observer,
+) -> Result<Vec<StageRecord>> {
     let records = std::mem::take(&mut prep.records);
     run(&mut prep.sim, &mut prep.protocol, schedule, obs, records, prep.clock)
 }

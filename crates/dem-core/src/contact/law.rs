@@ -13,7 +13,14 @@ use std::marker::PhantomData;
 /// A complete contact law, as the force loop sees it.
 pub trait ContactLaw: Copy + Send + Sync + Default + 'static {
     /// Per-contact history (a zero-sized type when no part keeps any).
-    type History: Copy + Default + Send + Sync + PartialEq + std::fmt::Debug + serde::Serialize + serde::de::DeserializeOwned;
+    type History: Copy
+        + Default
+        + Send
+        + Sync
+        + PartialEq
+        + std::fmt::Debug
+        + serde::Serialize
+        + serde::de::DeserializeOwned;
     /// Whether contacts exert torques (a tangential part is on).
     const ROTATES: bool;
     /// Whether contacts act beyond touch (adhesion).
@@ -118,9 +125,10 @@ where
         let mut hn = h.0;
         let mut e = N::energy(p, overlap, r_eff, m_eff, &h.0);
         if T::ON
-            && let Some(ne) = N::eval(p, overlap, 0.0, r_eff, m_eff, &mut hn) {
-                e += T::energy(p, &ne, &h.1);
-            }
+            && let Some(ne) = N::eval(p, overlap, 0.0, r_eff, m_eff, &mut hn)
+        {
+            e += T::energy(p, &ne, &h.1);
+        }
         e
     }
 

@@ -16,7 +16,9 @@ pub mod restitution;
 pub mod tangential;
 
 pub use damping::{Damping, NoDamping, Viscous};
-pub use law::{ContactLaw, Law, LinearLaw, HertzLaw, JkrLaw, FrictionlessHertzLaw, FrictionlessLinearLaw, FrictionlessJkrLaw};
+pub use law::{
+    ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, Law, LinearLaw,
+};
 pub use normal::{Hertz, Jkr, LinearSpring, NormalEval, NormalModel};
 pub use tangential::{Frictionless, LinearTangential, Mindlin, Tangential, TangentialHistory};
 

@@ -65,9 +65,7 @@ impl InitialState {
                 return Err(format!("particle {i}: position {p:?} is not finite"));
             }
             if !(r.is_finite() && r > 0.0) {
-                return Err(format!(
-                    "particle {i}: radius {r} is not a finite number > 0"
-                ));
+                return Err(format!("particle {i}: radius {r} is not a finite number > 0"));
             }
         }
         if let Some(v) = &self.velocities
@@ -78,18 +76,12 @@ impl InitialState {
         if let Some(d) = &self.densities
             && let Some(i) = d.iter().position(|d| !(d.is_finite() && *d > 0.0))
         {
-            return Err(format!(
-                "particle {i}: density {} is not a finite number > 0",
-                d[i]
-            ));
+            return Err(format!("particle {i}: density {} is not a finite number > 0", d[i]));
         }
         if let Some(b) = &self.bounds
             && !(0..3).all(|k| b.lo[k].is_finite() && b.hi[k].is_finite() && b.lo[k] < b.hi[k])
         {
-            return Err(format!(
-                "box {:?} .. {:?} is not finite with lo < hi",
-                b.lo, b.hi
-            ));
+            return Err(format!("box {:?} .. {:?} is not finite with lo < hi", b.lo, b.hi));
         }
         Ok(())
     }
@@ -108,15 +100,9 @@ fn strip_comment(line: &str) -> &str {
 
 /// Parses one field as a finite `f64`; `what` names the column in the message.
 fn parse_f64(path: &Path, line: usize, what: &str, field: &str) -> IoResult<f64> {
-    let v: f64 = field
-        .parse()
-        .map_err(|_| IoError::parse(path, line, format!("{what}: '{field}' is not a number")))?;
+    let v: f64 = field.parse().map_err(|_| IoError::parse(path, line, format!("{what}: '{field}' is not a number")))?;
     if !v.is_finite() {
-        return Err(IoError::parse(
-            path,
-            line,
-            format!("{what}: '{field}' is not a finite number"),
-        ));
+        return Err(IoError::parse(path, line, format!("{what}: '{field}' is not a finite number")));
     }
     Ok(v)
 }
@@ -124,28 +110,13 @@ fn parse_f64(path: &Path, line: usize, what: &str, field: &str) -> IoResult<f64>
 fn parse_positive(path: &Path, line: usize, what: &str, field: &str) -> IoResult<f64> {
     let v = parse_f64(path, line, what, field)?;
     if v <= 0.0 {
-        return Err(IoError::parse(
-            path,
-            line,
-            format!("{what} must be > 0, got {field}"),
-        ));
+        return Err(IoError::parse(path, line, format!("{what} must be > 0, got {field}")));
     }
     Ok(v)
 }
 
-fn parse_uint<T: std::str::FromStr>(
-    path: &Path,
-    line: usize,
-    what: &str,
-    field: &str,
-) -> IoResult<T> {
-    field.parse().map_err(|_| {
-        IoError::parse(
-            path,
-            line,
-            format!("{what}: '{field}' is not a non-negative integer"),
-        )
-    })
+fn parse_uint<T: std::str::FromStr>(path: &Path, line: usize, what: &str, field: &str) -> IoResult<T> {
+    field.parse().map_err(|_| IoError::parse(path, line, format!("{what}: '{field}' is not a non-negative integer")))
 }
 
 const CSV_COLUMNS: [&str; 7] = ["x", "y", "z", "r", "vx", "vy", "vz"];
@@ -181,10 +152,7 @@ pub fn read_csv(path: impl AsRef<Path>) -> IoResult<InitialState> {
                 return Err(IoError::parse(
                     path,
                     line,
-                    format!(
-                        "header has {} columns, expected 4 (x,y,z,r) or 7 (x,y,z,r,vx,vy,vz)",
-                        fields.len()
-                    ),
+                    format!("header has {} columns, expected 4 (x,y,z,r) or 7 (x,y,z,r,vx,vy,vz)", fields.len()),
                 ));
             }
             columns = Some((fields.len(), line));
@@ -196,10 +164,7 @@ pub fn read_csv(path: impl AsRef<Path>) -> IoResult<InitialState> {
                     return Err(IoError::parse(
                         path,
                         line,
-                        format!(
-                            "{} columns, expected 4 (x,y,z,r) or 7 (x,y,z,r,vx,vy,vz)",
-                            fields.len()
-                        ),
+                        format!("{} columns, expected 4 (x,y,z,r) or 7 (x,y,z,r,vx,vy,vz)", fields.len()),
                     ));
                 }
                 columns = Some((fields.len(), line));
@@ -215,19 +180,10 @@ pub fn read_csv(path: impl AsRef<Path>) -> IoResult<InitialState> {
         }
         let mut vals = [0.0; 7];
         for (k, f) in fields.iter().enumerate() {
-            vals[k] = parse_f64(
-                path,
-                line,
-                &format!("column {} ({})", k + 1, CSV_COLUMNS[k]),
-                f,
-            )?;
+            vals[k] = parse_f64(path, line, &format!("column {} ({})", k + 1, CSV_COLUMNS[k]), f)?;
         }
         if vals[3] <= 0.0 {
-            return Err(IoError::parse(
-                path,
-                line,
-                format!("column 4 (r): radius must be > 0, got {}", fields[3]),
-            ));
+            return Err(IoError::parse(path, line, format!("column 4 (r): radius must be > 0, got {}", fields[3])));
         }
         state.positions.push(Vec3::new(vals[0], vals[1], vals[2]));
         state.radii.push(vals[3]);
@@ -255,11 +211,7 @@ pub fn write_csv(path: impl AsRef<Path>, state: &InitialState) -> IoResult<()> {
     state.check().map_err(|r| IoError::invalid(path, r))?;
     let mut out = String::with_capacity(state.len() * 80);
     let vel = state.velocities.as_deref();
-    out.push_str(if vel.is_some() {
-        "x,y,z,r,vx,vy,vz\n"
-    } else {
-        "x,y,z,r\n"
-    });
+    out.push_str(if vel.is_some() { "x,y,z,r,vx,vy,vz\n" } else { "x,y,z,r\n" });
     for i in 0..state.len() {
         let p = state.positions[i];
         // `{:e}` is Rust's shortest representation that parses back to the same f64.
@@ -304,11 +256,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
     let path = path.as_ref();
     let text = read_text(path)?;
     if text.trim().is_empty() {
-        return Err(IoError::parse(
-            path,
-            1,
-            "file is empty: expected a LAMMPS data file",
-        ));
+        return Err(IoError::parse(path, 1, "file is empty: expected a LAMMPS data file"));
     }
     let mut n_atoms: Option<(usize, usize)> = None; // (count, line)
     let mut n_types: Option<u32> = None;
@@ -332,11 +280,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
             continue;
         }
         let first = content.split_whitespace().next().unwrap_or("");
-        if first
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_ascii_alphabetic())
-        {
+        if first.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) {
             // A section keyword.
             match content {
                 "Atoms" => {
@@ -354,11 +298,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
                         ));
                     }
                     if n_atoms.is_none() {
-                        return Err(IoError::parse(
-                            path,
-                            line,
-                            "'Atoms' section before the 'N atoms' header line",
-                        ));
+                        return Err(IoError::parse(path, line, "'Atoms' section before the 'N atoms' header line"));
                     }
                     saw_atoms = true;
                     section = Section::Atoms;
@@ -374,9 +314,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
                     return Err(IoError::parse(
                         path,
                         line,
-                        format!(
-                            "section '{other}' is not supported (only 'Atoms' and 'Velocities')"
-                        ),
+                        format!("section '{other}' is not supported (only 'Atoms' and 'Velocities')"),
                     ));
                 }
             }
@@ -384,9 +322,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
         }
         let f: Vec<&str> = content.split_whitespace().collect();
         match section {
-            Section::Header => {
-                parse_header_line(path, line, &f, &mut n_atoms, &mut n_types, &mut lohi)?
-            }
+            Section::Header => parse_header_line(path, line, &f, &mut n_atoms, &mut n_types, &mut lohi)?,
             Section::Atoms => {
                 if f.len() != 7 && f.len() != 10 {
                     return Err(IoError::parse(
@@ -408,10 +344,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
                     return Err(IoError::parse(
                         path,
                         line,
-                        format!(
-                            "atom type {ty} is outside 1..={}",
-                            n_types.map_or("N".into(), |n| n.to_string())
-                        ),
+                        format!("atom type {ty} is outside 1..={}", n_types.map_or("N".into(), |n| n.to_string())),
                     ));
                 }
                 let diameter = parse_positive(path, line, "diameter", f[2])?;
@@ -424,11 +357,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
                 if f.len() == 10 {
                     for k in 0..3 {
                         let img: i64 = f[7 + k].parse().map_err(|_| {
-                            IoError::parse(
-                                path,
-                                line,
-                                format!("image flag '{}' is not an integer", f[7 + k]),
-                            )
+                            IoError::parse(path, line, format!("image flag '{}' is not an integer", f[7 + k]))
                         })?;
                         if img != 0 {
                             let Some((lo, hi)) = lohi[k] else {
@@ -442,14 +371,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
                         }
                     }
                 }
-                atoms.push(AtomRow {
-                    id,
-                    ty,
-                    radius: 0.5 * diameter,
-                    density,
-                    pos,
-                    line,
-                });
+                atoms.push(AtomRow { id, ty, radius: 0.5 * diameter, density, pos, line });
             }
             Section::Velocities => {
                 if f.len() != 4 && f.len() != 7 {
@@ -476,11 +398,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
         }
     }
     let Some((n_expected, header_line)) = n_atoms else {
-        return Err(IoError::parse(
-            path,
-            total_lines,
-            "no 'N atoms' header line found",
-        ));
+        return Err(IoError::parse(path, total_lines, "no 'N atoms' header line found"));
     };
     if !saw_atoms {
         return Err(IoError::Truncated {
@@ -508,32 +426,18 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
         return Err(IoError::parse(
             path,
             last,
-            format!(
-                "Atoms section has {} rows but line {header_line} announces {n_expected} atoms",
-                atoms.len()
-            ),
+            format!("Atoms section has {} rows but line {header_line} announces {n_expected} atoms", atoms.len()),
         ));
     }
     atoms.sort_by_key(|a| a.id);
     for w in atoms.windows(2) {
         if w[0].id == w[1].id {
-            let (a, b) = if w[0].line < w[1].line {
-                (&w[0], &w[1])
-            } else {
-                (&w[1], &w[0])
-            };
-            return Err(IoError::parse(
-                path,
-                b.line,
-                format!("duplicate atom id {} (first on line {})", b.id, a.line),
-            ));
+            let (a, b) = if w[0].line < w[1].line { (&w[0], &w[1]) } else { (&w[1], &w[0]) };
+            return Err(IoError::parse(path, b.line, format!("duplicate atom id {} (first on line {})", b.id, a.line)));
         }
     }
     let bounds = match lohi {
-        [Some(x), Some(y), Some(z)] => Some(Aabb::new(
-            Vec3::new(x.0, y.0, z.0),
-            Vec3::new(x.1, y.1, z.1),
-        )),
+        [Some(x), Some(y), Some(z)] => Some(Aabb::new(Vec3::new(x.0, y.0, z.0), Vec3::new(x.1, y.1, z.1))),
         [None, None, None] => None,
         _ => {
             return Err(IoError::parse(
@@ -543,11 +447,7 @@ pub fn read_lammps_data(path: impl AsRef<Path>) -> IoResult<InitialState> {
             ));
         }
     };
-    let velocities = if saw_vels {
-        Some(match_velocities(path, &atoms, vels, total_lines)?)
-    } else {
-        None
-    };
+    let velocities = if saw_vels { Some(match_velocities(path, &atoms, vels, total_lines)?) } else { None };
     Ok(InitialState {
         positions: atoms.iter().map(|a| a.pos).collect(),
         radii: atoms.iter().map(|a| a.radius).collect(),
@@ -569,11 +469,7 @@ fn parse_header_line(
 ) -> IoResult<()> {
     // Counts read `N keyword...`, box lines `lo hi xlo xhi`: the keyword follows the numbers.
     let keyword = f[1..].join(" ");
-    let box_keyword = if f.len() == 4 {
-        f[2..].join(" ")
-    } else {
-        String::new()
-    };
+    let box_keyword = if f.len() == 4 { f[2..].join(" ") } else { String::new() };
     match (keyword.as_str(), box_keyword.as_str()) {
         ("atoms", _) => {
             *n_atoms = Some((parse_uint(path, line, "atom count", f[0])?, line));
@@ -591,29 +487,17 @@ fn parse_header_line(
             let lo = parse_f64(path, line, &format!("{axis}lo"), f[0])?;
             let hi = parse_f64(path, line, &format!("{axis}hi"), f[1])?;
             if lo >= hi {
-                return Err(IoError::parse(
-                    path,
-                    line,
-                    format!("box {axis}lo {lo} is not below {axis}hi {hi}"),
-                ));
+                return Err(IoError::parse(path, line, format!("box {axis}lo {lo} is not below {axis}hi {hi}")));
             }
             lohi[k] = Some((lo, hi));
         }
         _ if f.len() >= 4 && f[f.len() - 3..] == ["xy", "xz", "yz"] => {
-            return Err(IoError::parse(
-                path,
-                line,
-                "tilted (triclinic) boxes are not supported",
-            ));
+            return Err(IoError::parse(path, line, "tilted (triclinic) boxes are not supported"));
         }
         // Other count lines ("0 bonds", "0 extra bond per atom"...) do not concern spheres.
         _ if f[0].parse::<f64>().is_ok() => {}
         _ => {
-            return Err(IoError::parse(
-                path,
-                line,
-                format!("unrecognised header line '{}'", f.join(" ")),
-            ));
+            return Err(IoError::parse(path, line, format!("unrecognised header line '{}'", f.join(" "))));
         }
     }
     Ok(())
@@ -633,11 +517,7 @@ fn match_velocities(
             return Err(IoError::parse(
                 path,
                 line,
-                format!(
-                    "duplicate velocity for atom id {} (first on line {})",
-                    w[0].0,
-                    w[0].2.min(w[1].2)
-                ),
+                format!("duplicate velocity for atom id {} (first on line {})", w[0].0, w[0].2.min(w[1].2)),
             ));
         }
     }
@@ -649,10 +529,7 @@ fn match_velocities(
             return Err(IoError::parse(
                 path,
                 vels[j].2,
-                format!(
-                    "velocity given for atom id {} which is not in the Atoms section",
-                    vels[j].0
-                ),
+                format!("velocity given for atom id {} which is not in the Atoms section", vels[j].0),
             ));
         }
         if j < vels.len() && vels[j].0 == a.id {
@@ -663,10 +540,7 @@ fn match_velocities(
             return Err(IoError::parse(
                 path,
                 last,
-                format!(
-                    "Velocities section has no row for atom id {} (Atoms line {})",
-                    a.id, a.line
-                ),
+                format!("Velocities section has no row for atom id {} (Atoms line {})", a.id, a.line),
             ));
         }
     }
@@ -674,10 +548,7 @@ fn match_velocities(
         return Err(IoError::parse(
             path,
             extra.2,
-            format!(
-                "velocity given for atom id {} which is not in the Atoms section",
-                extra.0
-            ),
+            format!("velocity given for atom id {} which is not in the Atoms section", extra.0),
         ));
     }
     Ok(out)
@@ -694,22 +565,13 @@ pub fn write_lammps_data(path: impl AsRef<Path>, state: &InitialState) -> IoResu
         .densities
         .as_deref()
         .ok_or_else(|| IoError::invalid(path, "atom style sphere needs a density per particle"))?;
-    let bounds = state
-        .bounds
-        .ok_or_else(|| IoError::invalid(path, "a LAMMPS data file needs a box (bounds)"))?;
+    let bounds = state.bounds.ok_or_else(|| IoError::invalid(path, "a LAMMPS data file needs a box (bounds)"))?;
     if let Some(t) = &state.types
         && let Some(i) = t.iter().position(|&t| t == 0)
     {
-        return Err(IoError::invalid(
-            path,
-            format!("particle {i}: LAMMPS types start at 1, got 0"),
-        ));
+        return Err(IoError::invalid(path, format!("particle {i}: LAMMPS types start at 1, got 0")));
     }
-    let n_types = state
-        .types
-        .as_ref()
-        .and_then(|t| t.iter().copied().max())
-        .unwrap_or(1);
+    let n_types = state.types.as_ref().and_then(|t| t.iter().copied().max()).unwrap_or(1);
     let mut out = String::with_capacity(state.len() * 100 + 256);
     let _ = write!(
         out,
@@ -719,26 +581,14 @@ pub fn write_lammps_data(path: impl AsRef<Path>, state: &InitialState) -> IoResu
         n_types
     );
     for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-        let _ = writeln!(
-            out,
-            "{:e} {:e} {axis}lo {axis}hi",
-            bounds.lo[k], bounds.hi[k]
-        );
+        let _ = writeln!(out, "{:e} {:e} {axis}lo {axis}hi", bounds.lo[k], bounds.hi[k]);
     }
     out.push_str("\nAtoms # sphere\n\n");
     for i in 0..state.len() {
         let p = state.positions[i];
         let ty = state.types.as_ref().map_or(1, |t| t[i]);
-        let _ = writeln!(
-            out,
-            "{} {ty} {:e} {:e} {:e} {:e} {:e}",
-            i + 1,
-            2.0 * state.radii[i],
-            densities[i],
-            p.x,
-            p.y,
-            p.z
-        );
+        let _ =
+            writeln!(out, "{} {ty} {:e} {:e} {:e} {:e} {:e}", i + 1, 2.0 * state.radii[i], densities[i], p.x, p.y, p.z);
     }
     if let Some(v) = &state.velocities {
         out.push_str("\nVelocities\n\n");
@@ -773,18 +623,13 @@ mod tests {
     fn anchors() -> PathBuf {
         let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
         let inside = root.join("shared/anchors/data");
-        if inside.exists() {
-            inside
-        } else {
-            root.join("../shared/anchors/data")
-        }
+        if inside.exists() { inside } else { root.join("../shared/anchors/data") }
     }
 
     fn sample(with_extras: bool) -> InitialState {
         let n = 5;
-        let positions: Vec<Vec3> = (0..n)
-            .map(|i| Vec3::new(0.1 * i as f64 + 1e-17, 1.0 / 3.0, -2.5e-6 * i as f64))
-            .collect();
+        let positions: Vec<Vec3> =
+            (0..n).map(|i| Vec3::new(0.1 * i as f64 + 1e-17, 1.0 / 3.0, -2.5e-6 * i as f64)).collect();
         let radii: Vec<f64> = (0..n).map(|i| 1.25e-5 * (1.0 + 0.1 * i as f64)).collect();
         let velocities = Some((0..n).map(|i| Vec3::new(i as f64, -0.5, 1e-300)).collect());
         InitialState {
@@ -793,8 +638,7 @@ mod tests {
             velocities,
             densities: with_extras.then(|| vec![2500.0, 2500.0, 7800.0, 1.0 / 7.0, 2500.0]),
             types: with_extras.then(|| vec![1, 2, 2, 1, 3]),
-            bounds: with_extras
-                .then(|| Aabb::new(Vec3::new(-1.0, 0.0, -1e-3), Vec3::new(1.0, 2.0, 4.746e-4))),
+            bounds: with_extras.then(|| Aabb::new(Vec3::new(-1.0, 0.0, -1e-3), Vec3::new(1.0, 2.0, 4.746e-4))),
         }
     }
 
@@ -813,11 +657,7 @@ mod tests {
     #[test]
     fn csv_comments_blank_lines_and_no_header() {
         let d = tmp_dir("csv-lenient");
-        let p = write(
-            &d,
-            "c.csv",
-            "# a comment\n\n1, 2, 3, 0.5  # trailing\n\n4,5,6,0.25\n",
-        );
+        let p = write(&d, "c.csv", "# a comment\n\n1, 2, 3, 0.5  # trailing\n\n4,5,6,0.25\n");
         let s = read_csv(&p).unwrap();
         assert_eq!(s.len(), 2);
         assert_eq!(s.positions[1], Vec3::new(4.0, 5.0, 6.0));
@@ -833,57 +673,27 @@ mod tests {
     fn csv_errors_name_line_and_reason() {
         let d = tmp_dir("csv-err");
         let cases: [(&str, &str, &str); 8] = [
-            (
-                "cols",
-                "x,y,z,r\n1,2,3,0.5\n1,2,3\n",
-                "line 3: 3 columns, but line 1 set 4",
-            ),
+            ("cols", "x,y,z,r\n1,2,3,0.5\n1,2,3\n", "line 3: 3 columns, but line 1 set 4"),
             ("cols5", "1,2,3,0.5,1\n", "line 1: 5 columns, expected 4"),
-            (
-                "mixed",
-                "1,2,3,0.5\n1,2,3,0.5,0,0,0\n",
-                "line 2: 7 columns, but line 1 set 4",
-            ),
-            (
-                "nonnum",
-                "x,y,z,r\n1,2,3,0.5\n1,abc,3,0.5\n",
-                "line 3: column 2 (y): 'abc' is not a number",
-            ),
-            (
-                "radius",
-                "1,2,3,0.5\n\n1,2,3,-1\n",
-                "line 3: column 4 (r): radius must be > 0",
-            ),
-            (
-                "zero",
-                "1,2,3,0\n",
-                "line 1: column 4 (r): radius must be > 0",
-            ),
-            (
-                "nan",
-                "1,2,3,0.5\n1,NaN,3,0.5\n",
-                "line 2: column 2 (y): 'NaN' is not a finite number",
-            ),
+            ("mixed", "1,2,3,0.5\n1,2,3,0.5,0,0,0\n", "line 2: 7 columns, but line 1 set 4"),
+            ("nonnum", "x,y,z,r\n1,2,3,0.5\n1,abc,3,0.5\n", "line 3: column 2 (y): 'abc' is not a number"),
+            ("radius", "1,2,3,0.5\n\n1,2,3,-1\n", "line 3: column 4 (r): radius must be > 0"),
+            ("zero", "1,2,3,0\n", "line 1: column 4 (r): radius must be > 0"),
+            ("nan", "1,2,3,0.5\n1,NaN,3,0.5\n", "line 2: column 2 (y): 'NaN' is not a finite number"),
             ("header", "x,y,z\n1,2,3\n", "line 1: header has 3 columns"),
         ];
         for (name, text, expected) in cases {
             let p = write(&d, &format!("{name}.csv"), text);
             let msg = err_text(read_csv(&p));
             assert!(msg.contains(expected), "{name}: '{msg}' lacks '{expected}'");
-            assert!(
-                msg.contains(&format!("{name}.csv")),
-                "{name}: '{msg}' lacks the file name"
-            );
+            assert!(msg.contains(&format!("{name}.csv")), "{name}: '{msg}' lacks the file name");
         }
         let p = write(&d, "empty.csv", "");
         assert!(err_text(read_csv(&p)).contains("line 1: file is empty"));
         let p = write(&d, "only-comments.csv", "# nothing\n\nx,y,z,r\n");
         assert!(err_text(read_csv(&p)).contains("line 3: file is empty"));
         let msg = err_text(read_csv(d.join("missing.csv")));
-        assert!(
-            msg.contains("cannot read") && msg.contains("missing.csv"),
-            "{msg}"
-        );
+        assert!(msg.contains("cannot read") && msg.contains("missing.csv"), "{msg}");
     }
 
     #[test]
@@ -898,9 +708,7 @@ mod tests {
         assert_eq!(read_lammps_data(d.join("b.data")).unwrap(), no_vel);
         let mut no_density = s;
         no_density.densities = None;
-        let msg = write_lammps_data(d.join("c.data"), &no_density)
-            .unwrap_err()
-            .to_string();
+        let msg = write_lammps_data(d.join("c.data"), &no_density).unwrap_err().to_string();
         assert!(msg.contains("density"), "{msg}");
     }
 
@@ -921,21 +729,13 @@ mod tests {
             }
             let s = read_lammps_data(&p).unwrap();
             assert_eq!(s.len(), 5000, "{name}");
-            assert!(
-                s.radii
-                    .iter()
-                    .all(|&r| (r - radius).abs() <= 1e-12 * radius),
-                "{name}"
-            );
+            assert!(s.radii.iter().all(|&r| (r - radius).abs() <= 1e-12 * radius), "{name}");
             assert!(s.densities.as_ref().unwrap().iter().all(|&d| d == 2500.0));
             assert!(s.types.as_ref().unwrap().iter().all(|&t| t == 1));
             assert!(s.velocities.is_none());
             let b = s.bounds.unwrap();
             assert_eq!(b.lo, Vec3::zeros(), "{name}");
-            assert!(
-                (b.hi - Vec3::new(3.75e-4, 3.75e-4, height)).norm() < 1e-15,
-                "{name}: {b:?}"
-            );
+            assert!((b.hi - Vec3::new(3.75e-4, 3.75e-4, height)).norm() < 1e-15, "{name}: {b:?}");
             assert!(s.positions.iter().all(|p| b.contains(p)), "{name}");
         }
     }
@@ -958,8 +758,7 @@ mod tests {
     #[test]
     fn lammps_errors_name_line_and_reason() {
         let d = tmp_dir("lmp-err");
-        let head =
-            "title\n\n2 atoms\n1 atom types\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms\n\n";
+        let head = "title\n\n2 atoms\n1 atom types\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms\n\n";
         let cases: Vec<(&str, String, &str)> = vec![
             (
                 "cols",
@@ -988,9 +787,7 @@ mod tests {
             ),
             (
                 "count",
-                format!(
-                    "{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n3 1 0.1 2500 0.5 0.5 0.5\n"
-                ),
+                format!("{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n3 1 0.1 2500 0.5 0.5 0.5\n"),
                 "line 13: Atoms section has 3 rows but line 3 announces 2 atoms",
             ),
             (
@@ -1003,11 +800,7 @@ mod tests {
                 format!("{head}1 1 0.1 2500 0.5 0.5 0.5\n"),
                 "truncated: Atoms section ends at line 11 after 1 of the 2 atoms announced on line 3",
             ),
-            (
-                "nosec",
-                "title\n\n2 atoms\n".to_string(),
-                "truncated: ends at line 3 without an 'Atoms' section",
-            ),
+            ("nosec", "title\n\n2 atoms\n".to_string(), "truncated: ends at line 3 without an 'Atoms' section"),
             (
                 "noheader",
                 "title\n\nAtoms\n\n1 1 0.1 2500 0.5 0.5 0.5\n".to_string(),
@@ -1020,39 +813,26 @@ mod tests {
             ),
             (
                 "section",
-                format!(
-                    "{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n\nBonds\n\n1 1 1 2\n"
-                ),
+                format!("{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n\nBonds\n\n1 1 1 2\n"),
                 "line 14: section 'Bonds' is not supported",
             ),
             (
                 "velmissing",
-                format!(
-                    "{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n\nVelocities\n\n1 0 0 0\n"
-                ),
+                format!("{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n\nVelocities\n\n1 0 0 0\n"),
                 "line 16: Velocities section has no row for atom id 2",
             ),
             (
                 "velcols",
-                format!(
-                    "{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n\nVelocities\n\n1 0 0\n"
-                ),
+                format!("{head}1 1 0.1 2500 0.5 0.5 0.5\n2 1 0.1 2500 0.5 0.5 0.5\n\nVelocities\n\n1 0 0\n"),
                 "line 16: Velocities row has 3 columns",
             ),
-            (
-                "box",
-                "title\n\n1 atoms\n1 0 xlo xhi\n".to_string(),
-                "line 4: box xlo 1 is not below xhi 0",
-            ),
+            ("box", "title\n\n1 atoms\n1 0 xlo xhi\n".to_string(), "line 4: box xlo 1 is not below xhi 0"),
         ];
         for (name, text, expected) in cases {
             let p = write(&d, &format!("{name}.data"), &text);
             let msg = err_text(read_lammps_data(&p));
             assert!(msg.contains(expected), "{name}: '{msg}' lacks '{expected}'");
-            assert!(
-                msg.contains(&format!("{name}.data")),
-                "{name}: '{msg}' lacks the file name"
-            );
+            assert!(msg.contains(&format!("{name}.data")), "{name}: '{msg}' lacks the file name");
         }
         let p = write(&d, "empty.data", "\n\n");
         assert!(err_text(read_lammps_data(&p)).contains("line 1: file is empty"));
@@ -1071,17 +851,11 @@ mod tests {
         // Depending on where the cut falls, the last row lacks columns, holds a cut number
         // or still parses (then the count is short): any of them, never a success.
         let msg = err_text(read_lammps_data(&cut));
-        assert!(
-            msg.contains("cut.data") && (msg.contains(", line ") || msg.contains("is truncated")),
-            "{msg}"
-        );
+        assert!(msg.contains("cut.data") && (msg.contains(", line ") || msg.contains("is truncated")), "{msg}");
         // Cut at a row boundary: the count is short.
         let at_row = &text[..text[..text.len() / 2].rfind('\n').unwrap() + 1];
         let cut = write(&d, "cut-row.data", at_row);
         let msg = err_text(read_lammps_data(&cut));
-        assert!(
-            msg.contains("is truncated") && msg.contains("of the 5000 atoms"),
-            "{msg}"
-        );
+        assert!(msg.contains("is truncated") && msg.contains("of the 5000 atoms"), "{msg}");
     }
 }

@@ -84,32 +84,19 @@ pub enum IoError {
 
 impl IoError {
     pub(crate) fn unreadable(path: &Path, err: &std::io::Error) -> Self {
-        IoError::Unreadable {
-            path: path.to_path_buf(),
-            reason: err.to_string(),
-        }
+        IoError::Unreadable { path: path.to_path_buf(), reason: err.to_string() }
     }
 
     pub(crate) fn unwritable(path: &Path, reason: impl std::fmt::Display) -> Self {
-        IoError::Unwritable {
-            path: path.to_path_buf(),
-            reason: reason.to_string(),
-        }
+        IoError::Unwritable { path: path.to_path_buf(), reason: reason.to_string() }
     }
 
     pub(crate) fn parse(path: &Path, line: usize, reason: impl Into<String>) -> Self {
-        IoError::Parse {
-            path: path.to_path_buf(),
-            line,
-            reason: reason.into(),
-        }
+        IoError::Parse { path: path.to_path_buf(), line, reason: reason.into() }
     }
 
     pub(crate) fn invalid(path: &Path, reason: impl Into<String>) -> Self {
-        IoError::InvalidData {
-            path: path.to_path_buf(),
-            reason: reason.into(),
-        }
+        IoError::InvalidData { path: path.to_path_buf(), reason: reason.into() }
     }
 
     /// The path the error is about.

@@ -72,25 +72,26 @@ impl Recorder {
     /// paths on resume.
     pub fn create(out: &Path, info: &RunInfo, case_dir: &Path) -> std::result::Result<Self, IoError> {
         if let Some(dir) = out.parent()
-            && !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir).map_err(|e| IoError::Unwritable {
-                    path: dir.to_path_buf(),
-                    reason: e.to_string(),
-                })?;
-            }
+            && !dir.as_os_str().is_empty()
+        {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| IoError::Unwritable { path: dir.to_path_buf(), reason: e.to_string() })?;
+        }
         let mut writer = ResultWriter::create(out)?;
         writer.write_info(info)?;
         writer.flush()?;
-        Ok(Recorder { writer, series: TimeSeries::default(), stages: Vec::new(), info: info.clone(), case_dir: case_dir.to_path_buf() })
+        Ok(Recorder {
+            writer,
+            series: TimeSeries::default(),
+            stages: Vec::new(),
+            info: info.clone(),
+            case_dir: case_dir.to_path_buf(),
+        })
     }
 
     /// Continues a checkpointed run: the outputs so far (`snapshots` from the old partial
     /// file, `series`, `stages`) are written first.
-    pub fn resume(
-        out: &Path,
-        cp: &CheckpointFile,
-        snapshots: &[Snapshot],
-    ) -> std::result::Result<Self, IoError> {
+    pub fn resume(out: &Path, cp: &CheckpointFile, snapshots: &[Snapshot]) -> std::result::Result<Self, IoError> {
         let mut r = Recorder::create(out, &cp.info, &cp.case_dir)?;
         for s in snapshots {
             r.writer.append_snapshot(s)?;
@@ -165,7 +166,8 @@ impl Observer for Recorder {
         };
         let path = checkpoint_path(self.writer.final_path());
         let tmp = path.with_extension("json.tmp");
-        let text = serde_json::to_vec(&cp).map_err(|e| crate::DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
+        let text = serde_json::to_vec(&cp)
+            .map_err(|e| crate::DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
         // Written aside and renamed: a crash while writing leaves the previous checkpoint.
         std::fs::write(&tmp, text)
             .and_then(|_| std::fs::rename(&tmp, &path))

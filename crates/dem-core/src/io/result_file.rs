@@ -150,15 +150,9 @@ fn h5(path: &Path, what: impl std::fmt::Display) -> impl FnOnce(hdf5::Error) -> 
     move |e| {
         let msg = e.to_string();
         if msg.contains("truncated") {
-            IoError::Truncated {
-                path,
-                reason: format!("{what}: {msg}"),
-            }
+            IoError::Truncated { path, reason: format!("{what}: {msg}") }
         } else {
-            IoError::Hdf5 {
-                path,
-                message: format!("{what}: {msg}"),
-            }
+            IoError::Hdf5 { path, message: format!("{what}: {msg}") }
         }
     }
 }
@@ -167,9 +161,7 @@ fn h5(path: &Path, what: impl std::fmt::Display) -> impl FnOnce(hdf5::Error) -> 
 /// closes every object in it, so no forgotten handle can keep it (and its lock) open after
 /// [`ResultWriter::finish`] or the drop of a [`ResultFile`].
 fn h5_file(path: &Path, mode: hdf5::file::OpenMode) -> hdf5::Result<hdf5::File> {
-    hdf5::File::with_options()
-        .with_fapl(|p| p.fclose_degree(hdf5::file::FileCloseDegree::Strong))
-        .open_as(path, mode)
+    hdf5::File::with_options().with_fapl(|p| p.fclose_degree(hdf5::file::FileCloseDegree::Strong)).open_as(path, mode)
 }
 
 /// `name.partial` beside `name`.
@@ -211,14 +203,8 @@ impl ResultWriter {
         // Create the file with std first: HDF5's message for a missing folder or a
         // permission problem is much less clear than the OS's.
         std::fs::File::create(&work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
-        let file = h5_file(&work_path, hdf5::file::OpenMode::Create)
-            .map_err(|e| IoError::unwritable(&work_path, e))?;
-        let w = ResultWriter {
-            file: Some(file),
-            final_path,
-            work_path,
-            n_snapshots: 0,
-        };
+        let file = h5_file(&work_path, hdf5::file::OpenMode::Create).map_err(|e| IoError::unwritable(&work_path, e))?;
+        let w = ResultWriter { file: Some(file), final_path, work_path, n_snapshots: 0 };
         let root = w.file()?;
         w.put_str(root, "format", FORMAT_NAME)?;
         root.new_attr::<u32>()
@@ -236,14 +222,9 @@ impl ResultWriter {
         let n_snapshots = ResultFile::open(&final_path)?.snapshot_count()?;
         let work_path = partial_path(&final_path);
         std::fs::copy(&final_path, &work_path).map_err(|e| IoError::unwritable(&work_path, e))?;
-        let file = h5_file(&work_path, hdf5::file::OpenMode::ReadWrite)
-            .map_err(h5(&work_path, "opening for writing"))?;
-        Ok(ResultWriter {
-            file: Some(file),
-            final_path,
-            work_path,
-            n_snapshots,
-        })
+        let file =
+            h5_file(&work_path, hdf5::file::OpenMode::ReadWrite).map_err(h5(&work_path, "opening for writing"))?;
+        Ok(ResultWriter { file: Some(file), final_path, work_path, n_snapshots })
     }
 
     /// The path being written (`NAME.partial`).
@@ -258,20 +239,16 @@ impl ResultWriter {
 
     fn file(&self) -> IoResult<&hdf5::File> {
         // Only `finish` takes the file, and it consumes `self`; this is defensive.
-        self.file
-            .as_ref()
-            .ok_or_else(|| IoError::unwritable(&self.work_path, "file already closed"))
+        self.file.as_ref().ok_or_else(|| IoError::unwritable(&self.work_path, "file already closed"))
     }
 
     /// Replaces the group `name` under the root by an empty one.
     fn fresh_group(&self, name: &str) -> IoResult<hdf5::Group> {
         let f = self.file()?;
         if f.link_exists(name) {
-            f.unlink(name)
-                .map_err(h5(&self.work_path, format!("removing /{name}")))?;
+            f.unlink(name).map_err(h5(&self.work_path, format!("removing /{name}")))?;
         }
-        f.create_group(name)
-            .map_err(h5(&self.work_path, format!("creating /{name}")))
+        f.create_group(name).map_err(h5(&self.work_path, format!("creating /{name}")))
     }
 
     fn put_str(&self, loc: &hdf5::Location, name: &str, value: &str) -> IoResult<()> {
@@ -279,25 +256,14 @@ impl ResultWriter {
         loc.new_attr::<VarLenUnicode>()
             .create(name)
             .and_then(|a| a.write_scalar(&v))
-            .map_err(h5(
-                &self.work_path,
-                format!("attribute {} of {}", name, loc.name()),
-            ))
+            .map_err(h5(&self.work_path, format!("attribute {} of {}", name, loc.name())))
     }
 
-    fn put_scalar<T: hdf5::H5Type>(
-        &self,
-        loc: &hdf5::Location,
-        name: &str,
-        value: T,
-    ) -> IoResult<()> {
+    fn put_scalar<T: hdf5::H5Type>(&self, loc: &hdf5::Location, name: &str, value: T) -> IoResult<()> {
         loc.new_attr::<T>()
             .create(name)
             .and_then(|a| a.write_scalar(&value))
-            .map_err(h5(
-                &self.work_path,
-                format!("attribute {} of {}", name, loc.name()),
-            ))
+            .map_err(h5(&self.work_path, format!("attribute {} of {}", name, loc.name())))
     }
 
     fn put_1d<T: hdf5::H5Type>(&self, g: &hdf5::Group, name: &str, data: &[T]) -> IoResult<()> {
@@ -350,9 +316,7 @@ impl ResultWriter {
             }
         }
         let f = self.file()?;
-        let g = f
-            .create_group(group_path)
-            .map_err(h5(&self.work_path, format!("creating /{group_path}")))?;
+        let g = f.create_group(group_path).map_err(h5(&self.work_path, format!("creating /{group_path}")))?;
         self.put_vec3(&g, "positions", &s.positions)?;
         self.put_1d(&g, "radii", &s.radii)?;
         self.put_vec3(&g, "velocities", &s.velocities)?;
@@ -361,32 +325,20 @@ impl ResultWriter {
         self.put_scalar(&g, "step", s.step)?;
         self.put_scalar(&g, "time", s.time)?;
         self.put_str(&g, "stage", &s.stage)?;
-        let b = [
-            s.bounds.lo.x,
-            s.bounds.lo.y,
-            s.bounds.lo.z,
-            s.bounds.hi.x,
-            s.bounds.hi.y,
-            s.bounds.hi.z,
-        ];
-        let view = ArrayView2::from_shape((2, 3), &b)
-            .map_err(|e| IoError::invalid(&self.work_path, e.to_string()))?;
+        let b = [s.bounds.lo.x, s.bounds.lo.y, s.bounds.lo.z, s.bounds.hi.x, s.bounds.hi.y, s.bounds.hi.z];
+        let view = ArrayView2::from_shape((2, 3), &b).map_err(|e| IoError::invalid(&self.work_path, e.to_string()))?;
         g.new_attr_builder()
             .with_data(view)
             .create("bounds")
             .map(|_| ())
-            .map_err(h5(
-                &self.work_path,
-                format!("attribute bounds of /{group_path}"),
-            ))
+            .map_err(h5(&self.work_path, format!("attribute bounds of /{group_path}")))
     }
 
     /// Appends a snapshot as `/snapshots/NNNNNN`, numbered from 000000 in call order.
     pub fn append_snapshot(&mut self, s: &Snapshot) -> IoResult<()> {
         let f = self.file()?;
         if !f.link_exists("snapshots") {
-            f.create_group("snapshots")
-                .map_err(h5(&self.work_path, "creating /snapshots"))?;
+            f.create_group("snapshots").map_err(h5(&self.work_path, "creating /snapshots"))?;
         }
         self.write_state(&format!("snapshots/{:06}", self.n_snapshots), s)?;
         self.n_snapshots += 1;
@@ -396,31 +348,14 @@ impl ResultWriter {
     /// Writes (or replaces) `/stages`.
     pub fn write_stages(&mut self, stages: &[StageRecord]) -> IoResult<()> {
         let p = self.work_path.clone();
-        let names = stages
-            .iter()
-            .map(|s| vlen(&p, "stage name", &s.name))
-            .collect::<IoResult<Vec<_>>>()?;
-        let reasons = stages
-            .iter()
-            .map(|s| vlen(&p, "stage end_reason", &s.end_reason))
-            .collect::<IoResult<Vec<_>>>()?;
+        let names = stages.iter().map(|s| vlen(&p, "stage name", &s.name)).collect::<IoResult<Vec<_>>>()?;
+        let reasons =
+            stages.iter().map(|s| vlen(&p, "stage end_reason", &s.end_reason)).collect::<IoResult<Vec<_>>>()?;
         let g = self.fresh_group("stages")?;
         self.put_1d(&g, "name", &names)?;
-        self.put_1d(
-            &g,
-            "steps",
-            &stages.iter().map(|s| s.steps).collect::<Vec<_>>(),
-        )?;
-        self.put_1d(
-            &g,
-            "sim_time",
-            &stages.iter().map(|s| s.sim_time).collect::<Vec<_>>(),
-        )?;
-        self.put_1d(
-            &g,
-            "wall_seconds",
-            &stages.iter().map(|s| s.wall_seconds).collect::<Vec<_>>(),
-        )?;
+        self.put_1d(&g, "steps", &stages.iter().map(|s| s.steps).collect::<Vec<_>>())?;
+        self.put_1d(&g, "sim_time", &stages.iter().map(|s| s.sim_time).collect::<Vec<_>>())?;
+        self.put_1d(&g, "wall_seconds", &stages.iter().map(|s| s.wall_seconds).collect::<Vec<_>>())?;
         self.put_1d(&g, "end_reason", &reasons)?;
         Ok(())
     }
@@ -431,11 +366,7 @@ impl ResultWriter {
             if v.len() != ts.time.len() {
                 return Err(IoError::invalid(
                     &self.work_path,
-                    format!(
-                        "/timeseries: {} samples of time but {} of {name}",
-                        ts.time.len(),
-                        v.len()
-                    ),
+                    format!("/timeseries: {} samples of time but {} of {name}", ts.time.len(), v.len()),
                 ));
             }
         }
@@ -449,10 +380,7 @@ impl ResultWriter {
     /// Writes the final state as `/final` (once per file).
     pub fn write_final(&mut self, s: &Snapshot) -> IoResult<()> {
         if self.file()?.link_exists("final") {
-            return Err(IoError::invalid(
-                &self.work_path,
-                "/final is already written",
-            ));
+            return Err(IoError::invalid(&self.work_path, "/final is already written"));
         }
         self.write_state("final", s)
     }
@@ -460,11 +388,7 @@ impl ResultWriter {
     /// Writes (or replaces) `/analysis`: the JSON report as attribute `json` and each
     /// `(name, data, shape)` as an f64 dataset of that shape (row-major). Names must be
     /// non-empty, unique and free of `/`; the product of `shape` must equal `data.len()`.
-    pub fn write_analysis(
-        &mut self,
-        json: &str,
-        arrays: &[(&str, &[f64], &[usize])],
-    ) -> IoResult<()> {
+    pub fn write_analysis(&mut self, json: &str, arrays: &[(&str, &[f64], &[usize])]) -> IoResult<()> {
         let mut seen = std::collections::HashSet::new();
         for (name, data, shape) in arrays {
             if name.is_empty() || name.contains('/') || name == &"." || !seen.insert(*name) {
@@ -477,10 +401,7 @@ impl ResultWriter {
             if shape.is_empty() || count != data.len() {
                 return Err(IoError::invalid(
                     &self.work_path,
-                    format!(
-                        "/analysis/{name}: shape {shape:?} does not hold {} values",
-                        data.len()
-                    ),
+                    format!("/analysis/{name}: shape {shape:?} does not hold {} values", data.len()),
                 ));
             }
         }
@@ -512,23 +433,12 @@ impl ResultWriter {
     pub fn finish(mut self) -> IoResult<PathBuf> {
         self.flush()?;
         let grids = collect_grids(self.file()?, &self.work_path)?;
-        let file = self
-            .file
-            .take()
-            .ok_or_else(|| IoError::unwritable(&self.work_path, "file already closed"))?;
+        let file = self.file.take().ok_or_else(|| IoError::unwritable(&self.work_path, "file already closed"))?;
         file.close().map_err(h5(&self.work_path, "closing"))?;
-        std::fs::rename(&self.work_path, &self.final_path).map_err(|e| {
-            IoError::unwritable(
-                &self.final_path,
-                format!("renaming from the .partial file: {e}"),
-            )
-        })?;
+        std::fs::rename(&self.work_path, &self.final_path)
+            .map_err(|e| IoError::unwritable(&self.final_path, format!("renaming from the .partial file: {e}")))?;
         let xdmf_path = self.final_path.with_extension("xdmf");
-        let h5_name = self
-            .final_path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let h5_name = self.final_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let text = xdmf_text(&h5_name, &grids);
         // Same write-then-rename as the HDF5 file, so a half-written sidecar never shows.
         let tmp = partial_path(&xdmf_path);
@@ -567,20 +477,14 @@ fn collect_grids(f: &hdf5::File, path: &Path) -> IoResult<Vec<GridRef>> {
                 .attr("time")
                 .and_then(|a| a.read_scalar::<f64>())
                 .map_err(h5(path, format!("attribute time of {group}")))?;
-            let n = g
-                .dataset("radii")
-                .map_err(h5(path, format!("{group}/radii")))?
-                .size();
+            let n = g.dataset("radii").map_err(h5(path, format!("{group}/radii")))?.size();
             Ok(GridRef { group, time, n })
         })
         .collect()
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 /// The XDMF 3 text: a temporal collection of Polyvertex grids, one per snapshot and one for
@@ -591,9 +495,7 @@ fn xdmf_text(h5_name: &str, grids: &[GridRef]) -> String {
     let mut x = String::new();
     x.push_str("<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n");
     x.push_str("<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n  <Domain>\n");
-    x.push_str(
-        "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n",
-    );
+    x.push_str("    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
     for g in grids {
         let n = g.n;
         let data = |name: &str, dims: &str| {
@@ -641,17 +543,12 @@ const HDF5_SIGNATURE: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\
 fn has_hdf5_signature(path: &Path) -> IoResult<bool> {
     use std::io::{Read, Seek, SeekFrom};
     let mut f = std::fs::File::open(path).map_err(|e| IoError::unreadable(path, &e))?;
-    let len = f
-        .metadata()
-        .map_err(|e| IoError::unreadable(path, &e))?
-        .len();
+    let len = f.metadata().map_err(|e| IoError::unreadable(path, &e))?.len();
     let mut offset = 0u64;
     while offset + 8 <= len {
         let mut buf = [0u8; 8];
-        f.seek(SeekFrom::Start(offset))
-            .map_err(|e| IoError::unreadable(path, &e))?;
-        f.read_exact(&mut buf)
-            .map_err(|e| IoError::unreadable(path, &e))?;
+        f.seek(SeekFrom::Start(offset)).map_err(|e| IoError::unreadable(path, &e))?;
+        f.read_exact(&mut buf).map_err(|e| IoError::unreadable(path, &e))?;
         if buf == HDF5_SIGNATURE {
             return Ok(true);
         }
@@ -665,29 +562,18 @@ impl ResultFile {
     pub fn open(path: impl AsRef<Path>) -> IoResult<ResultFile> {
         let path = path.as_ref().to_path_buf();
         if !has_hdf5_signature(&path)? {
-            return Err(IoError::NotResult {
-                path,
-                missing: "no HDF5 signature: this is not an HDF5 file".into(),
-            });
+            return Err(IoError::NotResult { path, missing: "no HDF5 signature: this is not an HDF5 file".into() });
         }
         let file = h5_file(&path, hdf5::file::OpenMode::Read).map_err(h5(&path, "opening"))?;
         if !file.link_exists("info") {
-            return Err(IoError::NotResult {
-                path,
-                missing: "the HDF5 file has no group /info".into(),
-            });
+            return Err(IoError::NotResult { path, missing: "the HDF5 file has no group /info".into() });
         }
         if let Ok(a) = file.attr("format") {
-            let format = a
-                .read_scalar::<VarLenUnicode>()
-                .map_err(h5(&path, "attribute /format"))?;
+            let format = a.read_scalar::<VarLenUnicode>().map_err(h5(&path, "attribute /format"))?;
             if format.as_str() != FORMAT_NAME {
                 return Err(IoError::NotResult {
                     path,
-                    missing: format!(
-                        "root attribute format is '{}', not '{FORMAT_NAME}'",
-                        format.as_str()
-                    ),
+                    missing: format!("root attribute format is '{}', not '{FORMAT_NAME}'", format.as_str()),
                 });
             }
         }
@@ -706,14 +592,9 @@ impl ResultFile {
 
     fn group(&self, name: &str) -> IoResult<hdf5::Group> {
         if !self.file.link_exists(name) {
-            return Err(IoError::NotResult {
-                path: self.path.clone(),
-                missing: format!("no group /{name}"),
-            });
+            return Err(IoError::NotResult { path: self.path.clone(), missing: format!("no group /{name}") });
         }
-        self.file
-            .group(name)
-            .map_err(h5(&self.path, format!("/{name}")))
+        self.file.group(name).map_err(h5(&self.path, format!("/{name}")))
     }
 
     fn attr_str(&self, g: &hdf5::Group, name: &str) -> IoResult<String> {
@@ -730,22 +611,14 @@ impl ResultFile {
     }
 
     /// Reads a 1-D dataset, checking its length when `len` is given.
-    fn read_1d<T: hdf5::H5Type>(
-        &self,
-        g: &hdf5::Group,
-        name: &str,
-        len: Option<usize>,
-    ) -> IoResult<Vec<T>> {
+    fn read_1d<T: hdf5::H5Type>(&self, g: &hdf5::Group, name: &str, len: Option<usize>) -> IoResult<Vec<T>> {
         let what = format!("{}/{name}", g.name());
         let ds = g.dataset(name).map_err(h5(&self.path, &what))?;
         let shape = ds.shape();
         if shape.len() != 1 || len.is_some_and(|l| shape[0] != l) {
             return Err(IoError::Hdf5 {
                 path: self.path.clone(),
-                message: format!(
-                    "{what}: shape {shape:?}, expected [{}]",
-                    len.map_or("N".into(), |l| l.to_string())
-                ),
+                message: format!("{what}: shape {shape:?}, expected [{}]", len.map_or("N".into(), |l| l.to_string())),
             });
         }
         ds.read_raw::<T>().map_err(h5(&self.path, &what))
@@ -761,10 +634,7 @@ impl ResultFile {
             });
         }
         let flat = ds.read_raw::<f64>().map_err(h5(&self.path, &what))?;
-        Ok(flat
-            .chunks_exact(3)
-            .map(|c| Vec3::new(c[0], c[1], c[2]))
-            .collect())
+        Ok(flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
     }
 
     /// The run's provenance (`/info`).
@@ -835,15 +705,10 @@ impl ResultFile {
     /// Snapshot `i` (0-based, in the order written).
     pub fn snapshot(&self, i: usize) -> IoResult<Snapshot> {
         let name = format!("snapshots/{i:06}");
-        if !self.file.link_exists("snapshots")
-            || !self.group("snapshots")?.link_exists(&format!("{i:06}"))
-        {
+        if !self.file.link_exists("snapshots") || !self.group("snapshots")?.link_exists(&format!("{i:06}")) {
             return Err(IoError::NotResult {
                 path: self.path.clone(),
-                missing: format!(
-                    "no snapshot {i} (/{name}); the file has {}",
-                    self.snapshot_count()?
-                ),
+                missing: format!("no snapshot {i} (/{name}); the file has {}", self.snapshot_count()?),
             });
         }
         self.read_state(&name)
@@ -858,10 +723,7 @@ impl ResultFile {
     }
 
     fn read_state(&self, name: &str) -> IoResult<Snapshot> {
-        let g = self
-            .file
-            .group(name)
-            .map_err(h5(&self.path, format!("/{name}")))?;
+        let g = self.file.group(name).map_err(h5(&self.path, format!("/{name}")))?;
         let radii: Vec<f64> = self.read_1d(&g, "radii", None)?;
         let n = radii.len();
         let b: Vec<f64> = g
@@ -871,10 +733,7 @@ impl ResultFile {
         if b.len() != 6 {
             return Err(IoError::Hdf5 {
                 path: self.path.clone(),
-                message: format!(
-                    "attribute bounds of /{name}: {} values, expected 6",
-                    b.len()
-                ),
+                message: format!("attribute bounds of /{name}: {} values, expected 6", b.len()),
             });
         }
         Ok(Snapshot {
@@ -904,10 +763,7 @@ impl ResultFile {
         if !self.file.link_exists("analysis") {
             return Ok(Vec::new());
         }
-        let mut names = self
-            .group("analysis")?
-            .member_names()
-            .map_err(h5(&self.path, "/analysis"))?;
+        let mut names = self.group("analysis")?.member_names().map_err(h5(&self.path, "/analysis"))?;
         names.sort();
         Ok(names)
     }
@@ -969,14 +825,8 @@ mod tests {
         Snapshot {
             step: 1000 * k as u64,
             time: 1e-5 * f,
-            stage: if k < 2 {
-                "fill".into()
-            } else {
-                "compress".into()
-            },
-            positions: (0..n)
-                .map(|i| Vec3::new(i as f64 * 1e-5, f, -1.0 / 3.0))
-                .collect(),
+            stage: if k < 2 { "fill".into() } else { "compress".into() },
+            positions: (0..n).map(|i| Vec3::new(i as f64 * 1e-5, f, -1.0 / 3.0)).collect(),
             radii: (0..n).map(|i| 1.25e-5 + 1e-9 * i as f64).collect(),
             velocities: (0..n).map(|i| Vec3::new(0.0, -(i as f64), f)).collect(),
             angular_velocities: (0..n).map(|i| Vec3::new(i as f64, 1e300, -0.0)).collect(),
@@ -1033,11 +883,7 @@ mod tests {
         w.write_stages(&stages()).unwrap();
         w.write_timeseries(&timeseries()).unwrap();
         w.write_final(&snapshot(3, 11)).unwrap();
-        w.write_analysis(
-            "{\"porosity\": 0.4}",
-            &[("rdf", &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], &[2, 3])],
-        )
-        .unwrap();
+        w.write_analysis("{\"porosity\": 0.4}", &[("rdf", &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], &[2, 3])]).unwrap();
         assert!(!path.exists(), "the final name must appear only at finish");
         assert_eq!(w.finish().unwrap(), path);
         assert!(!dir.join("run.h5.partial").exists());
@@ -1046,10 +892,7 @@ mod tests {
 
     /// NaN != NaN, so compare the series bitwise.
     fn same_series(a: &TimeSeries, b: &TimeSeries) -> bool {
-        let bits = |t: &TimeSeries| {
-            t.columns()
-                .map(|(_, v)| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
-        };
+        let bits = |t: &TimeSeries| t.columns().map(|(_, v)| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
         bits(a) == bits(b)
     }
 
@@ -1068,20 +911,11 @@ mod tests {
             assert_eq!(r.snapshot(k).unwrap(), snapshot(k, 7 + k));
         }
         let msg = r.snapshot(3).unwrap_err().to_string();
-        assert!(
-            msg.contains("no snapshot 3") && msg.contains("has 3"),
-            "{msg}"
-        );
+        assert!(msg.contains("no snapshot 3") && msg.contains("has 3"), "{msg}");
         assert_eq!(r.final_state().unwrap(), Some(snapshot(3, 11)));
-        assert_eq!(
-            r.analysis_json().unwrap().as_deref(),
-            Some("{\"porosity\": 0.4}")
-        );
+        assert_eq!(r.analysis_json().unwrap().as_deref(), Some("{\"porosity\": 0.4}"));
         assert_eq!(r.analysis_array_names().unwrap(), vec!["rdf".to_string()]);
-        assert_eq!(
-            r.analysis_array("rdf").unwrap(),
-            Some((vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], vec![2, 3]))
-        );
+        assert_eq!(r.analysis_array("rdf").unwrap(), Some((vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], vec![2, 3])));
         assert_eq!(r.analysis_array("nope").unwrap(), None);
     }
 
@@ -1091,27 +925,13 @@ mod tests {
         let d = tmp_dir("reopen");
         let path = write_full(&d);
         let mut w = ResultWriter::open_existing(&path).unwrap();
-        w.write_analysis(
-            "{\"v\": 2}",
-            &[("a", &[1.0, 2.0], &[2]), ("b", &[], &[0, 4])],
-        )
-        .unwrap();
+        w.write_analysis("{\"v\": 2}", &[("a", &[1.0, 2.0], &[2]), ("b", &[], &[0, 4])]).unwrap();
         // The finished file is untouched until finish.
-        assert_eq!(
-            ResultFile::open(&path)
-                .unwrap()
-                .analysis_json()
-                .unwrap()
-                .as_deref(),
-            Some("{\"porosity\": 0.4}")
-        );
+        assert_eq!(ResultFile::open(&path).unwrap().analysis_json().unwrap().as_deref(), Some("{\"porosity\": 0.4}"));
         w.finish().unwrap();
         let r = ResultFile::open(&path).unwrap();
         assert_eq!(r.analysis_json().unwrap().as_deref(), Some("{\"v\": 2}"));
-        assert_eq!(
-            r.analysis_array_names().unwrap(),
-            vec!["a".to_string(), "b".to_string()]
-        );
+        assert_eq!(r.analysis_array_names().unwrap(), vec!["a".to_string(), "b".to_string()]);
         assert_eq!(r.analysis_array("b").unwrap(), Some((vec![], vec![0, 4])));
         assert_eq!(r.snapshot_count().unwrap(), 3);
         assert_eq!(r.final_state().unwrap(), Some(snapshot(3, 11)));
@@ -1131,27 +951,16 @@ mod tests {
         ts.max_speed.push(1.0);
         let msg = w.write_timeseries(&ts).unwrap_err().to_string();
         assert!(msg.contains("max_speed"), "{msg}");
-        let msg = w
-            .write_analysis("{}", &[("x", &[1.0, 2.0, 3.0], &[2, 2])])
-            .unwrap_err()
-            .to_string();
+        let msg = w.write_analysis("{}", &[("x", &[1.0, 2.0, 3.0], &[2, 2])]).unwrap_err().to_string();
         assert!(msg.contains("shape [2, 2] does not hold 3 values"), "{msg}");
-        let msg = w
-            .write_analysis("{}", &[("a/b", &[1.0], &[1])])
-            .unwrap_err()
-            .to_string();
+        let msg = w.write_analysis("{}", &[("a/b", &[1.0], &[1])]).unwrap_err().to_string();
         assert!(msg.contains("'a/b'"), "{msg}");
         let mut i = info();
         i.seed = 1;
         i.contact_law = "nul\0inside".into();
         assert!(w.write_info(&i).unwrap_err().to_string().contains("NUL"));
-        let msg = ResultWriter::create(d.join("no/such/dir/r.h5"))
-            .unwrap_err()
-            .to_string();
-        assert!(
-            msg.contains("cannot write") && msg.contains("r.h5.partial"),
-            "{msg}"
-        );
+        let msg = ResultWriter::create(d.join("no/such/dir/r.h5")).unwrap_err().to_string();
+        assert!(msg.contains("cannot write") && msg.contains("r.h5.partial"), "{msg}");
     }
 
     #[test]
@@ -1176,13 +985,7 @@ mod tests {
         // Dropping the writer without finish leaves the .partial file and no final name.
         drop(w);
         assert!(!path.exists());
-        assert_eq!(
-            ResultFile::open(d.join("live.h5.partial"))
-                .unwrap()
-                .snapshot_count()
-                .unwrap(),
-            1
-        );
+        assert_eq!(ResultFile::open(d.join("live.h5.partial")).unwrap().snapshot_count().unwrap(), 1);
     }
 
     /// Child half of `partial_file_survives_an_abort`: only acts when run by it.
@@ -1208,12 +1011,7 @@ mod tests {
         let d = tmp_dir("abort");
         let exe = std::env::current_exe().unwrap();
         let status = std::process::Command::new(exe)
-            .args([
-                "--exact",
-                "io::result_file::tests::crash_child",
-                "--ignored",
-                "--nocapture",
-            ])
+            .args(["--exact", "io::result_file::tests::crash_child", "--ignored", "--nocapture"])
             .env("DEM_IO_CRASH_DIR", &d)
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -1253,11 +1051,7 @@ mod tests {
                 stack.push(tag.split_whitespace().next().unwrap_or("").to_string());
             }
         }
-        if stack.is_empty() {
-            Ok(())
-        } else {
-            Err(format!("unclosed {stack:?}"))
-        }
+        if stack.is_empty() { Ok(()) } else { Err(format!("unclosed {stack:?}")) }
     }
 
     #[test]
@@ -1271,10 +1065,7 @@ mod tests {
         assert_eq!(x.matches("TopologyType=\"Polyvertex\"").count(), 4);
         for (k, n) in [(0, 7), (1, 8), (2, 9)] {
             for ds in ["positions", "radii", "velocities", "angular_velocities"] {
-                assert!(
-                    x.contains(&format!("run.h5:/snapshots/{k:06}/{ds}<")),
-                    "{k} {ds}"
-                );
+                assert!(x.contains(&format!("run.h5:/snapshots/{k:06}/{ds}<")), "{k} {ds}");
             }
             assert!(x.contains(&format!("NumberOfElements=\"{n}\"")));
             assert!(x.contains(&format!("Dimensions=\"{n} 3\"")));
@@ -1296,10 +1087,7 @@ mod tests {
         std::fs::write(&fake, "x,y,z,r\n1,2,3,4\n").unwrap();
         let e = ResultFile::open(&fake).unwrap_err();
         assert!(matches!(e, IoError::NotResult { .. }), "{e:?}");
-        assert!(
-            e.to_string().contains("fake.h5") && e.to_string().contains("not an HDF5 file"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("fake.h5") && e.to_string().contains("not an HDF5 file"), "{e}");
         assert!(!ResultFile::is_result(&fake));
 
         let other = d.join("other.h5");
@@ -1308,21 +1096,12 @@ mod tests {
             f.new_dataset::<f64>().shape(3).create("data").unwrap();
         }
         let e = ResultFile::open(&other).unwrap_err();
-        assert!(
-            e.to_string().contains("other.h5") && e.to_string().contains("no group /info"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("other.h5") && e.to_string().contains("no group /info"), "{e}");
 
         let e = ResultFile::open(d.join("absent.h5")).unwrap_err();
-        assert!(
-            matches!(e, IoError::Unreadable { .. }) && e.to_string().contains("absent.h5"),
-            "{e}"
-        );
+        assert!(matches!(e, IoError::Unreadable { .. }) && e.to_string().contains("absent.h5"), "{e}");
         std::fs::write(d.join("empty.h5"), "").unwrap();
-        assert!(matches!(
-            ResultFile::open(d.join("empty.h5")),
-            Err(IoError::NotResult { .. })
-        ));
+        assert!(matches!(ResultFile::open(d.join("empty.h5")), Err(IoError::NotResult { .. })));
     }
 
     #[test]
@@ -1336,10 +1115,7 @@ mod tests {
             std::fs::write(&cut, &bytes[..(bytes.len() as f64 * frac) as usize]).unwrap();
             let e = ResultFile::open(&cut).unwrap_err();
             assert!(matches!(e, IoError::Truncated { .. }), "{frac}: {e:?}");
-            assert!(
-                e.to_string().contains("is truncated") && e.to_string().contains("cut-"),
-                "{e}"
-            );
+            assert!(e.to_string().contains("is truncated") && e.to_string().contains("cut-"), "{e}");
         }
         // Bytes flipped inside the data: whatever HDF5 makes of it, no panic. Reading
         // either fails with an error or returns (wrong) numbers.

@@ -229,7 +229,8 @@ mod tests {
         let mut rebuilds = 0;
         for _ in 0..200 {
             for (p, r) in pos.iter_mut().zip(rad.iter_mut()) {
-                *p += Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * 4e-4;
+                *p += Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+                    * 4e-4;
                 *r *= 1.003;
             }
             if nl.needs_rebuild(&pos, &rad) {

@@ -43,7 +43,10 @@ impl FreeFallParams {
     /// Refuses non-physical values.
     pub fn validate(&self) -> Result<()> {
         if !(self.plate_velocity.is_finite() && self.plate_velocity < 0.0) {
-            return Err(DemError::invalid("protocol.plate_velocity", format!("must be < 0 (downwards), got {}", self.plate_velocity)));
+            return Err(DemError::invalid(
+                "protocol.plate_velocity",
+                format!("must be < 0 (downwards), got {}", self.plate_velocity),
+            ));
         }
         if !(self.compaction_ratio > 0.0 && self.compaction_ratio <= 1.0) {
             return Err(DemError::invalid(
@@ -88,12 +91,6 @@ impl FreeFall {
             settled_height: None,
             target_height: None,
         })
-    }
-
-    fn to<L: ContactLaw>(&mut self, next: Stage, sim: &Simulation<L>, reason: impl Into<String>) -> StageRecord {
-        let rec = self.clock.finish(sim, reason);
-        self.clock = StageClock::begin(next, sim, self.params.quiescence.check_interval);
-        rec
     }
 }
 
@@ -142,16 +139,21 @@ impl Protocol for FreeFall {
                 self.target_height = Some(target);
                 sim.walls.bounds.hi.z = (h + self.params.plate_gap).min(sim.walls.bounds.hi.z);
                 sim.walls.plate = PlateMotion { velocity: self.params.plate_velocity, stop_at: Some(target) };
-                Some(self.to(Stage::Compress, sim, "quiescent"))
+                Some(self.clock.next_stage(Stage::Compress, sim, "quiescent", self.params.quiescence.check_interval))
             }
-            Stage::Compress if sim.walls.plate.velocity == 0.0 => {
-                Some(self.to(Stage::Relax, sim, "plate at the compaction height"))
+            Stage::Compress if sim.walls.plate.velocity == 0.0 => Some(self.clock.next_stage(
+                Stage::Relax,
+                sim,
+                "plate at the compaction height",
+                self.params.quiescence.check_interval,
+            )),
+            Stage::Relax if quiet && self.params.relax_until_quiescent => {
+                Some(self.clock.next_stage(Stage::Done, sim, "quiescent", self.params.quiescence.check_interval))
             }
-            Stage::Relax if quiet && self.params.relax_until_quiescent => Some(self.to(Stage::Done, sim, "quiescent")),
             _ => None,
         };
         if rec.is_none() && at_end && stage != Stage::Done {
-            return Ok(Some(self.to(Stage::Done, sim, "t_end")));
+            return Ok(Some(self.clock.next_stage(Stage::Done, sim, "t_end", self.params.quiescence.check_interval)));
         }
         Ok(rec)
     }

@@ -83,12 +83,6 @@ impl GrowInPlace {
             next_dt_update: sim.steps,
         })
     }
-
-    fn to<L: ContactLaw>(&mut self, next: Stage, sim: &Simulation<L>, reason: impl Into<String>) -> StageRecord {
-        let rec = self.clock.finish(sim, reason);
-        self.clock = StageClock::begin(next, sim, self.params.quiescence.check_interval);
-        rec
-    }
 }
 
 impl Protocol for GrowInPlace {
@@ -127,7 +121,9 @@ impl Protocol for GrowInPlace {
                 if self.growth.done() {
                     sim.dt = self.base_dt;
                 }
-                self.growth.done().then(|| self.to(Stage::Settle, sim, "full size"))
+                self.growth.done().then(|| {
+                    self.clock.next_stage(Stage::Settle, sim, "full size", self.params.quiescence.check_interval)
+                })
             }
             Stage::Settle => {
                 let n = steps_until(sim, self.clock.next_check.min(t_end), max_steps);
@@ -138,12 +134,14 @@ impl Protocol for GrowInPlace {
                     self.clock.next_check += q.check_interval;
                     self.clock.quiet.check(&q, &sim.particles)
                 };
-                quiet.then(|| self.to(Stage::Done, sim, "quiescent"))
+                quiet.then(|| {
+                    self.clock.next_stage(Stage::Done, sim, "quiescent", self.params.quiescence.check_interval)
+                })
             }
             _ => None,
         };
         if rec.is_none() && stage != Stage::Done && sim.time >= t_end - 0.5 * sim.dt {
-            return Ok(Some(self.to(Stage::Done, sim, "t_end")));
+            return Ok(Some(self.clock.next_stage(Stage::Done, sim, "t_end", self.params.quiescence.check_interval)));
         }
         Ok(rec)
     }

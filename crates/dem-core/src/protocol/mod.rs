@@ -107,6 +107,19 @@ impl StageClock {
         }
     }
 
+    /// Ends the current stage with `reason` and begins `next`; returns the ended stage's record.
+    fn next_stage<L: ContactLaw>(
+        &mut self,
+        next: Stage,
+        sim: &Simulation<L>,
+        reason: &str,
+        check_interval: f64,
+    ) -> StageRecord {
+        let rec = self.finish(sim, reason);
+        *self = StageClock::begin(next, sim, check_interval);
+        rec
+    }
+
     fn finish<L: ContactLaw>(&self, sim: &Simulation<L>, reason: impl Into<String>) -> StageRecord {
         StageRecord {
             name: self.stage.name().to_string(),

@@ -22,7 +22,10 @@ pub fn place_random(radii: &[f64], region: &Aabb, rng: &mut impl Rng, field: &st
     let r_max = radii.iter().copied().fold(0.0, f64::max);
     let size = region.size();
     if (0..3).any(|k| size[k] <= 2.0 * r_max) {
-        return Err(DemError::invalid(field, format!("the region {size:?} m is too small for spheres of radius {r_max:e} m")));
+        return Err(DemError::invalid(
+            field,
+            format!("the region {size:?} m is too small for spheres of radius {r_max:e} m"),
+        ));
     }
     let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
     let fill = solid / region.volume();
@@ -74,7 +77,9 @@ pub fn place_random(radii: &[f64], region: &Aabb, rng: &mut impl Rng, field: &st
         if !placed {
             return Err(DemError::invalid(
                 field,
-                format!("random placement jammed after {i} of {n} spheres (fill {fill:.3}); use a taller region or fewer particles"),
+                format!(
+                    "random placement jammed after {i} of {n} spheres (fill {fill:.3}); use a taller region or fewer particles"
+                ),
             ));
         }
     }

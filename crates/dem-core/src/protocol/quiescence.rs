@@ -66,7 +66,11 @@ pub struct QuietTracker {
 impl QuietTracker {
     /// Records one check; true once `hold` consecutive checks passed.
     pub fn check(&mut self, q: &Quiescence, p: &Particles) -> bool {
-        if q.passes(p) { self.passes += 1 } else { self.passes = 0 }
+        if q.passes(p) {
+            self.passes += 1
+        } else {
+            self.passes = 0
+        }
         self.passes >= q.hold
     }
 }

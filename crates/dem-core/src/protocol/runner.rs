@@ -158,17 +158,23 @@ pub fn run<L: ContactLaw, P: Protocol + Serialize>(
             clock
         }
     };
-    let checkpoint = |sim: &Simulation<L>, protocol: &P, records: &[StageRecord], clock: RunnerClock, obs: &mut dyn Observer| {
-        let state = RunState::<L, &P> { sim: sim.state(), protocol, records: records.to_vec(), clock };
-        let json = serde_json::to_value(&state).map_err(|e| DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
-        obs.checkpoint(sim, &json)
-    };
+    let checkpoint =
+        |sim: &Simulation<L>, protocol: &P, records: &[StageRecord], clock: RunnerClock, obs: &mut dyn Observer| {
+            let state = RunState::<L, &P> { sim: sim.state(), protocol, records: records.to_vec(), clock };
+            let json = serde_json::to_value(&state)
+                .map_err(|e| DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
+            obs.checkpoint(sim, &json)
+        };
     while protocol.stage() != Stage::Done {
         if obs.interrupted() {
             checkpoint(sim, protocol, &records, clock, obs)?;
             return Err(DemError::Interrupted { step: sim.steps, stage: protocol.stage().name().into() });
         }
-        let horizon = clock.next_snapshot.unwrap_or(f64::INFINITY).min(clock.next_sample).min(clock.next_checkpoint.unwrap_or(f64::INFINITY));
+        let horizon = clock
+            .next_snapshot
+            .unwrap_or(f64::INFINITY)
+            .min(clock.next_sample)
+            .min(clock.next_checkpoint.unwrap_or(f64::INFINITY));
         let to_event = (((horizon - sim.time) / sim.dt).ceil().max(1.0)) as u64;
         let stage = protocol.stage();
         let record = protocol.advance(sim, to_event.min(schedule.max_chunk))?;

@@ -53,11 +53,7 @@ impl NormalModel for Hertz {
     }
 
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, _: f64, _: &()) -> f64 {
-        if overlap <= 0.0 {
-            0.0
-        } else {
-            8.0 / 15.0 * p.e_star * r_eff.sqrt() * overlap.powf(2.5)
-        }
+        if overlap <= 0.0 { 0.0 } else { 8.0 / 15.0 * p.e_star * r_eff.sqrt() * overlap.powf(2.5) }
     }
 }
 
@@ -68,7 +64,10 @@ mod tests {
 
     #[test]
     fn interior_fast_path_equals_the_window_mean() {
-        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| (0.1, 0.1)).unwrap();
+        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
+            (0.1, 0.1)
+        })
+        .unwrap();
         let p = t.pair(0, 0);
         let r = 6.25e-6;
         for (d, h) in [(1e-8, 0.0), (1e-8, 2.5e-9), (3e-9, 1e-10), (4e-9, 1e-9), (2e-8, 1e-11)] {

@@ -163,7 +163,6 @@ impl NormalModel for Jkr {
         let es = p.e_star;
         let p1 = 4.0 * es * a * a * a / (3.0 * r_eff);
         let dd = overlap - a * a / r_eff;
-        8.0 / 15.0 * es * a.powi(5) / (r_eff * r_eff) + p1 * dd + es * a * dd * dd
-            - PI * a * a * p.work_of_adhesion
+        8.0 / 15.0 * es * a.powi(5) / (r_eff * r_eff) + p1 * dd + es * a * dd * dd - PI * a * a * p.work_of_adhesion
     }
 }

@@ -47,11 +47,7 @@ impl NormalModel for LinearSpring {
     }
 
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, _: &()) -> f64 {
-        if overlap <= 0.0 {
-            0.0
-        } else {
-            0.5 * Self::stiffness(p, r_eff, m_eff) * overlap * overlap
-        }
+        if overlap <= 0.0 { 0.0 } else { 0.5 * Self::stiffness(p, r_eff, m_eff) * overlap * overlap }
     }
 }
 
