@@ -142,7 +142,8 @@ impl Observer for Invariants {
         }
         let ov = sim.max_overlap().max(wall_overlap);
         self.worst_overlap = self.worst_overlap.max(ov);
-        if !(ov < self.overlap_frac * self.d_min) {
+        // NaN fails too.
+        if ov.is_nan() || ov >= self.overlap_frac * self.d_min {
             self.fail(format!(
                 "step {step} t {t:e} {stage:?}: overlap {ov:e} m = {:.4} d > {}",
                 ov / self.d_min,
@@ -152,7 +153,7 @@ impl Observer for Invariants {
         let ke = p.kinetic_energy();
         self.worst_ke = self.worst_ke.max(ke);
         let bound = self.ke_bound.unwrap();
-        if !(ke <= bound) {
+        if ke.is_nan() || ke > bound {
             self.fail(format!("step {step} t {t:e} {stage:?}: kinetic energy {ke:e} J > bound {bound:e} J"));
         }
         self.series.push((t, stage, sim.contact_count(), ke));
@@ -356,7 +357,7 @@ fn step_at_11_rayleigh_is_refused_unless_allowed() {
     let text = std::fs::read_to_string(root().join("cases/hard/dt_near_critical.toml"))
         .unwrap()
         .replace("rayleigh_fraction = 0.9", "");
-    let lc2 = load_case_str(&text, &[step.clone()], "dt", root()).unwrap();
+    let lc2 = load_case_str(&text, std::slice::from_ref(&step), "dt", root()).unwrap();
     let msg2 = Resolved::new(&lc2, &Readers::none()).unwrap_err().to_string();
     assert!(msg2.starts_with("time.step:"), "{msg2}");
     // Allowed on request.

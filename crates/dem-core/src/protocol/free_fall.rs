@@ -112,12 +112,11 @@ impl Protocol for FreeFall {
             // End the chunk on the step the plate stops, so Relax starts on a step fixed by
             // the physics, not by how the runner chunks the steps.
             let pl = sim.walls.plate;
-            if let Some(stop) = pl.stop_at {
-                if pl.velocity != 0.0 {
+            if let Some(stop) = pl.stop_at
+                && pl.velocity != 0.0 {
                     let to_stop = ((stop - sim.walls.bounds.hi.z) / (pl.velocity * sim.dt)).ceil().max(1.0) as u64;
                     n = n.min(to_stop);
                 }
-            }
         }
         if stage != Stage::Done {
             steps(sim, n, g, &mut NoGrowth);
