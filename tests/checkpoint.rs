@@ -66,3 +66,31 @@ fn restored_hertz_bed_continues_bit_identically() {
 fn restored_jkr_bed_continues_bit_identically() {
     split_run::<JkrLaw>(Material { restitution: 0.5, ..Material::paper() });
 }
+
+/// A run that fails a guard leaves the state before the failing chunk as its checkpoint.
+#[test]
+fn guard_failure_leaves_the_last_good_state_as_checkpoint() {
+    use dem_core::analysis::AnalysisOptions;
+    use dem_core::case::{execute, load_case_file};
+    use dem_core::protocol::Observer;
+    struct Quiet;
+    impl Observer for Quiet {}
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let d = std::env::temp_dir().join(format!("dem-guard-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let lc = load_case_file(&root.join("cases/hard/fixed_step_jkr.toml"), &[]).unwrap();
+    let out = d.join("bad.h5");
+    let err = match execute(&lc, &out, &mut Quiet, &AnalysisOptions::default()) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("the fixed-step JKR growth is expected to fail its guards"),
+    };
+    assert!(err.contains("particle") && err.contains("last good state"), "{err}");
+    let cp = dem_core::io::checkpoint_path(&out);
+    let text = std::fs::read_to_string(&cp).expect("checkpoint written");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let pos = v["state"]["sim"]["particles"]["pos"].as_array().unwrap();
+    assert!(
+        pos.iter().flat_map(|p| p.as_array().unwrap()).all(|c| c.as_f64().is_some_and(f64::is_finite)),
+        "the saved state is finite"
+    );
+}

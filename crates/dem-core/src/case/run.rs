@@ -276,7 +276,7 @@ fn run_law<L: ContactLaw>(
     })
 }
 
-fn drive<L: ContactLaw, P: Protocol + Serialize>(
+fn drive<L: ContactLaw, P: Protocol + Serialize + Clone>(
     prep: &mut Prepared<L, P>,
     schedule: &Schedule,
     obs: &mut dyn Observer,

@@ -113,10 +113,11 @@ impl Protocol for FreeFall {
             // the physics, not by how the runner chunks the steps.
             let pl = sim.walls.plate;
             if let Some(stop) = pl.stop_at
-                && pl.velocity != 0.0 {
-                    let to_stop = ((stop - sim.walls.bounds.hi.z) / (pl.velocity * sim.dt)).ceil().max(1.0) as u64;
-                    n = n.min(to_stop);
-                }
+                && pl.velocity != 0.0
+            {
+                let to_stop = ((stop - sim.walls.bounds.hi.z) / (pl.velocity * sim.dt)).ceil().max(1.0) as u64;
+                n = n.min(to_stop);
+            }
         }
         if stage != Stage::Done {
             steps(sim, n, g, &mut NoGrowth);

@@ -135,7 +135,7 @@ pub struct RunState<L: ContactLaw, P> {
 
 /// Runs `protocol` on `sim` to its end; returns `records` (the stages before, e.g.
 /// Generate) followed by those of the stages it ran. `clock` continues a checkpointed run.
-pub fn run<L: ContactLaw, P: Protocol + Serialize>(
+pub fn run<L: ContactLaw, P: Protocol + Serialize + Clone>(
     sim: &mut Simulation<L>,
     protocol: &mut P,
     schedule: &Schedule,
@@ -177,8 +177,24 @@ pub fn run<L: ContactLaw, P: Protocol + Serialize>(
             .min(clock.next_checkpoint.unwrap_or(f64::INFINITY));
         let to_event = (((horizon - sim.time) / sim.dt).ceil().max(1.0)) as u64;
         let stage = protocol.stage();
+        // The state before this chunk: if the chunk fails a guard, it is the checkpoint.
+        let last_good = (sim.state(), protocol.clone(), clock);
         let record = protocol.advance(sim, to_event.min(schedule.max_chunk))?;
-        check_guards(sim, stage)?;
+        if let Err(e) = check_guards(sim, stage) {
+            let (state, p, c) = last_good;
+            let good = RunState::<L, &P> { sim: state, protocol: &p, records: records.clone(), clock: c };
+            let step = good.sim.steps;
+            if let Ok(json) = serde_json::to_value(&good) {
+                obs.checkpoint(sim, &json)?;
+            }
+            return Err(match e {
+                DemError::Unstable { step: s, reason } => DemError::Unstable {
+                    step: s,
+                    reason: format!("{reason}; the last good state (step {step}) is in the checkpoint"),
+                },
+                other => other,
+            });
+        }
         let half = 0.5 * sim.dt;
         if sim.time >= clock.next_sample - half {
             obs.sample(sim, protocol.stage())?;
