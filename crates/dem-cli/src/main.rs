@@ -7,6 +7,7 @@ mod analyze;
 mod check;
 mod progress;
 mod run;
+mod study;
 
 use clap::{Parser, Subcommand};
 use dem_core::DemError;
@@ -64,6 +65,11 @@ enum Command {
         #[arg(long, default_value_t = 300)]
         rdf_bins: usize,
     },
+    /// Studies: `paper` runs the paper's nine cases and compares them.
+    Study {
+        #[command(subcommand)]
+        which: StudyCommand,
+    },
     /// Validate a case and print its derived quantities.
     Check {
         /// The TOML case.
@@ -72,6 +78,28 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Override a case field (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+#[derive(Subcommand)]
+enum StudyCommand {
+    /// The paper's 3x3 comparison: run (resumably), analyse, write OUT/report.md and OUT/summary.json.
+    Paper {
+        /// Folder of the nine cases (default cases/paper, or cases/quick with --scale quick).
+        #[arg(long)]
+        cases: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+        /// Cases run at once (one thread each).
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// full (cases/paper) or quick (cases/quick).
+        #[arg(long, default_value = "full", value_parser = ["full", "quick"])]
+        scale: String,
+        /// Override a field of every case (repeatable), e.g. --set particles.count=1000.
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         set: Vec<String>,
     },
@@ -122,6 +150,9 @@ fn main() -> ExitCode {
             (None, None) => Err(CliError::input("give a case file or --resume CHECKPOINT")),
         },
         Command::Check { case, json, set } => check::check(&case, json, &set),
+        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, set } } => {
+            study::study_paper(cases, &out, jobs, scale == "quick", &set)
+        }
         Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {
             analyze::analyze_command(&result, json, cn_cutoff, &grid, rdf_max, rdf_bins)
         }

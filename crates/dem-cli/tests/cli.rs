@@ -259,3 +259,59 @@ fn sigkill_at_any_moment_leaves_readable_snapshots_and_a_resumable_checkpoint() 
     }
     assert!(partials >= 2 && resumed >= 1, "kills must land mid-run: {partials} partial files read, {resumed} resumed");
 }
+
+#[test]
+fn reduced_quick_study_reports_every_run_and_column() {
+    let d = tmp("study");
+    let args = [
+        "study",
+        "paper",
+        "--scale",
+        "quick",
+        "--out",
+        d.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--set",
+        "particles.count=60",
+    ];
+    let out = dem(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    for col in [
+        "porosity",
+        "cells mean",
+        "CN",
+        "CN std",
+        "RDF peaks",
+        "wall s",
+        "sim s",
+        "cells vs FF",
+        "CN vs FF",
+        "FF/GP time",
+    ] {
+        assert!(report.contains(col), "no column {col}");
+    }
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 9);
+    for law in ["linear", "hertz", "jkr"] {
+        for p in ["ff", "gp1", "gp2"] {
+            let name = format!("{law}_{p}");
+            assert!(report.contains(&format!("| {name} |")), "no row {name}");
+            let r = rows.iter().find(|r| r["case"] == name.as_str()).unwrap();
+            assert!(r["cn_mean"].as_f64().unwrap() > 0.0);
+            if p != "ff" {
+                // The GP box is the final FF box: same solid, same container, same porosity.
+                let ff = rows.iter().find(|r| r["case"] == format!("{law}_ff").as_str()).unwrap();
+                let (a, b) = (r["porosity"].as_f64().unwrap(), ff["porosity"].as_f64().unwrap());
+                assert!((a - b).abs() < 1e-3, "{name}: porosity {a} vs FF {b}");
+                assert!(r["ff_over_gp_time"].as_f64().is_some());
+            }
+        }
+    }
+    // Resumable: a second call keeps every run.
+    let out = dem(&args);
+    assert!(out.status.success());
+    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 9);
+}

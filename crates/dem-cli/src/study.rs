@@ -1,0 +1,225 @@
+//! `dem study paper`: the paper's nine runs (3 laws x FF/GP1/GP2), run over parallel jobs,
+//! analysed, and compared in `OUT/report.md` and `OUT/summary.json`. The three FF runs go
+//! first; each GP box takes its height from the final plate of its law's FF run. Resumable:
+//! a case whose result file exists is not run again.
+
+use crate::CliError;
+use dem_core::analysis::{AnalysisOptions, AnalysisReport};
+use dem_core::case::{execute, load_case_file};
+use dem_core::io::{ResultFile, StageRecord};
+use dem_core::protocol::Observer;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+const LAWS: [&str; 3] = ["linear", "hertz", "jkr"];
+const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
+
+/// The paper's figures (SPEC section 5), for FF; GP runs are compared with their FF.
+fn paper_ff(law: &str) -> (f64, f64) {
+    // (cell-averaged porosity, mean CN)
+    match law {
+        "linear" => (0.377, 6.28),
+        "hertz" => (0.380, 6.23),
+        _ => (0.376, 6.26),
+    }
+}
+
+struct Stop(Arc<AtomicBool>);
+impl Observer for Stop {
+    fn interrupted(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+#[derive(Serialize)]
+struct Row {
+    case: String,
+    law: String,
+    protocol: String,
+    porosity: f64,
+    porosity_cells_mean: f64,
+    cn_mean: f64,
+    cn_std: f64,
+    rdf_peaks: Vec<Option<(f64, f64)>>,
+    stages: Vec<StageRecord>,
+    wall_seconds: f64,
+    sim_time: f64,
+    /// GP only: relative difference from the FF run of the same law.
+    rel_err_porosity_cells: Option<f64>,
+    rel_err_cn: Option<f64>,
+    /// GP only: FF wall time over this run's.
+    ff_over_gp_time: Option<f64>,
+    paper_ff_porosity_cells: f64,
+    paper_ff_cn: f64,
+}
+
+pub fn study_paper(
+    cases: Option<PathBuf>,
+    out: &Path,
+    jobs: usize,
+    quick: bool,
+    overrides: &[String],
+) -> Result<(), CliError> {
+    let dir = cases.unwrap_or_else(|| PathBuf::from(if quick { "cases/quick" } else { "cases/paper" }));
+    if jobs == 0 {
+        return Err(CliError::input("--jobs: must be at least 1"));
+    }
+    std::fs::create_dir_all(out).map_err(|e| CliError::failure(format!("{}: {e}", out.display())))?;
+    let names: Vec<String> = LAWS.iter().flat_map(|l| PROTOCOLS.iter().map(move |p| format!("{l}_{p}"))).collect();
+    // Check every case before running any.
+    for n in &names {
+        load_case_file(&dir.join(format!("{n}.toml")), overrides)?;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let errors = std::sync::Mutex::new(Vec::new());
+    // FF first; each GP box then takes its height from the final plate of its law's FF run
+    // (the paper's protocol: the GP box is the final FF box).
+    for phase in ["ff", "gp"] {
+        let batch: Vec<&String> = names.iter().filter(|n| n.ends_with("_ff") == (phase == "ff")).collect();
+        let next = AtomicUsize::new(0);
+        std::thread::scope(|s| {
+            for _ in 0..jobs.min(batch.len()) {
+                s.spawn(|| {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        if k >= batch.len() || stop.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        let name = batch[k];
+                        let h5 = out.join(format!("{name}.h5"));
+                        if h5.exists() {
+                            eprintln!("{name}: kept {}", h5.display());
+                            continue;
+                        }
+                        let mut set = overrides.to_vec();
+                        if let Some((law, p)) = name.split_once('_')
+                            && p != "ff"
+                        {
+                            let ff = std::path::absolute(out.join(format!("{law}_ff.h5"))).unwrap_or_default();
+                            set.push(format!("container.height_from=\"{}\"", ff.display()));
+                        }
+                        eprintln!("{name}: running");
+                        let mut obs = Stop(stop.clone());
+                        let run = load_case_file(&dir.join(format!("{name}.toml")), &set)
+                            .and_then(|lc| pool.install(|| execute(&lc, &h5, &mut obs, &AnalysisOptions::default())));
+                        match run {
+                            Ok(done) => eprintln!("{name}: done in {:.1} s", done.outcome.wall_seconds),
+                            Err(e) => errors.lock().unwrap().push(format!("{name}: {e}")),
+                        }
+                    }
+                });
+            }
+        });
+    }
+    let errors = errors.into_inner().unwrap();
+    if !errors.is_empty() {
+        return Err(CliError::failure(format!(
+            "the study is incomplete (finished runs are kept):\n  {}",
+            errors.join("\n  ")
+        )));
+    }
+    let mut rows = Vec::new();
+    for n in &names {
+        let h5 = out.join(format!("{n}.h5"));
+        let f = ResultFile::open(&h5).map_err(|e| CliError::failure(e.to_string()))?;
+        let stages = f.stages().map_err(|e| CliError::failure(e.to_string()))?;
+        let json = f.analysis_json().map_err(|e| CliError::failure(e.to_string()))?.unwrap_or_default();
+        let a: AnalysisReport = serde_json::from_str(&json)
+            .map_err(|e| CliError::failure(format!("{}: no analysis ({e}); run dem analyze on it", h5.display())))?;
+        let (law, protocol) = n.split_once('_').unwrap();
+        let (pp, pc) = paper_ff(law);
+        rows.push(Row {
+            case: n.clone(),
+            law: law.into(),
+            protocol: protocol.into(),
+            porosity: a.porosity,
+            porosity_cells_mean: a.porosity_cells_mean,
+            cn_mean: a.cn_mean,
+            cn_std: a.cn_std,
+            rdf_peaks: a.rdf_window_peaks.iter().map(|p| p.map(|p| (p.r, p.g))).collect(),
+            wall_seconds: stages.iter().map(|s| s.wall_seconds).sum(),
+            sim_time: stages.iter().map(|s| s.sim_time).sum(),
+            stages,
+            rel_err_porosity_cells: None,
+            rel_err_cn: None,
+            ff_over_gp_time: None,
+            paper_ff_porosity_cells: pp,
+            paper_ff_cn: pc,
+        });
+    }
+    for law in LAWS {
+        let ff = rows
+            .iter()
+            .find(|r| r.law == law && r.protocol == "ff")
+            .map(|r| (r.porosity_cells_mean, r.cn_mean, r.wall_seconds));
+        if let Some((fp, fc, ft)) = ff {
+            for r in rows.iter_mut().filter(|r| r.law == law && r.protocol != "ff") {
+                r.rel_err_porosity_cells = Some(r.porosity_cells_mean / fp - 1.0);
+                r.rel_err_cn = Some(r.cn_mean / fc - 1.0);
+                r.ff_over_gp_time = Some(ft / r.wall_seconds);
+            }
+        }
+    }
+    let summary = serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?;
+    std::fs::write(out.join("summary.json"), summary).map_err(|e| CliError::failure(e.to_string()))?;
+    let report = report(&rows, &dir, quick);
+    std::fs::write(out.join("report.md"), &report).map_err(|e| CliError::failure(e.to_string()))?;
+    println!("{report}");
+    println!("written: {}, {}", out.join("report.md").display(), out.join("summary.json").display());
+    Ok(())
+}
+
+fn pct(x: Option<f64>) -> String {
+    x.map_or("-".into(), |x| format!("{:+.2}%", 100.0 * x))
+}
+
+fn report(rows: &[Row], dir: &Path, quick: bool) -> String {
+    let mut s = format!(
+        "# The paper's 3x3 study ({} cases from `{}`)\n\n",
+        if quick { "quick" } else { "full-size" },
+        dir.display()
+    );
+    if quick {
+        s += "Quick cases (300 particles, E/100): for checking the pipeline, not for comparison with the paper's numbers.\n\n";
+    }
+    s += "| run | porosity | cells mean | CN | CN std | RDF peaks r (g) | wall s | sim s | cells vs FF | CN vs FF | FF/GP time |\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for r in rows {
+        let peaks: Vec<String> =
+            r.rdf_peaks.iter().map(|p| p.map_or("-".into(), |(r, g)| format!("{r:.2} ({g:.1})"))).collect();
+        s += &format!(
+            "| {} | {:.4} | {:.4} | {:.3} | {:.3} | {} | {:.1} | {:.4} | {} | {} | {} |\n",
+            r.case,
+            r.porosity,
+            r.porosity_cells_mean,
+            r.cn_mean,
+            r.cn_std,
+            peaks.join(", "),
+            r.wall_seconds,
+            r.sim_time,
+            pct(r.rel_err_porosity_cells),
+            pct(r.rel_err_cn),
+            r.ff_over_gp_time.map_or("-".into(), |t| format!("{t:.2}")),
+        );
+    }
+    s += "\n## Wall time by stage (s)\n\n| run | stages |\n|---|---|\n";
+    for r in rows {
+        let st: Vec<String> = r.stages.iter().map(|x| format!("{} {:.1}", x.name, x.wall_seconds)).collect();
+        s += &format!("| {} | {} |\n", r.case, st.join(", "));
+    }
+    s += "\n## The paper's values (SPEC section 5)\n\n| law | FF cell-averaged porosity | FF CN |\n|---|---|---|\n";
+    for law in LAWS {
+        let (p, c) = paper_ff(law);
+        s += &format!("| {law} | {p} | {c} |\n");
+    }
+    s += "\nThe paper: macroscopic porosity 0.387 in all runs, GP1/GP2 within 1% (porosity) and 0.2-1.4% (CN) of FF, \
+          GP about 4x faster than FF. Figures: `python -c \"import dem, dem.plot; ...\"` (see README, Python).\n";
+    s
+}
