@@ -169,11 +169,46 @@ pub fn study_paper(
     }
     let summary = serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?;
     std::fs::write(out.join("summary.json"), summary).map_err(|e| CliError::failure(e.to_string()))?;
-    let report = report(&rows, &dir, quick);
+    let figures = figures(out, &names);
+    let mut report = report(&rows, &dir, quick);
+    report += &figures;
     std::fs::write(out.join("report.md"), &report).map_err(|e| CliError::failure(e.to_string()))?;
     println!("{report}");
     println!("written: {}, {}", out.join("report.md").display(), out.join("summary.json").display());
     Ok(())
+}
+
+/// The paper's Figures 2-5 as PNGs, drawn by the Python module's `dem.plot` when a Python
+/// with it (and matplotlib) is found: `.venv/bin/python`, then `python3`. Returns the
+/// report's section on them.
+fn figures(out: &Path, names: &[String]) -> String {
+    const SCRIPT: &str = r#"
+import sys, dem, dem.plot
+out, names = sys.argv[1], sys.argv[2:]
+rs = [dem.load(f"{out}/{n}.h5") for n in names]
+dem.plot.rdf(rs, labels=names, save=f"{out}/fig2_rdf.png")
+for n, r in zip(names, rs):
+    dem.plot.porosity_map(r, save=f"{out}/fig3_porosity_{n}.png")
+    dem.plot.cn_map(r, save=f"{out}/fig4_cn_{n}.png")
+dem.plot.runtime_bars(rs, labels=names, save=f"{out}/fig5_runtime.png")
+"#;
+    for py in [".venv/bin/python", "python3"] {
+        let ok = std::process::Command::new(py)
+            .args(["-c", SCRIPT, &out.display().to_string()])
+            .args(names)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if ok {
+            return "\n## Figures\n\n![RDF (Fig 2)](fig2_rdf.png)\n\n![Run time by stage (Fig 5)](fig5_runtime.png)\n\n\
+                    Mid-height porosity and CN maps (Figs 3-4): `fig3_porosity_<run>.png`, `fig4_cn_<run>.png`.\n"
+                .into();
+        }
+    }
+    "\n## Figures\n\nNot drawn: no Python with the `dem` module and matplotlib was found \
+     (`pip install ./crates/dem-py[plot]`, then run the study again: the runs are kept).\n"
+        .into()
 }
 
 fn pct(x: Option<f64>) -> String {
@@ -220,6 +255,6 @@ fn report(rows: &[Row], dir: &Path, quick: bool) -> String {
         s += &format!("| {law} | {p} | {c} |\n");
     }
     s += "\nThe paper: macroscopic porosity 0.387 in all runs, GP1/GP2 within 1% (porosity) and 0.2-1.4% (CN) of FF, \
-          GP about 4x faster than FF. Figures: `python -c \"import dem, dem.plot; ...\"` (see README, Python).\n";
+          GP about 4x faster than FF.\n";
     s
 }
