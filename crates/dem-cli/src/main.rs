@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input (case, arguments, files), 1 a run that failed
 //! (numerically unstable, I/O), 130 interrupted.
 
+mod accuracy;
 mod analyze;
 mod check;
 mod progress;
@@ -85,6 +86,26 @@ enum Command {
 
 #[derive(Subcommand)]
 enum StudyCommand {
+    /// Sweep the knobs that trade accuracy for time on one case: OUT/report.md, OUT/accuracy.json.
+    Accuracy {
+        /// The case.
+        case: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out/accuracy")]
+        out: PathBuf,
+        /// Knobs to sweep (comma separated): dt, growth (GP cases), stiffness, skin.
+        #[arg(long, default_value = "dt,growth,stiffness,skin", value_delimiter = ',')]
+        knobs: Vec<String>,
+        /// Seeds per point (>= 2).
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// Runs at once (one thread each).
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Override a field of the case (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+    },
     /// The paper's 3x3 comparison: run (resumably), analyse, write OUT/report.md and OUT/summary.json.
     Paper {
         /// Folder of the nine cases (default cases/paper, or cases/quick with --scale quick).
@@ -150,6 +171,9 @@ fn main() -> ExitCode {
             (None, None) => Err(CliError::input("give a case file or --resume CHECKPOINT")),
         },
         Command::Check { case, json, set } => check::check(&case, json, &set),
+        Command::Study { which: StudyCommand::Accuracy { case, out, knobs, seeds, jobs, set } } => {
+            accuracy::study_accuracy(&case, &out, &knobs, seeds, jobs, &set)
+        }
         Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, set } } => {
             study::study_paper(cases, &out, jobs, scale == "quick", &set)
         }

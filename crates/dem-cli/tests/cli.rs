@@ -315,3 +315,37 @@ fn reduced_quick_study_reports_every_run_and_column() {
     assert!(out.status.success());
     assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 9);
 }
+
+#[test]
+fn reduced_accuracy_sweep_reports_reference_spread_and_verdicts() {
+    let d = tmp("accuracy");
+    let out = dem(&[
+        "study",
+        "accuracy",
+        "cases/quick/hertz_gp1.toml",
+        "--knobs",
+        "skin,stiffness",
+        "--seeds",
+        "2",
+        "--jobs",
+        "2",
+        "--set",
+        "particles.count=30",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    for needle in ["## skin", "## stiffness", "seed spread", "reference", "Pareto front", "| 0.05 |", "| 0.01 |"] {
+        assert!(report.contains(needle), "no {needle:?} in the report");
+    }
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("accuracy.json")).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 4 + 3);
+    // The skin changes which pairs are listed, never a force: the packing is bit-identical.
+    for r in rows.iter().filter(|r| r["knob"] == "skin") {
+        assert_eq!(r["err_cells_rms"].as_f64().unwrap(), 0.0, "{r}");
+        assert_eq!(r["err_rdf_l2"].as_f64().unwrap(), 0.0, "{r}");
+    }
+}

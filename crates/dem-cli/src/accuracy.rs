@@ -1,0 +1,298 @@
+//! `dem study accuracy CASE`: what each knob that trades accuracy for speed costs. For every
+//! knob value (and several seeds) the case is run and analysed; the error is measured against
+//! the knob's most accurate setting, seed by seed, and set beside the seed-to-seed spread of
+//! that reference: an error within the spread is reported as such, not ranked.
+
+use crate::CliError;
+use dem_core::analysis::{AnalysisOptions, AnalysisReport};
+use dem_core::case::{execute, load_case_file, load_case_str};
+use dem_core::protocol::Observer;
+use serde::Serialize;
+use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A knob: its name, the case fields it sets, its values (the first is the reference, the
+/// most accurate) and what a value means.
+struct Knob {
+    name: &'static str,
+    values: Vec<f64>,
+    unit: &'static str,
+}
+
+fn knobs(names: &[String], gp: bool) -> Result<Vec<Knob>, CliError> {
+    let mut out = Vec::new();
+    for n in names {
+        out.push(match n.as_str() {
+            "dt" => Knob { name: "dt", values: vec![0.05, 0.1, 0.235, 0.35, 0.5, 0.7], unit: "x Rayleigh step" },
+            "growth" if gp => Knob { name: "growth", values: vec![16e-3, 8e-3, 4e-3, 2e-3, 1e-3], unit: "s (T)" },
+            "growth" => continue,
+            "stiffness" => Knob { name: "stiffness", values: vec![1.0, 0.1, 0.01], unit: "x E (dt follows)" },
+            "skin" => Knob { name: "skin", values: vec![0.5, 0.3, 0.1, 0.05], unit: "x d" },
+            other => {
+                return Err(CliError::input(format!("--knobs: unknown knob {other:?} (dt, growth, stiffness, skin)")));
+            }
+        });
+    }
+    Ok(out)
+}
+
+/// The case text with one knob set (fields removed or replaced in the TOML table).
+fn with_knob(text: &str, knob: &str, v: f64, seed: u64, e0: f64) -> Result<String, CliError> {
+    let mut t: toml::Table = text.parse().map_err(|e| CliError::input(format!("case: {e}")))?;
+    let sub = |t: &mut toml::Table, k: &str| -> toml::Table {
+        t.remove(k).and_then(|v| v.as_table().cloned()).unwrap_or_default()
+    };
+    let set = |t: &mut toml::Table, table: &str, key: &str, val: toml::Value, drop: &[&str]| {
+        let mut s = sub(t, table);
+        for d in drop {
+            s.remove(*d);
+        }
+        s.insert(key.into(), val);
+        t.insert(table.into(), toml::Value::Table(s));
+    };
+    match knob {
+        "dt" => set(&mut t, "time", "rayleigh_fraction", v.into(), &["step"]),
+        "growth" => set(&mut t, "protocol", "growth_time_constant", v.into(), &[]),
+        "stiffness" => {
+            set(&mut t, "material", "youngs_modulus", (e0 * v).into(), &[]);
+            // Keep the case's dt as a fraction of the (now larger) Rayleigh step.
+            let frac = t.get("time").and_then(|x| x.get("rayleigh_fraction")).and_then(|x| x.as_float());
+            if frac.is_none() {
+                set(&mut t, "time", "rayleigh_fraction", 0.235.into(), &["step"]);
+            }
+        }
+        "skin" => set(&mut t, "neighbor", "skin_factor", v.into(), &["skin"]),
+        _ => {}
+    }
+    t.insert("seed".into(), (seed as i64).into());
+    toml::to_string(&t).map_err(|e| CliError::failure(e.to_string()))
+}
+
+#[derive(Clone, Serialize)]
+struct Point {
+    knob: String,
+    value: f64,
+    seed: u64,
+    wall_seconds: f64,
+    particle_steps_per_s: f64,
+    porosity: f64,
+    cn_mean: f64,
+    #[serde(skip)]
+    cells: Vec<f64>,
+    #[serde(skip)]
+    rdf: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct Row {
+    knob: String,
+    value: f64,
+    unit: String,
+    wall_seconds: f64,
+    particle_steps_per_s: f64,
+    err_porosity: f64,
+    err_cn: f64,
+    err_cells_rms: f64,
+    err_rdf_l2: f64,
+    within_seed_spread: bool,
+}
+
+struct Quiet;
+impl Observer for Quiet {}
+
+fn rms(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()).max(1);
+    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / n as f64).sqrt()
+}
+
+pub fn study_accuracy(
+    case: &Path,
+    out: &Path,
+    knob_names: &[String],
+    seeds: u64,
+    jobs: usize,
+    extra: &[String],
+) -> Result<(), CliError> {
+    if seeds < 2 {
+        return Err(CliError::input("--seeds: at least 2 (the seed spread is the yardstick)"));
+    }
+    let lc = load_case_file(case, extra)?;
+    let gp = matches!(lc.case.protocol, dem_core::case::ProtocolSpec::GrowInPlace { .. });
+    let e0 = lc.case.material.youngs_modulus;
+    let knobs = knobs(knob_names, gp)?;
+    std::fs::create_dir_all(out).map_err(|e| CliError::failure(format!("{}: {e}", out.display())))?;
+    // Every (knob, value, seed) run, checked before any runs.
+    let mut runs = Vec::new();
+    for k in &knobs {
+        for &v in &k.values {
+            for s in 1..=seeds {
+                let text = with_knob(&lc.text, k.name, v, s, e0)?;
+                load_case_str(&text, &[], &format!("{} ({}={v})", case.display(), k.name), lc.dir.clone())?;
+                runs.push((k.name, v, s, text));
+            }
+        }
+    }
+    let next = AtomicUsize::new(0);
+    let points = Mutex::new(Vec::new());
+    let errors = Mutex::new(Vec::new());
+    std::thread::scope(|sc| {
+        for _ in 0..jobs.max(1).min(runs.len()) {
+            sc.spawn(|| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some((knob, v, s, text)) = runs.get(i) else { break };
+                    let h5 = out.join(format!("{knob}_{v:e}_s{s}.h5"));
+                    let run = || -> Result<Point, String> {
+                        let lc = load_case_str(text, &[], knob, lc.dir.clone()).map_err(|e| e.to_string())?;
+                        let (a, wall, steps, n): (AnalysisReport, f64, u64, usize) = if h5.exists() {
+                            // Kept from an earlier call: read, do not rerun.
+                            let f = dem_core::io::ResultFile::open(&h5).map_err(|e| e.to_string())?;
+                            let st = f.stages().map_err(|e| e.to_string())?;
+                            let a = serde_json::from_str(
+                                &f.analysis_json().map_err(|e| e.to_string())?.unwrap_or_default(),
+                            )
+                            .map_err(|e| e.to_string())?;
+                            let fin = f.final_state().map_err(|e| e.to_string())?.ok_or("no final state")?;
+                            (a, st.iter().map(|x| x.wall_seconds).sum(), fin.step, fin.positions.len())
+                        } else {
+                            let d = pool
+                                .install(|| execute(&lc, &h5, &mut Quiet, &AnalysisOptions::default()))
+                                .map_err(|e| e.to_string())?;
+                            let n = d.outcome.final_state.positions.len();
+                            (d.analysis, d.outcome.wall_seconds, d.outcome.steps, n)
+                        };
+                        Ok(Point {
+                            knob: knob.to_string(),
+                            value: *v,
+                            seed: *s,
+                            wall_seconds: wall,
+                            particle_steps_per_s: n as f64 * steps as f64 / wall.max(1e-9),
+                            porosity: a.porosity_cells_mean,
+                            cn_mean: a.cn_mean,
+                            cells: a.porosity_cells.iter().flatten().flatten().copied().collect(),
+                            rdf: a.rdf_g.clone(),
+                        })
+                    };
+                    match run() {
+                        Ok(p) => points.lock().unwrap().push(p),
+                        Err(e) => errors.lock().unwrap().push(format!("{knob}={v} seed {s}: {e}")),
+                    }
+                }
+            });
+        }
+    });
+    let errors = errors.into_inner().unwrap();
+    if !errors.is_empty() {
+        return Err(CliError::failure(format!(
+            "the sweep is incomplete (finished runs are kept):\n  {}",
+            errors.join("\n  ")
+        )));
+    }
+    let points = points.into_inner().unwrap();
+    let mut rows = Vec::new();
+    let mut report = format!("# What accuracy costs in time: {}\n\n", case.display());
+    report += &format!(
+        "{seeds} seeds per point. Errors are against each knob's most accurate setting (its first value), seed by seed, averaged over seeds; the seed spread is the mean absolute difference between seeds at that reference.\n\n"
+    );
+    for k in &knobs {
+        let at = |v: f64, s: u64| points.iter().find(|p| p.knob == k.name && p.value == v && p.seed == s);
+        let reference = k.values[0];
+        // Seed spread at the reference: mean over seed pairs of the metric differences.
+        let mut spread = [0.0f64; 4];
+        let mut pairs = 0.0;
+        for a in 1..=seeds {
+            for b in a + 1..=seeds {
+                let (pa, pb) = (at(reference, a).unwrap(), at(reference, b).unwrap());
+                spread[0] += (pa.porosity - pb.porosity).abs();
+                spread[1] += (pa.cn_mean - pb.cn_mean).abs();
+                spread[2] += rms(&pa.cells, &pb.cells);
+                spread[3] += rms(&pa.rdf, &pb.rdf);
+                pairs += 1.0;
+            }
+        }
+        spread.iter_mut().for_each(|x| *x /= pairs);
+        report += &format!(
+            "## {} ({})\n\nReference {} {}; seed spread: porosity {:.2e}, CN {:.3}, cell-porosity RMS {:.3e}, RDF L2 {:.3}.\n\n",
+            k.name, k.unit, reference, k.unit, spread[0], spread[1], spread[2], spread[3]
+        );
+        report += "| value | wall s | particle-steps/s | err porosity | err CN | cells RMS | RDF L2 | verdict |\n|---|---|---|---|---|---|---|---|\n";
+        let mut krows = Vec::new();
+        for &v in &k.values {
+            let mut e = [0.0f64; 4];
+            let (mut wall, mut rate) = (0.0, 0.0);
+            for s in 1..=seeds {
+                let (p, r) = (at(v, s).unwrap(), at(reference, s).unwrap());
+                e[0] += (p.porosity - r.porosity).abs();
+                e[1] += (p.cn_mean - r.cn_mean).abs();
+                e[2] += rms(&p.cells, &r.cells);
+                e[3] += rms(&p.rdf, &r.rdf);
+                wall += p.wall_seconds;
+                rate += p.particle_steps_per_s;
+            }
+            let f = seeds as f64;
+            e.iter_mut().for_each(|x| *x /= f);
+            let within = v != reference && e[1] <= spread[1] && e[2] <= spread[2] && e[3] <= spread[3];
+            let verdict = if v == reference {
+                "reference".to_string()
+            } else if within {
+                "within seed spread".into()
+            } else {
+                "beyond seed spread".into()
+            };
+            report += &format!(
+                "| {v} | {:.2} | {:.3e} | {:.2e} | {:.3} | {:.3e} | {:.3} | {verdict} |\n",
+                wall / f,
+                rate / f,
+                e[0],
+                e[1],
+                e[2],
+                e[3]
+            );
+            krows.push(Row {
+                knob: k.name.into(),
+                value: v,
+                unit: k.unit.into(),
+                wall_seconds: wall / f,
+                particle_steps_per_s: rate / f,
+                err_porosity: e[0],
+                err_cn: e[1],
+                err_cells_rms: e[2],
+                err_rdf_l2: e[3],
+                within_seed_spread: within,
+            });
+        }
+        // Pareto front on (wall time, CN error): no other point is both faster and more accurate.
+        let front: Vec<String> = krows
+            .iter()
+            .filter(|r| !krows.iter().any(|o| o.wall_seconds < r.wall_seconds && o.err_cn < r.err_cn))
+            .map(|r| format!("{}", r.value))
+            .collect();
+        let fastest = krows.iter().min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds)).unwrap();
+        let ref_row = &krows[0];
+        report += &format!(
+            "\nPareto front (time vs CN error): {}. The fastest setting, {} {}, takes {:.2}x the reference's time with a CN error of {:.3} ({}).\n\n",
+            front.join(", "),
+            fastest.value,
+            k.unit,
+            fastest.wall_seconds / ref_row.wall_seconds,
+            fastest.err_cn,
+            if fastest.within_seed_spread || fastest.value == ref_row.value {
+                "within the seed spread: not distinguishable from the reference"
+            } else {
+                "beyond the seed spread"
+            }
+        );
+        rows.extend(krows);
+    }
+    std::fs::write(
+        out.join("accuracy.json"),
+        serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?,
+    )
+    .map_err(|e| CliError::failure(e.to_string()))?;
+    std::fs::write(out.join("report.md"), &report).map_err(|e| CliError::failure(e.to_string()))?;
+    println!("{report}");
+    println!("written: {}, {}", out.join("report.md").display(), out.join("accuracy.json").display());
+    Ok(())
+}
