@@ -101,6 +101,44 @@ struct Row {
 struct Quiet;
 impl Observer for Quiet {}
 
+/// Error-versus-time plots, one per knob (Pareto front marked), drawn with matplotlib when a
+/// Python with it is found (`.venv/bin/python`, then `python3`).
+fn plots(out: &Path) -> String {
+    const SCRIPT: &str = r#"
+import sys, json, matplotlib
+matplotlib.use("Agg")
+from matplotlib.figure import Figure
+out = sys.argv[1]
+rows = json.load(open(f"{out}/accuracy.json"))
+for knob in sorted({r["knob"] for r in rows}):
+    rs = [r for r in rows if r["knob"] == knob]
+    front = [r for r in rs if not any(o["wall_seconds"] < r["wall_seconds"] and o["err_cn"] < r["err_cn"] for o in rs)]
+    fig = Figure(figsize=(6, 4), dpi=100)
+    ax = fig.add_subplot()
+    ax.scatter([r["wall_seconds"] for r in rs], [r["err_cn"] for r in rs], label="settings")
+    f = sorted(front, key=lambda r: r["wall_seconds"])
+    ax.plot([r["wall_seconds"] for r in f], [r["err_cn"] for r in f], "r-", label="Pareto front")
+    for r in rs:
+        ax.annotate(f'{r["value"]:g}', (r["wall_seconds"], r["err_cn"]))
+    ax.set_xlabel("wall time per run (s)"); ax.set_ylabel("error in mean CN"); ax.set_title(f"{knob} ({rs[0]['unit']})")
+    ax.legend(); fig.tight_layout(); fig.savefig(f"{out}/error_vs_time_{knob}.png")
+"#;
+    for py in [".venv/bin/python", "python3"] {
+        let ok = std::process::Command::new(py)
+            .args(["-c", SCRIPT, &out.display().to_string()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if ok {
+            return "\n## Plots\n\nError versus time per knob, Pareto front in red: `error_vs_time_<knob>.png`.\n"
+                .into();
+        }
+    }
+    "\n## Plots\n\nNot drawn: no Python with matplotlib was found (`pip install matplotlib`; the runs are kept).\n"
+        .into()
+}
+
 fn rms(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len()).max(1);
     (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / n as f64).sqrt()
@@ -291,6 +329,7 @@ pub fn study_accuracy(
         serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?,
     )
     .map_err(|e| CliError::failure(e.to_string()))?;
+    report += &plots(out);
     std::fs::write(out.join("report.md"), &report).map_err(|e| CliError::failure(e.to_string()))?;
     println!("{report}");
     println!("written: {}, {}", out.join("report.md").display(), out.join("accuracy.json").display());
