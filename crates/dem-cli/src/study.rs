@@ -17,6 +17,7 @@ const LAWS: [&str; 3] = ["linear", "hertz", "jkr"];
 const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
 
 /// The paper's figures (SPEC section 5), for FF; GP runs are compared with their FF.
+#[allow(clippy::approx_constant)] // 6.28 is the paper's coordination number, not tau
 fn paper_ff(law: &str) -> (f64, f64) {
     // (cell-averaged porosity, mean CN)
     match law {
