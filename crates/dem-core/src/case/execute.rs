@@ -4,7 +4,7 @@
 use super::{LoadedCase, Readers, Resolved, RunOutcome, law_name, load_case_str, resume_resolved, run_resolved};
 use crate::analysis::{AnalysisOptions, AnalysisReport, Packing, analyze};
 use crate::error::{DemError, Result};
-use crate::io::{CheckpointFile, Recorder, RunInfo, Snapshot, checkpoint_path};
+use crate::io::{CheckpointFile, Recorder, RunInfo, checkpoint_path};
 use crate::protocol::{Observer, SimView, Stage, StageRecord};
 use std::path::{Path, PathBuf};
 
@@ -110,17 +110,7 @@ fn finish(rec: Recorder, res: Resolved, outcome: RunOutcome, analysis: &Analysis
     let packing =
         Packing::new(&f.positions, &f.radii, f.bounds).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
     let report = analyze(&packing, analysis).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
-    let last = Snapshot {
-        step: outcome.steps,
-        time: outcome.time,
-        stage: "final".into(),
-        positions: f.positions.clone(),
-        radii: f.radii.clone(),
-        velocities: f.velocities.clone(),
-        angular_velocities: f.angular_velocities.clone(),
-        materials: f.materials.clone(),
-        bounds: f.bounds,
-    };
+    let last = outcome.final_state.clone();
     let path = rec.finish(last, &report).map_err(|e| DemError::Io(e.to_string()))?;
     // The run is complete: its checkpoint is no longer needed.
     let _ = std::fs::remove_file(checkpoint_path(&path));

@@ -11,5 +11,5 @@ pub mod schema;
 pub use execute::{Executed, execute, resume};
 pub use load::{LoadedCase, apply_override, case_from_table, load_case_file, load_case_str};
 pub use resolve::{CheckReport, GivenState, Readers, Resolved};
-pub use run::{FinalState, RunOutcome, law_name, resume_resolved, run_resolved};
+pub use run::{RunOutcome, law_name, resume_resolved, run_resolved};
 pub use schema::*;

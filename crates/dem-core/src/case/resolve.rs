@@ -283,13 +283,24 @@ impl Resolved {
                     ));
                 }
             }
-            ProtocolSpec::GrowInPlace { t_end, xi, growth_time_constant, quiescence, .. } => {
-                quiescence.validate("protocol.quiescence")?;
-                require_positive("protocol.t_end", t_end)?;
-                require_positive("protocol.growth_time_constant", growth_time_constant)?;
-                if !(xi > 0.0 && xi <= 1.0) {
-                    return Err(DemError::invalid("protocol.xi", format!("must lie in (0, 1], got {xi}")));
+            ProtocolSpec::GrowInPlace {
+                t_end,
+                xi,
+                growth_time_constant,
+                gravity_during_growth,
+                adaptive_step,
+                quiescence,
+            } => {
+                crate::protocol::GrowInPlaceParams {
+                    xi,
+                    time_constant: growth_time_constant,
+                    gravity_during_growth,
+                    quiescence,
+                    t_end,
+                    gravity,
+                    adaptive_step,
                 }
+                .validate()?;
                 if solid / bounds.volume() >= 0.74 {
                     return Err(DemError::invalid(
                         "particles.count",

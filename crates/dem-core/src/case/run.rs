@@ -9,6 +9,7 @@ use crate::contact::{
     ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, LinearLaw,
 };
 use crate::error::{DemError, Result};
+use crate::io::{Snapshot, snapshot_of};
 use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
 use crate::particles::Particles;
@@ -22,37 +23,6 @@ use rand::{SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// The final state of a run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FinalState {
-    /// Positions, m.
-    pub positions: Vec<Vec3>,
-    /// Radii, m.
-    pub radii: Vec<f64>,
-    /// Velocities, m/s.
-    pub velocities: Vec<Vec3>,
-    /// Angular velocities, rad/s.
-    pub angular_velocities: Vec<Vec3>,
-    /// Material indices.
-    pub materials: Vec<u16>,
-    /// Container at the end (the plate where it stopped).
-    pub bounds: Aabb,
-}
-
-impl FinalState {
-    /// Copies the state of `p` in `bounds`.
-    pub fn of(p: &Particles, bounds: Aabb) -> Self {
-        FinalState {
-            positions: p.pos.clone(),
-            radii: p.radius.clone(),
-            velocities: p.vel.clone(),
-            angular_velocities: p.omega.clone(),
-            materials: p.material.clone(),
-            bounds,
-        }
-    }
-}
-
 /// What a run produced besides what the observer received.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunOutcome {
@@ -60,8 +30,8 @@ pub struct RunOutcome {
     pub stages: Vec<StageRecord>,
     /// Name of the monomorphised contact law.
     pub contact_law: String,
-    /// Final state.
-    pub final_state: FinalState,
+    /// Final state (stage "final").
+    pub final_state: Snapshot,
     /// Steps taken.
     pub steps: u64,
     /// Simulated time, s.
@@ -267,7 +237,7 @@ fn run_law<L: ContactLaw>(
     Ok(RunOutcome {
         stages,
         contact_law: L::name(),
-        final_state: FinalState::of(&sim.particles, sim.walls.bounds),
+        final_state: snapshot_of(&sim, "final"),
         steps: sim.steps,
         time: sim.time,
         wall_seconds: t0.elapsed().as_secs_f64(),

@@ -13,14 +13,7 @@ use std::marker::PhantomData;
 /// A complete contact law, as the force loop sees it.
 pub trait ContactLaw: Copy + Send + Sync + Default + 'static {
     /// Per-contact history (a zero-sized type when no part keeps any).
-    type History: Copy
-        + Default
-        + Send
-        + Sync
-        + PartialEq
-        + std::fmt::Debug
-        + serde::Serialize
-        + serde::de::DeserializeOwned;
+    type History: crate::contact::HistoryData;
     /// Whether contacts exert torques (a tangential part is on).
     const ROTATES: bool;
     /// Whether contacts act beyond touch (adhesion).

@@ -24,6 +24,18 @@ pub use tangential::{Frictionless, LinearTangential, Mindlin, Tangential, Tangen
 
 use crate::math::Vec3;
 
+/// What per-contact history must be: small plain data the force loop copies, compares and
+/// stores in checkpoints. Every part's history and the composed law's satisfy it.
+pub trait HistoryData:
+    Copy + Default + Send + Sync + PartialEq + std::fmt::Debug + serde::Serialize + serde::de::DeserializeOwned
+{
+}
+
+impl<T> HistoryData for T where
+    T: Copy + Default + Send + Sync + PartialEq + std::fmt::Debug + serde::Serialize + serde::de::DeserializeOwned
+{
+}
+
 /// Geometry and kinematics of one contact, as the kernels see it.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactGeometry {

@@ -54,14 +54,7 @@ pub(crate) fn window_mean(d: f64, h: f64, p: f64, pow_p: impl Fn(f64) -> f64, po
 /// A normal force law.
 pub trait NormalModel: Copy + Send + Sync + Default + 'static {
     /// Per-contact state of this part (JKR: whether the neck has formed).
-    type History: Copy
-        + Default
-        + Send
-        + Sync
-        + PartialEq
-        + std::fmt::Debug
-        + serde::Serialize
-        + serde::de::DeserializeOwned;
+    type History: crate::contact::HistoryData;
     /// Whether the law pulls (acts at negative overlap).
     const ADHESIVE: bool;
     /// Short name used in results and messages.

@@ -18,14 +18,7 @@ use serde::{Deserialize, Serialize};
 /// A tangential force law.
 pub trait Tangential: Copy + Send + Sync + Default + 'static {
     /// Per-contact state (the spring's displacement); `()` when off.
-    type History: Copy
-        + Default
-        + Send
-        + Sync
-        + PartialEq
-        + std::fmt::Debug
-        + serde::Serialize
-        + serde::de::DeserializeOwned;
+    type History: crate::contact::HistoryData;
     /// Whether contacts exert tangential forces (and hence torques).
     const ON: bool;
     /// Tangential force on i. `fn_total` is the total normal force (positive repulsive).
