@@ -1,69 +1,110 @@
-//! Particle-steps per second of a full step (neighbour check, forces, integration) on the
-//! anchors' 5000-particle states, Hertz-Mindlin with the paper's material, dt 1e-8, skin
-//! 2.5e-6 m as in the LAMMPS/LIGGGHTS decks; and the cost of one neighbour-list rebuild.
-//! The figures are per particle-step: criterion's "elements" are particles x steps.
+//! Particle-steps per second of a full step (neighbour check, forces, integration), Hertz-
+//! Mindlin with the paper's material, dt 1e-8, skin 2.5e-6 m as in the LAMMPS/LIGGGHTS decks,
+//! on one and two threads:
+//! - `step`: the anchors' dense (`dense_gp1`) and dilute falling (`dilute_ff`) states;
+//! - `growth`: GP1 growing from the anchors' seeds (`gp1_init`, paper time constant 8 ms);
+//! - `scale`: the dense state cut down to 1000 particles and tiled up to 1 000 000;
+//! - `neighbor`: one neighbour-list rebuild of the dense state.
+//!
+//! The figures are per particle-step: criterion's "elements" are particles x steps. Particles
+//! are stored along a space-filling curve, as the engine stores those it generates.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use dem_core::contact::{ContactLaw, HertzLaw};
-use dem_core::effects::{Gravity, NoGrowth};
-use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
-use dem_core::particles::Particles;
-use dem_core::simulation::{Settings, Simulation};
-use dem_core::walls::BoxWalls;
-use std::path::PathBuf;
+use dem_core::contact::HertzLaw;
+use dem_core::effects::Gravity;
+use dem_core::simulation::Simulation;
+use dem_suite::bench_states::{Packing, growth, settle};
+use std::time::Duration;
 
-fn anchor(name: &str) -> Option<PathBuf> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    [root.join("../shared/anchors/data").join(name), root.join("shared/anchors/data").join(name)]
-        .into_iter()
-        .find(|p| p.exists())
+fn pools() -> Vec<(usize, rayon::ThreadPool)> {
+    [1usize, 2].map(|t| (t, rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap())).into()
 }
 
-/// A Hertz-Mindlin simulation of an anchor state, with `pre` steps run so tangential
-/// history exists (as the peers' decks do).
-pub fn simulation(name: &str, pre: usize) -> Option<Simulation<HertzLaw>> {
-    let s = dem_core::io::read_lammps_data(anchor(name)?).ok()?;
-    let m = Material::paper();
-    let n = s.len();
-    let particles = Particles::new(s.positions, s.radii, vec![0; n], &[m]).ok()?;
-    let walls = [WallMaterial::default(); 6];
-    let table =
-        PairTable::new(&[m], &walls, MixingOptions::default(), |e| HertzLaw::damping_factors(e, DampingMapping::Paper))
-            .ok()?;
-    let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius: 0.0 };
-    let mut sim = Simulation::new(particles, BoxWalls::closed(s.bounds?), table, settings).ok()?;
-    let g = Gravity::earth();
-    for _ in 0..pre {
-        sim.step(&g, &mut NoGrowth);
-    }
-    Some(sim)
-}
-
-fn step(c: &mut Criterion) {
-    let mut g = c.benchmark_group("step");
+fn bench_sim(c: &mut Criterion, group: &str, label: &str, make: impl Fn() -> Simulation<HertzLaw>, steps: u64) {
+    let mut g = c.benchmark_group(group);
     g.sample_size(10);
-    for (state, label) in [("dense_gp1.data", "dense"), ("dilute_ff.data", "dilute")] {
-        let Some(sim0) = simulation(state, 200) else {
-            eprintln!("skipping {state}: ../shared/anchors/data not found");
-            continue;
-        };
-        let n = sim0.particles.len();
-        for threads in [1usize, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let mut sim = simulation(state, 200).unwrap();
-            let steps = 100u64;
-            g.throughput(Throughput::Elements(n as u64 * steps));
-            g.bench_function(BenchmarkId::new(label, format!("{threads}t")), |b| {
-                let grav = Gravity::earth();
-                b.iter(|| pool.install(|| (0..steps).for_each(|_| sim.step(&grav, &mut NoGrowth))))
-            });
-        }
+    g.warm_up_time(Duration::from_millis(500));
+    for (threads, pool) in pools() {
+        let mut sim = make();
+        g.throughput(Throughput::Elements(sim.particles.len() as u64 * steps));
+        g.bench_function(BenchmarkId::new(label, format!("{threads}t")), |b| {
+            let grav = Gravity::earth();
+            b.iter(|| pool.install(|| (0..steps).for_each(|_| sim.step(&grav, &mut dem_core::effects::NoGrowth))))
+        });
     }
     g.finish();
 }
 
+fn step(c: &mut Criterion) {
+    for (state, label) in [("dense_gp1", "dense"), ("dilute_ff", "dilute")] {
+        let Some(p) = Packing::anchor(state) else {
+            eprintln!("skipping {state}: ../shared/anchors/data not found");
+            continue;
+        };
+        let p = p.sorted();
+        // 200 untimed steps build the tangential history, as the peers' decks do.
+        bench_sim(
+            c,
+            "step",
+            label,
+            || {
+                let mut s = p.simulation::<HertzLaw>(0.0);
+                settle(&mut s, 200);
+                s
+            },
+            100,
+        );
+    }
+}
+
+fn growth_steps(c: &mut Criterion) {
+    if growth::<HertzLaw>(8e-3).is_none() {
+        eprintln!("skipping growth: ../shared/anchors/data not found");
+        return;
+    }
+    let mut g = c.benchmark_group("growth");
+    g.sample_size(10);
+    for (threads, pool) in pools() {
+        let (mut sim, mut law) = growth::<HertzLaw>(8e-3).unwrap();
+        let steps = 100u64;
+        g.throughput(Throughput::Elements(sim.particles.len() as u64 * steps));
+        g.bench_function(BenchmarkId::new("gp1_seeds", format!("{threads}t")), |b| {
+            let grav = Gravity::earth();
+            b.iter(|| pool.install(|| (0..steps).for_each(|_| sim.step(&grav, &mut law))))
+        });
+    }
+    g.finish();
+}
+
+fn scale(c: &mut Criterion) {
+    let Some(dense) = Packing::anchor("dense_gp1") else { return };
+    let cases = [
+        ("1k", dense.sub_box(0.45)),
+        ("5k", dense.clone()),
+        ("40k", dense.tiled([2, 2, 2])),
+        ("200k", dense.tiled([5, 4, 2])),
+        ("1M", dense.tiled([5, 5, 8])),
+    ];
+    for (label, p) in cases {
+        let p = p.sorted();
+        let steps = (2_000_000 / p.len()).clamp(1, 200) as u64;
+        bench_sim(
+            c,
+            "scale",
+            label,
+            || {
+                let mut s = p.simulation::<HertzLaw>(0.0);
+                settle(&mut s, 20);
+                s
+            },
+            steps,
+        );
+    }
+}
+
 fn rebuild(c: &mut Criterion) {
-    let Some(mut sim) = simulation("dense_gp1.data", 0) else { return };
+    let Some(p) = Packing::anchor("dense_gp1") else { return };
+    let mut sim = p.sorted().simulation::<HertzLaw>(0.0);
     let mut g = c.benchmark_group("neighbor");
     g.sample_size(20);
     g.throughput(Throughput::Elements(sim.particles.len() as u64));
@@ -71,5 +112,5 @@ fn rebuild(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step, rebuild);
+criterion_group!(benches, step, growth_steps, scale, rebuild);
 criterion_main!(benches);

@@ -2,7 +2,8 @@
 //! gravity, 200 untimed steps first so tangential history exists):
 //! `cargo run --release --example dense_steps -- [steps] [law] [state]` prints
 //! particle-steps/s; law: hertz (default), jkr, linear, frictionless; state: dense_gp1
-//! (default) or dilute_ff. Used by `benches/compare/peers.sh` and as a profiler target.
+//! (default) or dilute_ff; DEM_THREADS (default 1) sets the threads, DEM_NO_SORT keeps the
+//! file's particle order. Used by `benches/compare/peers.sh` and as a profiler target.
 
 use dem_core::contact::{ContactLaw, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw};
 use dem_core::effects::{Gravity, NoGrowth};
@@ -20,7 +21,14 @@ fn run<L: ContactLaw>(steps: u64, surface_energy: f64, state: &str) {
     let s = dem_core::io::read_lammps_data(&path).expect("readable state");
     let m = Material { surface_energy, ..Material::paper() };
     let n = s.len();
-    let particles = Particles::new(s.positions, s.radii, vec![0; n], &[m]).unwrap();
+    let (mut pos, mut radii) = (s.positions, s.radii);
+    if std::env::var_os("DEM_NO_SORT").is_none() {
+        // Stored along a space-filling curve, as LAMMPS sorts its atoms (atom_modify sort).
+        let order = dem_core::neighbor::spatial_order(&pos, s.bounds.as_ref().unwrap(), 2.0 * radii[0]);
+        pos = order.iter().map(|&i| pos[i as usize]).collect();
+        radii = order.iter().map(|&i| radii[i as usize]).collect();
+    }
+    let particles = Particles::new(pos, radii, vec![0; n], &[m]).unwrap();
     let table = PairTable::new(&[m], &[WallMaterial::default(); 6], MixingOptions::default(), |e| {
         L::damping_factors(e, DampingMapping::Paper)
     })
@@ -37,15 +45,17 @@ fn run<L: ContactLaw>(steps: u64, surface_energy: f64, state: &str) {
     }
     let secs = t.elapsed().as_secs_f64();
     println!(
-        "{state} {}: {} particles, {} steps, {:.3} s, {:.3e} particle-steps/s, {} contacts, {} listed pairs, {} builds",
+        "{state} {} ({} threads): {} particles, {} steps, {:.3} s, {:.3e} particle-steps/s, {} contacts, {} listed pairs, {} builds, {:.3} cross",
         L::name(),
+        rayon::current_num_threads(),
         n,
         steps,
         secs,
         n as f64 * steps as f64 / secs,
         sim.contact_count(),
         sim.neighbors().len(),
-        sim.neighbors().builds()
+        sim.neighbors().builds(),
+        sim.cross_pair_fraction()
     );
 }
 
@@ -53,7 +63,8 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(2000);
     let state = args.get(3).map(String::as_str).unwrap_or("dense_gp1");
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let threads = std::env::var("DEM_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(1);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| match args.get(2).map(String::as_str).unwrap_or("hertz") {
         "linear" => run::<LinearLaw>(steps, 0.0, state),
         "jkr" => run::<JkrLaw>(steps, 0.0199, state),

@@ -117,12 +117,13 @@ fn quick_jkr_gp2() {
 
 #[test]
 fn same_case_same_state_for_any_thread_count() {
-    // A short GP1 run with 2400 particles, so the passes run in parallel (>= 2048).
+    // A short GP1 run with 2400 particles (five force blocks; the passes run in parallel
+    // from 2048), grown to a solid fraction of 0.55.
     let set = [
         "protocol.t_end=0.0015",
         "protocol.growth_time_constant=3e-4",
         "particles.count=2400",
-        "container.size=[0.3e-3, 0.3e-3, 0.3e-3]",
+        "container.size=[0.3e-3, 0.3e-3, 0.4e-3]",
     ];
     let runs: Vec<RunOutcome> = [1usize, 2, 2]
         .iter()

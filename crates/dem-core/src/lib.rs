@@ -12,6 +12,7 @@ pub mod case;
 pub mod contact;
 pub mod effects;
 pub mod error;
+pub mod forces;
 pub mod integrator;
 pub mod io;
 pub mod material;

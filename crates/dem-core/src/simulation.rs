@@ -6,36 +6,28 @@
 //! 2. drift of positions and of the moving plate; time advances by dt;
 //! 3. growth of radii (if on), masses following at constant density;
 //! 4. neighbour check, and rebuild with contact-history remap when needed;
-//! 5. contact forces: every listed pair in parallel into a per-pair buffer (no atomics),
-//!    then per particle a gather of its pairs plus its wall contacts;
+//! 5. contact forces: pairs block by block, then each particle's share of pairs reaching
+//!    across blocks and its wall contacts (see [`crate::forces`]; no atomics);
 //! 6. second half kick.
 //!
 //! The contact law `L` is a type parameter: the per-pair code is monomorphised for it.
 //! Forces are gathered in a fixed order per particle, so results do not depend on the
 //! number of threads: runs are bit-identical for any thread count.
 
-use crate::contact::{ContactForce, ContactGeometry, ContactLaw};
+use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Growth};
 use crate::error::{DemError, Result, require_positive};
 use crate::integrator::{PARALLEL_MIN, drift, kick};
-use crate::material::{PairParams, PairTable, effective_mass, effective_radius};
-use crate::math::Vec3;
+
+/// Listed pairs from which the force pass runs in parallel (below, a pass takes tens of
+/// microseconds and splitting it costs more than it saves).
+const PARALLEL_PAIRS: usize = 4096;
+use crate::forces::{self, Body, ForcePlan};
+use crate::material::{PairTable, effective_mass, effective_radius};
 use crate::neighbor::NeighborList;
 use crate::particles::Particles;
-use crate::walls::{BoxWalls, FACES, TOP};
-use rayon::prelude::*;
+use crate::walls::{BoxWalls, FACES};
 use serde::{Deserialize, Serialize};
-
-/// What a listed pair contributed in the current step.
-#[derive(Clone, Copy, Debug, Default)]
-struct PairOut {
-    /// Force on the first particle (the second gets its opposite).
-    force: Vec3,
-    /// normal x tangential force; torques are l_i and l_j times it.
-    torque_dir: Vec3,
-    l_i: f64,
-    l_j: f64,
-}
 
 /// Numerical settings of a simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,7 +83,8 @@ pub struct Simulation<L: ContactLaw> {
     neighbors: NeighborList,
     history: Vec<L::History>,
     history_spare: Vec<L::History>,
-    pair_out: Vec<PairOut>,
+    bodies: Vec<Body>,
+    plan: ForcePlan,
     wall_history: Vec<[L::History; 6]>,
     plate_force: Vec<f64>,
     /// Largest adhesive reach of any contact kind, m.
@@ -124,7 +117,8 @@ impl<L: ContactLaw> Simulation<L> {
             neighbors: NeighborList::new(settings.skin),
             history: Vec::new(),
             history_spare: Vec::new(),
-            pair_out: Vec::new(),
+            bodies: Vec::new(),
+            plan: ForcePlan::default(),
             wall_history: vec![Default::default(); n],
             plate_force: vec![0.0; n],
             reach,
@@ -229,98 +223,37 @@ impl<L: ContactLaw> Simulation<L> {
         self.neighbors.build(&p.pos, &p.radius, &self.walls.bounds, self.reach);
         self.neighbors.remap(&rows, &js, &self.history, &mut self.history_spare);
         std::mem::swap(&mut self.history, &mut self.history_spare);
-        self.pair_out.resize(self.neighbors.len(), PairOut::default());
+        self.plan.build(&self.neighbors, self.particles.len());
     }
 
-    /// Contact forces and torques of the current state into `particles.force/torque`.
-    ///
-    /// Serial: each pair's force is added to both particles as it is computed. Parallel:
-    /// pairs are computed independently into a buffer, then each particle gathers its own
-    /// (no atomics). Both add a particle's contributions in the same order (pairs in which it
-    /// is second, then those in which it is first, then walls), so the results are
-    /// bit-identical whatever the number of threads.
+    /// Contact forces and torques of the current state into `particles.force/torque`
+    /// (see [`crate::forces`]: the order of summation, hence the result, is the same for
+    /// any number of threads).
     pub fn compute_forces(&mut self) {
-        if self.parallel() { self.forces_parallel() } else { self.forces_serial() }
+        let par_pass = self.parallel();
+        forces::pack(&self.particles, &mut self.bodies, par_pass);
+        let par = rayon::current_num_threads() > 1 && self.neighbors.len() >= PARALLEL_PAIRS;
+        let inp = forces::Inputs {
+            bodies: &self.bodies,
+            table: &self.table,
+            nl: &self.neighbors,
+            walls: &self.walls,
+            dt: self.dt,
+            reach: self.reach,
+        };
+        let out = forces::Outputs {
+            force: &mut self.particles.force,
+            torque: &mut self.particles.torque,
+            history: &mut self.history,
+            wall_history: &mut self.wall_history,
+            plate_force: &mut self.plate_force,
+        };
+        forces::compute::<L>(&inp, &mut self.plan, out, par);
     }
 
-    fn forces_serial(&mut self) {
-        let (dt, reach, table, nl) = (self.dt, self.reach, &self.table, &self.neighbors);
-        let p = &mut self.particles;
-        p.force.iter_mut().for_each(|f| *f = Vec3::zeros());
-        if L::ROTATES {
-            p.torque.iter_mut().for_each(|t| *t = Vec3::zeros());
-        }
-        for (k, h) in self.history.iter_mut().enumerate() {
-            let (i, j) = (nl.is[k] as usize, nl.js[k] as usize);
-            let o = pair_force::<L>(p, table, i, j, h, dt, reach);
-            p.force[j] -= o.force;
-            p.force[i] += o.force;
-            if L::ROTATES {
-                p.torque[j] += o.l_j * o.torque_dir;
-                p.torque[i] += o.l_i * o.torque_dir;
-            }
-        }
-        for i in 0..p.len() {
-            let (f, t, pf) = wall_forces::<L>(p, i, &self.walls, table, &mut self.wall_history[i], dt, reach);
-            p.force[i] += f;
-            if L::ROTATES {
-                p.torque[i] += t;
-            }
-            self.plate_force[i] = pf;
-        }
-    }
-
-    fn forces_parallel(&mut self) {
-        let (dt, reach, table, nl) = (self.dt, self.reach, &self.table, &self.neighbors);
-        let p = &self.particles;
-        const CH: usize = 1024;
-        self.pair_out.par_chunks_mut(CH).zip(self.history.par_chunks_mut(CH)).enumerate().for_each(
-            |(c, (outs, hs))| {
-                for (o, (out, h)) in outs.iter_mut().zip(hs.iter_mut()).enumerate() {
-                    let k = c * CH + o;
-                    *out = pair_force::<L>(p, table, nl.is[k] as usize, nl.js[k] as usize, h, dt, reach);
-                }
-            },
-        );
-        let pair_out = &self.pair_out;
-        let walls = &self.walls;
-        let mut force = std::mem::take(&mut self.particles.force);
-        let mut torque = std::mem::take(&mut self.particles.torque);
-        let p = &self.particles;
-        (
-            force.par_iter_mut(),
-            torque.par_iter_mut(),
-            self.wall_history.par_iter_mut(),
-            self.plate_force.par_iter_mut(),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(i, (f, t, wh, pf))| {
-                let mut fi = Vec3::zeros();
-                let mut ti = Vec3::zeros();
-                for &k in nl.col(i) {
-                    let o = &pair_out[k as usize];
-                    fi -= o.force;
-                    if L::ROTATES {
-                        ti += o.l_j * o.torque_dir;
-                    }
-                }
-                for k in nl.row(i) {
-                    let o = &pair_out[k];
-                    fi += o.force;
-                    if L::ROTATES {
-                        ti += o.l_i * o.torque_dir;
-                    }
-                }
-                let (fw, tw, plate) = wall_forces::<L>(p, i, walls, table, wh, dt, reach);
-                *f = fi + fw;
-                if L::ROTATES {
-                    *t = ti + tw;
-                }
-                *pf = plate;
-            });
-        self.particles.force = force;
-        self.particles.torque = torque;
+    /// Share of the listed pairs whose particles lie in different blocks of the force pass.
+    pub fn cross_pair_fraction(&self) -> f64 {
+        self.plan.cross_fraction(self.neighbors.len())
     }
 
     /// The neighbour list.
@@ -386,93 +319,5 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         e
-    }
-}
-
-/// Force, torque and force on the plate of particle `i`'s contacts with the walls.
-#[inline(always)]
-fn wall_forces<L: ContactLaw>(
-    p: &Particles,
-    i: usize,
-    walls: &BoxWalls,
-    table: &PairTable,
-    wh: &mut [L::History; 6],
-    dt: f64,
-    reach: f64,
-) -> (Vec3, Vec3, f64) {
-    let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
-    let (x, r) = (p.pos[i], p.radius[i]);
-    for (face, &(axis, side)) in FACES.iter().enumerate() {
-        if !walls.active[face] {
-            continue;
-        }
-        let overlap = r - side * (walls.position(face) - x[axis]);
-        let h = &mut wh[face];
-        if overlap <= -reach {
-            *h = Default::default();
-            continue;
-        }
-        let mut normal = Vec3::zeros();
-        normal[axis] = side;
-        let l = r - 0.5 * overlap;
-        let mut v_rel = p.vel_pred[i] - walls.velocity(face);
-        if L::ROTATES {
-            v_rel += (l * p.omega_pred[i]).cross(&normal);
-        }
-        let g = ContactGeometry { overlap, normal, r_eff: r, m_eff: p.mass[i], v_rel };
-        if let Some(c) = L::evaluate(table.wall(p.material[i], face), &g, h, dt) {
-            f += c.force;
-            if L::ROTATES {
-                t += l * c.torque_dir;
-            }
-            if face == TOP {
-                plate = -c.force.z;
-            }
-        }
-    }
-    (f, t, plate)
-}
-
-/// Force of listed pair (i, j). Kept free of `self` so the pass borrows only what it reads.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn pair_force<L: ContactLaw>(
-    p: &Particles,
-    table: &PairTable,
-    i: usize,
-    j: usize,
-    h: &mut L::History,
-    dt: f64,
-    reach: f64,
-) -> PairOut {
-    let d = p.pos[j] - p.pos[i];
-    let dist2 = d.norm_squared();
-    let (ri, rj) = (p.radius[i], p.radius[j]);
-    let touch = ri + rj;
-    let far = touch + reach;
-    if dist2 >= far * far {
-        *h = Default::default();
-        return PairOut::default();
-    }
-    let dist = dist2.sqrt();
-    // Coincident centres have no line of centres; any direction pushes them apart.
-    let normal = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::x() };
-    let overlap = touch - dist;
-    let (l_i, l_j) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
-    let mut v_rel = p.vel_pred[i] - p.vel_pred[j];
-    if L::ROTATES {
-        v_rel += (l_i * p.omega_pred[i] + l_j * p.omega_pred[j]).cross(&normal);
-    }
-    let g = ContactGeometry {
-        overlap,
-        normal,
-        r_eff: effective_radius(ri, rj),
-        m_eff: effective_mass(p.mass[i], p.mass[j]),
-        v_rel,
-    };
-    let pp: &PairParams = table.pair(p.material[i], p.material[j]);
-    match L::evaluate(pp, &g, h, dt) {
-        Some(ContactForce { force, torque_dir, .. }) => PairOut { force, torque_dir, l_i, l_j },
-        None => PairOut::default(),
     }
 }

@@ -12,6 +12,7 @@ use crate::error::{DemError, Result};
 use crate::io::{Snapshot, snapshot_of};
 use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
+use crate::neighbor::spatial_order;
 use crate::particles::Particles;
 use crate::protocol::{
     FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, Observer, Protocol, RunState, Schedule, StageRecord,
@@ -134,15 +135,24 @@ fn run_law<L: ContactLaw>(
         checkpoint_interval: output.checkpoint_interval,
     };
     let settings = Settings { dt: res.dt, skin: res.skin, max_radius: r_max };
-    let place = |radii: &[f64], region: &Aabb, rng: &mut StdRng| -> Result<(Vec<Vec3>, String)> {
+    // Generated particles are stored along a space-filling curve (their numbering is ours
+    // to choose): neighbours in space are then neighbours in memory, which the force pass
+    // needs for locality and for its parallel split. A given initial state keeps its order.
+    // Returns the positions and the order in which to take the radii.
+    let place = |radii: &[f64], region: &Aabb, rng: &mut StdRng| -> Result<(Vec<Vec3>, Vec<u32>, String)> {
         match &res.given {
-            Some(g) => Ok((g.positions.clone(), format!("read {n} particles from the initial state"))),
-            None => Ok((
-                place_random(radii, region, rng, "particles.count")?,
-                format!("placed {n} particles at random without overlap"),
-            )),
+            Some(g) => {
+                Ok((g.positions.clone(), (0..n as u32).collect(), format!("read {n} particles from the initial state")))
+            }
+            None => {
+                let pos = place_random(radii, region, rng, "particles.count")?;
+                let order = spatial_order(&pos, &res.bounds, 2.0 * r_max);
+                let pos = order.iter().map(|&i| pos[i as usize]).collect();
+                Ok((pos, order, format!("placed {n} particles at random without overlap")))
+            }
         }
     };
+    let reorder = |v: &[f64], order: &[u32]| -> Vec<f64> { order.iter().map(|&i| v[i as usize]).collect() };
     let first_stage =
         |sim: &Simulation<L>, name: &str, why: String, obs: &mut dyn Observer| -> Result<Vec<StageRecord>> {
             let rec = StageRecord {
@@ -178,9 +188,9 @@ fn run_law<L: ContactLaw>(
                     if let Some(h) = fill_height {
                         region.hi.z = (region.lo.z + h).min(region.hi.z);
                     }
-                    let (pos, why) = place(&res.radii, &region, &mut rng)?;
-                    let particles =
-                        with_velocities(Particles::new(pos, res.radii.clone(), vec![0; n], &[res.material])?);
+                    let (pos, order, why) = place(&res.radii, &region, &mut rng)?;
+                    let radii = reorder(&res.radii, &order);
+                    let particles = with_velocities(Particles::new(pos, radii, vec![0; n], &[res.material])?);
                     let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
                     let records = first_stage(&sim, "generate", why, obs)?;
                     let params = FreeFallParams {
@@ -211,7 +221,8 @@ fn run_law<L: ContactLaw>(
                 Some(s) => restore(s, table, settings)?,
                 None => {
                     let seeds: Vec<f64> = res.radii.iter().map(|r| r * xi).collect();
-                    let (pos, why) = place(&seeds, &res.bounds, &mut rng)?;
+                    let (pos, order, why) = place(&seeds, &res.bounds, &mut rng)?;
+                    let seeds = reorder(&seeds, &order);
                     let particles = with_velocities(Particles::new(pos, seeds, vec![0; n], &[res.material])?);
                     let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
                     let records = first_stage(&sim, "seed", why, obs)?;
@@ -224,7 +235,7 @@ fn run_law<L: ContactLaw>(
                         gravity: res.gravity,
                         adaptive_step,
                     };
-                    let protocol = GrowInPlace::new(params, res.radii.clone(), &sim)?;
+                    let protocol = GrowInPlace::new(params, reorder(&res.radii, &order), &sim)?;
                     Prepared { sim, protocol, records, clock: None }
                 }
             };

@@ -11,8 +11,8 @@ pub trait Damping: Copy + Send + Sync + Default + 'static {
     const ON: bool;
     /// Whether the dashpot may not pull (see [`Viscous`]).
     const NO_TENSION: bool;
-    /// Dashpot coefficient c (N s/m) of a contact whose stiffness has square root `sqrt_s`.
-    fn coefficient(p: &PairParams, sqrt_s: f64, m_eff: f64) -> f64;
+    /// Dashpot coefficient c (N s/m) of a contact with sqrt(S m*) = `scale`.
+    fn coefficient(p: &PairParams, scale: f64) -> f64;
 }
 
 /// No damping: perfectly elastic contacts.
@@ -23,7 +23,7 @@ impl Damping for NoDamping {
     const ON: bool = false;
     const NO_TENSION: bool = false;
     #[inline(always)]
-    fn coefficient(_: &PairParams, _: f64, _: f64) -> f64 {
+    fn coefficient(_: &PairParams, _: f64) -> f64 {
         0.0
     }
 }
@@ -42,8 +42,8 @@ impl<const NO_TENSION: bool> Damping for Viscous<NO_TENSION> {
     const ON: bool = true;
     const NO_TENSION: bool = NO_TENSION;
     #[inline(always)]
-    fn coefficient(p: &PairParams, sqrt_s: f64, m_eff: f64) -> f64 {
-        p.eta_n * sqrt_s * m_eff.sqrt()
+    fn coefficient(p: &PairParams, scale: f64) -> f64 {
+        p.eta_n * scale
     }
 }
 

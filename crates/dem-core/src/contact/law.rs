@@ -98,7 +98,7 @@ where
             *h = Default::default();
             return None;
         };
-        let f_d = if D::ON { D::coefficient(p, ne.sqrt_damping_stiffness, g.m_eff) * vn } else { 0.0 };
+        let f_d = if D::ON { D::coefficient(p, ne.damping_scale) * vn } else { 0.0 };
         let fn_total = damping::total::<D>(&ne, f_d);
         let mut force = -fn_total * g.normal;
         let mut torque_dir = Vec3::zeros();

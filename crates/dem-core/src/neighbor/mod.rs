@@ -10,8 +10,10 @@
 
 mod brute_force;
 mod cell_list;
+mod spatial_order;
 mod verlet;
 
 pub use brute_force::brute_force_pairs;
 pub use cell_list::CellGrid;
+pub use spatial_order::spatial_order;
 pub use verlet::NeighborList;

@@ -80,12 +80,16 @@ impl NeighborList {
             return true;
         }
         let half = 0.5 * self.skin;
-        let worst = pos
-            .par_iter()
-            .zip(&self.ref_pos)
-            .zip(radius.par_iter().zip(&self.ref_radius))
-            .map(|((p, q), (r, r0))| (p - q).norm() + (r - r0).max(0.0))
-            .reduce(|| 0.0, f64::max);
+        let moved = |((p, q), (r, r0)): ((&Vec3, &Vec3), (&f64, &f64))| (p - q).norm() + (r - r0).max(0.0);
+        let worst = if pos.len() >= crate::integrator::PARALLEL_MIN {
+            pos.par_iter()
+                .zip(&self.ref_pos)
+                .zip(radius.par_iter().zip(&self.ref_radius))
+                .map(moved)
+                .reduce(|| 0.0, f64::max)
+        } else {
+            pos.iter().zip(&self.ref_pos).zip(radius.iter().zip(&self.ref_radius)).map(moved).fold(0.0, f64::max)
+        };
         // A NaN displacement also rebuilds (the run guards then report its cause).
         worst.is_nan() || worst > half
     }

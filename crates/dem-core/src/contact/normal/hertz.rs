@@ -21,34 +21,42 @@ impl NormalModel for Hertz {
     }
 
     #[inline(always)]
-    fn eval(p: &PairParams, overlap: f64, h: f64, r_eff: f64, _: f64, _: &mut ()) -> Option<NormalEval> {
+    fn eval(p: &PairParams, overlap: f64, h: f64, r_eff: f64, m_eff: f64, _: &mut ()) -> Option<NormalEval> {
         if overlap <= -h || (h == 0.0 && overlap <= 0.0) {
             return None;
         }
-        let sr = r_eff.sqrt();
-        let (p15, p025, a);
         if overlap >= 8.0 * h {
-            // Inside the contact (the common case): the series of `window_mean`, sharing
-            // one sqrt of the overlap between delta^(3/2), delta^(1/4) and a.
-            let s = overlap.sqrt();
+            // Inside the contact (the common case): the series of `window_mean`, written
+            // with a = sqrt(R* delta) and sqrt(a m*) so that two square roots give the
+            // force (4/3 E* a delta), the dashpot (sqrt(2 E*) sqrt(a m*)) and Mindlin's.
+            let a = (r_eff * overlap).sqrt();
+            let sam = (a * m_eff).sqrt();
             // Below q = 1e-8 the correction (< 1.3e-9 relative) is dropped, and with it the
             // division: in a bed at rest it always is.
             let (h2, o2) = (h * h, overlap * overlap);
             let q = if h2 > 1e-8 * o2 { h2 / o2 } else { 0.0 };
             // c2 = p(p-1)/6 and c4 = c2 (p-2)(p-3)/20 for p = 3/2 and p = 1/4.
-            p15 = overlap * s * (1.0 + q * (0.125 + q * 0.004_687_5));
-            p025 = s.sqrt() * (1.0 + q * (-0.031_25 + q * -0.007_519_531_25));
-            a = sr * s;
-        } else {
-            p15 = window_mean(overlap, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
-            p025 = window_mean(overlap, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
-            a = (r_eff * overlap.max(0.0)).sqrt();
+            let c15 = 1.0 + q * (0.125 + q * 0.004_687_5);
+            let c025 = 1.0 + q * (-0.031_25 + q * -0.007_519_531_25);
+            let stiffness = 2.0 * p.e_star * a;
+            return Some(NormalEval {
+                force: 2.0 / 3.0 * stiffness * overlap * c15,
+                stiffness,
+                damping_scale: (2.0 * p.e_star).sqrt() * sam * c025,
+                contact_radius: a,
+                sqrt_radius_mass: sam,
+            });
         }
+        let sr = r_eff.sqrt();
+        let p15 = window_mean(overlap, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
+        let p025 = window_mean(overlap, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
+        let a = (r_eff * overlap.max(0.0)).sqrt();
         Some(NormalEval {
             force: 4.0 / 3.0 * p.e_star * sr * p15,
             stiffness: 2.0 * p.e_star * a,
-            sqrt_damping_stiffness: (2.0 * p.e_star * sr).sqrt() * p025,
+            damping_scale: (2.0 * p.e_star * sr * m_eff).sqrt() * p025,
             contact_radius: a,
+            sqrt_radius_mass: (a * m_eff).sqrt(),
         })
     }
 
@@ -71,12 +79,14 @@ mod tests {
         let p = t.pair(0, 0);
         let r = 6.25e-6;
         for (d, h) in [(1e-8, 0.0), (1e-8, 2.5e-9), (3e-9, 1e-10), (4e-9, 1e-9), (2e-8, 1e-11)] {
-            let e = Hertz::eval(p, d, h, r, 1e-11, &mut ()).unwrap();
+            let m = 1e-11;
+            let e = Hertz::eval(p, d, h, r, m, &mut ()).unwrap();
             let p15 = window_mean(d, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
             let p025 = window_mean(d, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
             assert!((e.force / (4.0 / 3.0 * p.e_star * r.sqrt() * p15) - 1.0).abs() < 1e-14, "d={d} h={h}");
-            let sd = (2.0 * p.e_star * r.sqrt()).sqrt() * p025;
-            assert!((e.sqrt_damping_stiffness / sd - 1.0).abs() < 1e-14, "d={d} h={h}");
+            let sd = (2.0 * p.e_star * r.sqrt() * m).sqrt() * p025;
+            assert!((e.damping_scale / sd - 1.0).abs() < 1e-14, "d={d} h={h}");
+            assert!((e.sqrt_radius_mass / (e.contact_radius * m).sqrt() - 1.0).abs() < 1e-14);
             // And the window mean itself is the exact mean of x^p over [d-h, d+h].
             if h > 0.0 {
                 let exact = ((d + h).powf(2.5) - (d - h).powf(2.5)) / (2.5 * 2.0 * h);

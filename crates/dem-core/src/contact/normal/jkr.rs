@@ -128,14 +128,14 @@ impl NormalModel for Jkr {
     }
 
     #[inline]
-    fn eval(p: &PairParams, overlap: f64, _: f64, r_eff: f64, _: f64, h: &mut JkrHistory) -> Option<NormalEval> {
+    fn eval(p: &PairParams, overlap: f64, _: f64, r_eff: f64, m_eff: f64, h: &mut JkrHistory) -> Option<NormalEval> {
         // The neck snaps on at touch and off at delta_c: real jumps, sampled as they come.
         if !h.engaged {
             if overlap < 0.0 {
                 return None;
             }
             h.engaged = true;
-        } else if overlap < Self::break_overlap(p, r_eff) {
+        } else if overlap < 0.0 && overlap < Self::break_overlap(p, r_eff) {
             *h = JkrHistory::default();
             return None;
         }
@@ -143,11 +143,13 @@ impl NormalModel for Jkr {
         h.sqrt_a = x;
         let a = x * x;
         let s = 2.0 * p.e_star * a;
+        let sam = (a * m_eff).sqrt();
         Some(NormalEval {
             force: Self::force_at_radius(p, a, r_eff),
             stiffness: s,
-            sqrt_damping_stiffness: s.sqrt(),
+            damping_scale: (2.0 * p.e_star).sqrt() * sam,
             contact_radius: a,
+            sqrt_radius_mass: sam,
         })
     }
 

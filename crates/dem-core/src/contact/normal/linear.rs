@@ -38,11 +38,13 @@ impl NormalModel for LinearSpring {
         let mean1 = window_mean(overlap, h, 1.0, |x| x, |x| x * x);
         let mean0 = window_mean(overlap, h, 0.0, |_| 1.0, |x| x);
         let inside = overlap > 0.0;
+        let a = if inside { (r_eff * overlap).sqrt() } else { 0.0 };
         Some(NormalEval {
             force: k * mean1,
             stiffness: if inside { k } else { 0.0 },
-            sqrt_damping_stiffness: k.sqrt() * mean0,
-            contact_radius: if inside { (r_eff * overlap).sqrt() } else { 0.0 },
+            damping_scale: (k * m_eff).sqrt() * mean0,
+            contact_radius: a,
+            sqrt_radius_mass: (a * m_eff).sqrt(),
         })
     }
 

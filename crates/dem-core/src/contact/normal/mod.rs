@@ -18,10 +18,14 @@ pub struct NormalEval {
     /// Normal stiffness S at the current overlap, N/m (linear: k_n; Hertz/JKR: 2 E* a);
     /// 0 when the surfaces are apart (edge window).
     pub stiffness: f64,
-    /// sqrt(S) entering the dashpot, sqrt(N/m) (window mean).
-    pub sqrt_damping_stiffness: f64,
+    /// sqrt(S m*) entering the dashpot, sqrt(N kg/m) (window mean).
+    pub damping_scale: f64,
     /// Contact radius a, m (Mindlin: kt = 8 G* a); 0 when apart.
     pub contact_radius: f64,
+    /// sqrt(a m*) (Mindlin's dashpot is eta_t sqrt(8 G*) times it). Handed over because
+    /// the normal part already has it: Hertz's dashpot is sqrt(2 E*) times the same root,
+    /// and sharing it saves square roots in the hottest loop.
+    pub sqrt_radius_mass: f64,
 }
 
 /// Mean of x_+^p over the window [d - h, d + h] (h >= 0), given x^p and x^(p+1).

@@ -19,14 +19,14 @@ impl Tangential for Mindlin {
         p: &PairParams,
         n: &NormalEval,
         fn_total: f64,
-        m_eff: f64,
+        _: f64,
         normal: &Vec3,
         v_t: &Vec3,
         h: &mut TangentialHistory,
         dt: f64,
     ) -> Vec3 {
         let kt = 8.0 * p.g_star * n.contact_radius;
-        let ct = p.eta_t * (kt * m_eff).sqrt();
+        let ct = p.eta_t * (8.0 * p.g_star).sqrt() * n.sqrt_radius_mass;
         spring_dashpot_coulomb(kt, ct, p.friction, fn_total, normal, v_t, h, dt)
     }
     fn energy(p: &PairParams, n: &NormalEval, h: &TangentialHistory) -> f64 {

@@ -1,0 +1,401 @@
+//! The contact-force pass: every listed pair and every wall contact, into the particles'
+//! forces and torques, without atomics and with a summation order that does not depend on
+//! the number of threads.
+//!
+//! Particles are split into fixed blocks of [`BLOCK`] consecutive indices (the particles
+//! are stored along a space-filling curve, so a block is a compact region). A pair whose
+//! two particles share a block is *local*: the block's pass adds its force to both. A pair
+//! reaching into a later block is *cross*: the pass adds its force to the first particle
+//! and leaves the second's share in a buffer, which the second particle's block gathers in
+//! a second pass, before its wall contacts. Blocks are independent in both passes, so they
+//! run in parallel; and since the blocks are fixed, every particle adds its contributions
+//! in the same order whether one thread runs or many, so runs are bit-identical for any
+//! thread count.
+//!
+//! The pass reads the particles through [`Body`], a packed copy of what a contact needs:
+//! one cache line and a half per particle instead of six arrays, and one bounds check.
+
+use crate::contact::{ContactForce, ContactGeometry, ContactLaw};
+use crate::material::PairTable;
+use crate::math::Vec3;
+use crate::neighbor::NeighborList;
+use crate::particles::Particles;
+use crate::walls::{BoxWalls, FACES, TOP};
+use rayon::prelude::*;
+
+/// Particles per block. Fixed (results depend on it, not on the thread count); small
+/// enough that 5000 particles make ten blocks for two threads, large enough that most
+/// pairs are local.
+pub const BLOCK: usize = 512;
+
+/// What a contact needs of a particle, packed.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+pub(crate) struct Body {
+    pos: Vec3,
+    radius: f64,
+    vel: Vec3,
+    mass: f64,
+    omega: Vec3,
+    material: u16,
+}
+
+/// Copies the particles' contact data into `bodies`.
+pub(crate) fn pack(p: &Particles, bodies: &mut Vec<Body>, parallel: bool) {
+    bodies.resize(p.len(), Body::default());
+    let fill = |(i, b): (usize, &mut Body)| {
+        *b = Body {
+            pos: p.pos[i],
+            radius: p.radius[i],
+            vel: p.vel_pred[i],
+            mass: p.mass[i],
+            omega: p.omega_pred[i],
+            material: p.material[i],
+        }
+    };
+    if parallel {
+        bodies.par_iter_mut().enumerate().for_each(fill);
+    } else {
+        bodies.iter_mut().enumerate().for_each(fill);
+    }
+}
+
+/// The second particle's share of a cross pair.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct CrossOut {
+    force: Vec3,
+    torque: Vec3,
+}
+
+/// Which pairs are cross and where their shares go; rebuilt with the neighbour list.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ForcePlan {
+    /// Per block: its first slot in `cross` (one more entry than blocks).
+    cross_start: Vec<u32>,
+    /// Per particle: `cross_col[cross_col_start[j]..cross_col_start[j + 1]]` are the slots
+    /// of the cross pairs in which it is second, in pair order.
+    cross_col_start: Vec<u32>,
+    cross_col: Vec<u32>,
+    cross: Vec<CrossOut>,
+}
+
+impl ForcePlan {
+    /// Classifies the pairs of `nl` (built for `n` particles).
+    pub(crate) fn build(&mut self, nl: &NeighborList, n: usize) {
+        let blocks = n.div_ceil(BLOCK);
+        // Per particle: the first pair of its row whose second particle is in a later block
+        // (rows are sorted, so the local pairs come first).
+        let mut split = Vec::with_capacity(n);
+        self.cross_start.clear();
+        self.cross_start.push(0);
+        self.cross_col_start.clear();
+        self.cross_col_start.resize(n + 1, 0);
+        let mut slots = 0u32;
+        for b in 0..blocks {
+            let end = ((b + 1) * BLOCK).min(n) as u32;
+            for i in b * BLOCK..end as usize {
+                let row = nl.row(i);
+                let js = &nl.js[row.clone()];
+                let local = js.partition_point(|&j| j < end);
+                split.push((row.start + local) as u32);
+                for &j in &js[local..] {
+                    self.cross_col_start[j as usize + 1] += 1;
+                }
+                slots += (js.len() - local) as u32;
+            }
+            self.cross_start.push(slots);
+        }
+        for j in 0..n {
+            self.cross_col_start[j + 1] += self.cross_col_start[j];
+        }
+        self.cross_col.clear();
+        self.cross_col.resize(slots as usize, 0);
+        let mut fill = self.cross_col_start.clone();
+        let mut slot = 0u32;
+        for (i, &first_cross) in split.iter().enumerate() {
+            for &j in &nl.js[first_cross as usize..nl.row(i).end] {
+                self.cross_col[fill[j as usize] as usize] = slot;
+                fill[j as usize] += 1;
+                slot += 1;
+            }
+        }
+        self.cross.resize(slots as usize, CrossOut::default());
+    }
+
+    /// Share of the pairs that are cross (for benchmarks and tuning).
+    pub(crate) fn cross_fraction(&self, pairs: usize) -> f64 {
+        self.cross.len() as f64 / pairs.max(1) as f64
+    }
+}
+
+/// Everything the pass reads.
+pub(crate) struct Inputs<'a> {
+    pub bodies: &'a [Body],
+    pub table: &'a PairTable,
+    pub nl: &'a NeighborList,
+    pub walls: &'a BoxWalls,
+    pub dt: f64,
+    pub reach: f64,
+}
+
+/// Everything the pass writes.
+pub(crate) struct Outputs<'a, H> {
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
+    pub history: &'a mut [H],
+    pub wall_history: &'a mut [[H; 6]],
+    pub plate_force: &'a mut [f64],
+}
+
+/// One particle's outputs in pass 2: force, torque, wall history, plate force.
+type GatherItem<'a, H> = (usize, (((&'a mut Vec3, &'a mut Vec3), &'a mut [H; 6]), &'a mut f64));
+
+/// Runs the pass: contact forces, torques and plate forces of the current state.
+pub(crate) fn compute<L: ContactLaw>(inp: &Inputs, plan: &mut ForcePlan, out: Outputs<L::History>, parallel: bool) {
+    let n = inp.bodies.len();
+    let ForcePlan { cross_start, cross_col_start, cross_col, cross } = plan;
+    let (cross_start, cross_col_start, cross_col) = (&*cross_start, &*cross_col_start, &*cross_col);
+
+    // Pass 1: the pairs of each block's rows.
+    let span = Span { blocks: 0..n.div_ceil(BLOCK), force: out.force, torque: out.torque, history: out.history, cross };
+    pairs_of_blocks::<L>(inp, cross_start, span, parallel);
+
+    // Pass 2: each particle gathers its cross shares, then its wall contacts.
+    let cross = &*cross;
+    let gather = |(j, (((f, t), wh), pf)): GatherItem<L::History>| {
+        let (mut fj, mut tj) = (*f, *t);
+        for &c in &cross_col[cross_col_start[j] as usize..cross_col_start[j + 1] as usize] {
+            let o = &cross[c as usize];
+            fj += o.force;
+            if L::ROTATES {
+                tj += o.torque;
+            }
+        }
+        let (fw, tw, plate) = wall_forces::<L>(&inp.bodies[j], inp.walls, inp.table, wh, inp.dt, inp.reach);
+        *f = fj + fw;
+        if L::ROTATES {
+            *t = tj + tw;
+        }
+        *pf = plate;
+    };
+    if parallel {
+        (
+            out.force.par_iter_mut(),
+            out.torque.par_iter_mut(),
+            out.wall_history.par_iter_mut(),
+            out.plate_force.par_iter_mut(),
+        )
+            .into_par_iter()
+            .map(|(f, t, w, p)| (((f, t), w), p))
+            .enumerate()
+            .with_min_len(BLOCK)
+            .for_each(gather);
+    } else {
+        let items = out.force.iter_mut().zip(out.torque.iter_mut()).zip(out.wall_history.iter_mut());
+        items.zip(out.plate_force.iter_mut()).enumerate().for_each(gather);
+    }
+}
+
+/// A run of whole blocks and the parts of the outputs that belong to them.
+struct Span<'a, H> {
+    blocks: std::ops::Range<usize>,
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    history: &'a mut [H],
+    cross: &'a mut [CrossOut],
+}
+
+impl<H> Span<'_, H> {
+    /// Splits before block `mid`.
+    fn split(self, mid: usize, nl: &NeighborList, cross_start: &[u32]) -> (Self, Self) {
+        let a = self.blocks.start;
+        let first = (mid - a) * BLOCK;
+        let pair = (nl.row_start[mid * BLOCK] - nl.row_start[a * BLOCK]) as usize;
+        let slot = (cross_start[mid] - cross_start[a]) as usize;
+        let (f0, f1) = self.force.split_at_mut(first);
+        let (t0, t1) = self.torque.split_at_mut(first);
+        let (h0, h1) = self.history.split_at_mut(pair);
+        let (c0, c1) = self.cross.split_at_mut(slot);
+        (
+            Span { blocks: a..mid, force: f0, torque: t0, history: h0, cross: c0 },
+            Span { blocks: mid..self.blocks.end, force: f1, torque: t1, history: h1, cross: c1 },
+        )
+    }
+}
+
+/// Pass 1 over a span of blocks. In parallel it halves the span and runs the halves with
+/// rayon::join (no allocation), down to single blocks; serially it takes block by block.
+fn pairs_of_blocks<L: ContactLaw>(inp: &Inputs, cross_start: &[u32], span: Span<L::History>, parallel: bool) {
+    let mut rest = span;
+    while rest.blocks.len() > 1 {
+        let (a, e) = (rest.blocks.start, rest.blocks.end);
+        if parallel {
+            let (left, right) = rest.split((a + e) / 2, inp.nl, cross_start);
+            rayon::join(
+                || pairs_of_blocks::<L>(inp, cross_start, left, true),
+                || pairs_of_blocks::<L>(inp, cross_start, right, true),
+            );
+            return;
+        }
+        let (first, others) = rest.split(a + 1, inp.nl, cross_start);
+        block_pairs::<L>(inp, first);
+        rest = others;
+    }
+    if rest.blocks.len() == 1 {
+        block_pairs::<L>(inp, rest);
+    }
+}
+
+/// Pairs evaluated per batch: their geometry first (square roots and divisions of several
+/// pairs in flight at once), then their laws.
+const BATCH: usize = 8;
+
+/// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in pair
+/// order.
+fn block_pairs<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) {
+    let Span { blocks, force, torque, history: hist, cross } = span;
+    let a = blocks.start * BLOCK;
+    let end = a + force.len();
+    force.fill(Vec3::zeros());
+    if L::ROTATES {
+        torque.fill(Vec3::zeros());
+    }
+    let nl = inp.nl;
+    let (k0, k1) = (nl.row_start[a] as usize, nl.row_start[end] as usize);
+    let (is, js) = (&nl.is[k0..k1], &nl.js[k0..k1]);
+    let mut cross = cross.iter_mut();
+    let mut pre = [Pre::default(); BATCH];
+    for ((is, js), hist) in is.chunks(BATCH).zip(js.chunks(BATCH)).zip(hist.chunks_mut(BATCH)) {
+        for ((p, &i), &j) in pre.iter_mut().zip(is).zip(js) {
+            *p = geometry::<L>(&inp.bodies[i as usize], &inp.bodies[j as usize], inp.reach);
+        }
+        for (((p, &i), &j), h) in pre.iter().zip(is).zip(js).zip(hist) {
+            let o = if p.near {
+                evaluate::<L>(p, inp.table, h, inp.dt)
+            } else {
+                *h = Default::default();
+                PairOut::default()
+            };
+            let li = i as usize - a;
+            force[li] += o.force;
+            if L::ROTATES {
+                torque[li] += o.l_i * o.torque_dir;
+            }
+            if (j as usize) < end {
+                let lj = j as usize - a;
+                force[lj] -= o.force;
+                if L::ROTATES {
+                    torque[lj] += o.l_j * o.torque_dir;
+                }
+            } else if let Some(c) = cross.next() {
+                c.force = -o.force;
+                if L::ROTATES {
+                    c.torque = o.l_j * o.torque_dir;
+                }
+            }
+        }
+    }
+}
+
+/// What a listed pair exerts.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairOut {
+    /// Force on the first particle (the second gets its opposite).
+    force: Vec3,
+    /// normal x tangential force; torques are l_i and l_j times it.
+    torque_dir: Vec3,
+    l_i: f64,
+    l_j: f64,
+}
+
+/// A pair's geometry, computed ahead of its law.
+#[derive(Clone, Copy, Debug)]
+struct Pre {
+    g: ContactGeometry,
+    l_i: f64,
+    l_j: f64,
+    materials: (u16, u16),
+    /// Within the law's reach.
+    near: bool,
+}
+
+impl Default for Pre {
+    fn default() -> Self {
+        let g = ContactGeometry { overlap: 0.0, normal: Vec3::x(), r_eff: 0.0, m_eff: 0.0, v_rel: Vec3::zeros() };
+        Pre { g, l_i: 0.0, l_j: 0.0, materials: (0, 0), near: false }
+    }
+}
+
+/// Geometry of the pair (i, j) given their bodies; branch-free.
+#[inline(always)]
+fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
+    let d = bj.pos - bi.pos;
+    let dist2 = d.norm_squared();
+    let (ri, rj) = (bi.radius, bj.radius);
+    let touch = ri + rj;
+    let far = touch + reach;
+    let dist = dist2.sqrt();
+    // Coincident centres have no line of centres; any direction pushes them apart.
+    let normal = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::x() };
+    let overlap = touch - dist;
+    let (l_i, l_j) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+    let mut v_rel = bi.vel - bj.vel;
+    if L::ROTATES {
+        v_rel += (l_i * bi.omega + l_j * bj.omega).cross(&normal);
+    }
+    let (mi, mj) = (bi.mass, bj.mass);
+    let g = ContactGeometry { overlap, normal, r_eff: ri * rj / touch, m_eff: mi * mj / (mi + mj), v_rel };
+    Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: dist2 < far * far }
+}
+
+/// The law of a pair within reach.
+#[inline(always)]
+fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f64) -> PairOut {
+    match L::evaluate(table.pair(p.materials.0, p.materials.1), &p.g, h, dt) {
+        Some(ContactForce { force, torque_dir, .. }) => PairOut { force, torque_dir, l_i: p.l_i, l_j: p.l_j },
+        None => PairOut::default(),
+    }
+}
+
+/// Force, torque and force on the plate of a particle's contacts with the walls.
+#[inline(always)]
+fn wall_forces<L: ContactLaw>(
+    b: &Body,
+    walls: &BoxWalls,
+    table: &PairTable,
+    wh: &mut [L::History; 6],
+    dt: f64,
+    reach: f64,
+) -> (Vec3, Vec3, f64) {
+    let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
+    let (x, r) = (b.pos, b.radius);
+    for (face, &(axis, side)) in FACES.iter().enumerate() {
+        if !walls.active[face] {
+            continue;
+        }
+        let overlap = r - side * (walls.position(face) - x[axis]);
+        let h = &mut wh[face];
+        if overlap <= -reach {
+            *h = Default::default();
+            continue;
+        }
+        let mut normal = Vec3::zeros();
+        normal[axis] = side;
+        let l = r - 0.5 * overlap;
+        let mut v_rel = b.vel - walls.velocity(face);
+        if L::ROTATES {
+            v_rel += (l * b.omega).cross(&normal);
+        }
+        let g = ContactGeometry { overlap, normal, r_eff: r, m_eff: b.mass, v_rel };
+        if let Some(c) = L::evaluate(table.wall(b.material, face), &g, h, dt) {
+            f += c.force;
+            if L::ROTATES {
+                t += l * c.torque_dir;
+            }
+            if face == TOP {
+                plate = -c.force.z;
+            }
+        }
+    }
+    (f, t, plate)
+}
