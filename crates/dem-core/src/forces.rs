@@ -17,7 +17,7 @@
 
 use crate::contact::{ContactForce, ContactGeometry, ContactLaw};
 use crate::material::PairTable;
-use crate::math::Vec3;
+use crate::math::{Aabb, Vec3};
 use crate::neighbor::NeighborList;
 use crate::particles::Particles;
 use crate::walls::{BoxWalls, FACES, TOP};
@@ -162,6 +162,13 @@ pub(crate) fn compute<L: ContactLaw>(inp: &Inputs, plan: &mut ForcePlan, out: Ou
 
     // Pass 2: each particle gathers its cross shares, then its wall contacts.
     let cross = &*cross;
+    // Within `inner`, a particle's surface is beyond the reach of every active wall.
+    let mut inner = inp.walls.bounds;
+    for (face, &(axis, side)) in FACES.iter().enumerate() {
+        let bound = if side < 0.0 { &mut inner.lo[axis] } else { &mut inner.hi[axis] };
+        *bound =
+            if inp.walls.active[face] { inp.walls.position(face) - side * inp.reach } else { side * f64::INFINITY };
+    }
     let gather = |(j, (((f, t), wh), pf)): GatherItem<L::History>| {
         let (mut fj, mut tj) = (*f, *t);
         for &c in &cross_col[cross_col_start[j] as usize..cross_col_start[j + 1] as usize] {
@@ -171,7 +178,7 @@ pub(crate) fn compute<L: ContactLaw>(inp: &Inputs, plan: &mut ForcePlan, out: Ou
                 tj += o.torque;
             }
         }
-        let (fw, tw, plate) = wall_forces::<L>(&inp.bodies[j], inp.walls, inp.table, wh, inp.dt, inp.reach);
+        let (fw, tw, plate) = wall_forces::<L>(&inp.bodies[j], inp.walls, &inner, inp.table, wh, inp.dt, inp.reach);
         *f = fj + fw;
         if L::ROTATES {
             *t = tj + tw;
@@ -362,6 +369,7 @@ fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f
 fn wall_forces<L: ContactLaw>(
     b: &Body,
     walls: &BoxWalls,
+    inner: &Aabb,
     table: &PairTable,
     wh: &mut [L::History; 6],
     dt: f64,
@@ -369,6 +377,14 @@ fn wall_forces<L: ContactLaw>(
 ) -> (Vec3, Vec3, f64) {
     let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
     let (x, r) = (b.pos, b.radius);
+    // Most particles are near no wall: find out with six comparisons against the box
+    // shrunk by the reach, before any of the law's set-up (which the compiler would
+    // otherwise hoist and run for every particle).
+    let near = (0..3).any(|k| x[k] - r <= inner.lo[k] || x[k] + r >= inner.hi[k]);
+    if !near {
+        *wh = Default::default();
+        return (f, t, plate);
+    }
     for (face, &(axis, side)) in FACES.iter().enumerate() {
         if !walls.active[face] {
             continue;

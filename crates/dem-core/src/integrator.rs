@@ -14,25 +14,55 @@ use rayon::prelude::*;
 /// small costs more than it saves.
 pub const PARALLEL_MIN: usize = 2048;
 
-/// v += h (F/m + g); omega += h T/I when `ROTATE`. With `PREDICT` (the first half kick
-/// of a step) it also sets the contact velocities to v + 2h a, the estimate of v(t + dt).
-pub fn kick<B: BodyForce, const ROTATE: bool, const PREDICT: bool>(
-    p: &mut Particles,
-    h: f64,
-    body: &B,
-    parallel: bool,
-) {
+/// First half of a step, one pass: v += h (F/m + g) (omega += h T/I when `ROTATE`), the
+/// contact velocities set to v + h a (the estimate of v(t + dt)), then x += dt v.
+pub fn kick_drift<B: BodyForce, const ROTATE: bool>(p: &mut Particles, h: f64, dt: f64, body: &B, parallel: bool) {
     let g = body.acceleration();
-    let lin = |((v, vp), (f, im)): ((&mut Vec3, &mut Vec3), (&Vec3, &f64))| {
+    let lin = |(((x, v), vp), (f, im)): (((&mut Vec3, &mut Vec3), &mut Vec3), (&Vec3, &f64))| {
         let mut a = f * *im;
         if B::ON {
             a += g;
         }
         *v += h * a;
-        if PREDICT {
-            *vp = *v + h * a;
-        }
+        *vp = *v + h * a;
+        *x += dt * *v;
     };
+    if parallel {
+        (p.pos.par_iter_mut().zip(p.vel.par_iter_mut()).zip(p.vel_pred.par_iter_mut()))
+            .zip(p.force.par_iter().zip(p.inv_mass.par_iter()))
+            .for_each(lin);
+    } else {
+        (p.pos.iter_mut().zip(p.vel.iter_mut()).zip(p.vel_pred.iter_mut()))
+            .zip(p.force.iter().zip(p.inv_mass.iter()))
+            .for_each(lin);
+    }
+    if ROTATE {
+        rotate::<true>(p, h, parallel);
+    }
+}
+
+/// Second half of a step: v += h (F/m + g), and omega += h T/I when `ROTATE`.
+pub fn kick<B: BodyForce, const ROTATE: bool>(p: &mut Particles, h: f64, body: &B, parallel: bool) {
+    let g = body.acceleration();
+    let lin = |(v, (f, im)): (&mut Vec3, (&Vec3, &f64))| {
+        let mut a = f * *im;
+        if B::ON {
+            a += g;
+        }
+        *v += h * a;
+    };
+    if parallel {
+        p.vel.par_iter_mut().zip(p.force.par_iter().zip(p.inv_mass.par_iter())).for_each(lin);
+    } else {
+        p.vel.iter_mut().zip(p.force.iter().zip(p.inv_mass.iter())).for_each(lin);
+    }
+    if ROTATE {
+        rotate::<false>(p, h, parallel);
+    }
+}
+
+/// omega += h T/I; with `PREDICT` also the contact angular velocity omega + h T/I.
+fn rotate<const PREDICT: bool>(p: &mut Particles, h: f64, parallel: bool) {
     let rot = |((w, wp), (t, ii)): ((&mut Vec3, &mut Vec3), (&Vec3, &f64))| {
         let dw = (h * *ii) * t;
         *w += dw;
@@ -41,30 +71,10 @@ pub fn kick<B: BodyForce, const ROTATE: bool, const PREDICT: bool>(
         }
     };
     if parallel {
-        (p.vel.par_iter_mut().zip(p.vel_pred.par_iter_mut()))
-            .zip(p.force.par_iter().zip(p.inv_mass.par_iter()))
-            .for_each(lin);
-        if ROTATE {
-            (p.omega.par_iter_mut().zip(p.omega_pred.par_iter_mut()))
-                .zip(p.torque.par_iter().zip(p.inv_inertia.par_iter()))
-                .for_each(rot);
-        }
+        (p.omega.par_iter_mut().zip(p.omega_pred.par_iter_mut()))
+            .zip(p.torque.par_iter().zip(p.inv_inertia.par_iter()))
+            .for_each(rot);
     } else {
-        (p.vel.iter_mut().zip(p.vel_pred.iter_mut())).zip(p.force.iter().zip(p.inv_mass.iter())).for_each(lin);
-        if ROTATE {
-            (p.omega.iter_mut().zip(p.omega_pred.iter_mut()))
-                .zip(p.torque.iter().zip(p.inv_inertia.iter()))
-                .for_each(rot);
-        }
-    }
-}
-
-/// x += dt v.
-pub fn drift(p: &mut Particles, dt: f64, parallel: bool) {
-    let f = |(x, v): (&mut Vec3, &Vec3)| *x += dt * v;
-    if parallel {
-        p.pos.par_iter_mut().zip(p.vel.par_iter()).for_each(f);
-    } else {
-        p.pos.iter_mut().zip(p.vel.iter()).for_each(f);
+        (p.omega.iter_mut().zip(p.omega_pred.iter_mut())).zip(p.torque.iter().zip(p.inv_inertia.iter())).for_each(rot);
     }
 }

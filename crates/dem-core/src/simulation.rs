@@ -2,8 +2,9 @@
 //!
 //! [`Simulation::step`] always runs, in this order:
 //! 1. half kick of velocities and angular velocities with the forces of the previous step
-//!    (plus the body force, if on), and the contact velocities predicted for t + dt;
-//! 2. drift of positions and of the moving plate; time advances by dt;
+//!    (plus the body force, if on), the contact velocities predicted for t + dt, and the
+//!    drift of positions, in one pass;
+//! 2. drift of the moving plate; time advances by dt;
 //! 3. growth of radii (if on), masses following at constant density;
 //! 4. neighbour check, and rebuild with contact-history remap when needed;
 //! 5. contact forces: pairs block by block, then each particle's share of pairs reaching
@@ -17,7 +18,7 @@
 use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Growth};
 use crate::error::{DemError, Result, require_positive};
-use crate::integrator::{PARALLEL_MIN, drift, kick};
+use crate::integrator::{PARALLEL_MIN, kick, kick_drift};
 
 /// Listed pairs from which the force pass runs in parallel (below, a pass takes tens of
 /// microseconds and splitting it costs more than it saves).
@@ -195,25 +196,24 @@ impl<L: ContactLaw> Simulation<L> {
         let par = self.parallel();
         let h = 0.5 * self.dt;
         if L::ROTATES {
-            kick::<B, true, true>(&mut self.particles, h, body, par);
+            kick_drift::<B, true>(&mut self.particles, h, self.dt, body, par);
         } else {
-            kick::<B, false, true>(&mut self.particles, h, body, par);
+            kick_drift::<B, false>(&mut self.particles, h, self.dt, body, par);
         }
-        drift(&mut self.particles, self.dt, par);
         self.walls.advance(self.dt);
         self.steps += 1;
         self.time += self.dt;
         if G::ON {
             growth.apply(self.time, &mut self.particles);
         }
-        if self.neighbors.needs_rebuild(&self.particles.pos, &self.particles.radius) {
+        if self.neighbors.needs_rebuild(&self.particles.pos, &self.particles.radius, par) {
             self.rebuild_neighbors();
         }
         self.compute_forces();
         if L::ROTATES {
-            kick::<B, true, false>(&mut self.particles, h, body, par);
+            kick::<B, true>(&mut self.particles, h, body, par);
         } else {
-            kick::<B, false, false>(&mut self.particles, h, body, par);
+            kick::<B, false>(&mut self.particles, h, body, par);
         }
     }
 

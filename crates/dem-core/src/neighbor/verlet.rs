@@ -74,14 +74,15 @@ impl NeighborList {
     }
 
     /// Whether the list may miss a contact now: some particle moved plus grew more than
-    /// half the skin since the last build, or the particle count changed.
-    pub fn needs_rebuild(&self, pos: &[Vec3], radius: &[f64]) -> bool {
+    /// half the skin since the last build, or the particle count changed. `parallel`: use
+    /// the thread pool (the answer is the same).
+    pub fn needs_rebuild(&self, pos: &[Vec3], radius: &[f64], parallel: bool) -> bool {
         if pos.len() != self.ref_pos.len() {
             return true;
         }
         let half = 0.5 * self.skin;
         let moved = |((p, q), (r, r0)): ((&Vec3, &Vec3), (&f64, &f64))| (p - q).norm() + (r - r0).max(0.0);
-        let worst = if pos.len() >= crate::integrator::PARALLEL_MIN {
+        let worst = if parallel {
             pos.par_iter()
                 .zip(&self.ref_pos)
                 .zip(radius.par_iter().zip(&self.ref_radius))
@@ -237,7 +238,7 @@ mod tests {
                     * 4e-4;
                 *r *= 1.003;
             }
-            if nl.needs_rebuild(&pos, &rad) {
+            if nl.needs_rebuild(&pos, &rad, false) {
                 nl.build(&pos, &rad, &b, 0.0);
                 rebuilds += 1;
             }
