@@ -12,25 +12,55 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// A knob: its name, the case fields it sets, its values (the first is the reference, the
-/// most accurate) and what a value means.
+/// A knob: its name, its settings (the first is the reference, the most accurate) and what
+/// a setting means. Numeric knobs use their value as label; `law` and `protocol` are
+/// categorical (their value is the setting's index).
 struct Knob {
     name: &'static str,
-    values: Vec<f64>,
+    settings: Vec<(f64, String)>,
     unit: &'static str,
 }
 
-fn knobs(names: &[String], gp: bool) -> Result<Vec<Knob>, CliError> {
+impl Knob {
+    fn numeric(name: &'static str, values: &[f64], unit: &'static str) -> Knob {
+        Knob { name, settings: values.iter().map(|&v| (v, format!("{v}"))).collect(), unit }
+    }
+    fn categorical(name: &'static str, labels: &[&str], unit: &'static str) -> Knob {
+        Knob { name, settings: labels.iter().enumerate().map(|(i, l)| (i as f64, l.to_string())).collect(), unit }
+    }
+}
+
+/// The laws of the `law` knob, reference first: Hertz-Mindlin, and the linear spring as its
+/// cheap stand-in; for a case with a surface energy, JKR is the reference and the two
+/// non-adhesive laws show what leaving adhesion out costs and saves.
+const LAWS: [&str; 2] = ["hertz", "linear"];
+const ADHESIVE_LAWS: [&str; 3] = ["jkr", "hertz", "linear"];
+/// The protocols of the `protocol` knob, for a free-fall case: FF is the reference; GP1
+/// and GP2 grow in the box FF of the same seed ended in.
+const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
+/// Growth time constant of the GP settings of the `protocol` knob, s.
+const PROTOCOL_GROWTH_T: f64 = 2e-3;
+
+fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliError> {
     let mut out = Vec::new();
     for n in names {
         out.push(match n.as_str() {
-            "dt" => Knob { name: "dt", values: vec![0.05, 0.1, 0.235, 0.35, 0.5, 0.7], unit: "x Rayleigh step" },
-            "growth" if gp => Knob { name: "growth", values: vec![16e-3, 8e-3, 4e-3, 2e-3, 1e-3], unit: "s (T)" },
+            "dt" => Knob::numeric("dt", &[0.05, 0.1, 0.235, 0.35, 0.5, 0.7], "x Rayleigh step"),
+            "growth" if gp => Knob::numeric("growth", &[16e-3, 8e-3, 4e-3, 2e-3, 1e-3], "s (T)"),
             "growth" => continue,
-            "stiffness" => Knob { name: "stiffness", values: vec![1.0, 0.1, 0.01], unit: "x E (dt follows)" },
-            "skin" => Knob { name: "skin", values: vec![0.5, 0.3, 0.1, 0.05], unit: "x d" },
+            "stiffness" => Knob::numeric("stiffness", &[1.0, 0.1, 0.01], "x E (dt follows)"),
+            "skin" => Knob::numeric("skin", &[0.5, 0.3, 0.1, 0.05], "x d"),
+            "law" => Knob::categorical("law", if adhesive { &ADHESIVE_LAWS[..] } else { &LAWS[..] }, "contact law"),
+            "protocol" if !gp => Knob::categorical("protocol", &PROTOCOLS, "protocol"),
+            "protocol" => {
+                return Err(CliError::input(
+                    "--knobs protocol: give the free-fall case (FF is the reference the GP runs are measured against)",
+                ));
+            }
             other => {
-                return Err(CliError::input(format!("--knobs: unknown knob {other:?} (dt, growth, stiffness, skin)")));
+                return Err(CliError::input(format!(
+                    "--knobs: unknown knob {other:?} (dt, growth, stiffness, skin, law, protocol)"
+                )));
             }
         });
     }
@@ -38,7 +68,16 @@ fn knobs(names: &[String], gp: bool) -> Result<Vec<Knob>, CliError> {
 }
 
 /// The case text with one knob set (fields removed or replaced in the TOML table).
-fn with_knob(text: &str, knob: &str, v: f64, seed: u64, e0: f64) -> Result<String, CliError> {
+/// `reference_result` is the reference run's result file of the same seed (the protocol
+/// knob's GP settings take their box height from it).
+fn with_knob(
+    text: &str,
+    knob: &str,
+    (v, label): (f64, &str),
+    seed: u64,
+    e0: f64,
+    reference_result: &Path,
+) -> Result<String, CliError> {
     let mut t: toml::Table = text.parse().map_err(|e| CliError::input(format!("case: {e}")))?;
     let sub = |t: &mut toml::Table, k: &str| -> toml::Table {
         t.remove(k).and_then(|v| v.as_table().cloned()).unwrap_or_default()
@@ -63,6 +102,22 @@ fn with_knob(text: &str, knob: &str, v: f64, seed: u64, e0: f64) -> Result<Strin
             }
         }
         "skin" => set(&mut t, "neighbor", "skin_factor", v.into(), &["skin"]),
+        "law" => set(&mut t, "contact", "law", label.into(), &[]),
+        "protocol" if label != "ff" => {
+            let p = sub(&mut t, "protocol");
+            let mut g = toml::Table::new();
+            g.insert("kind".into(), "grow_in_place".into());
+            if let Some(t_end) = p.get("t_end") {
+                g.insert("t_end".into(), t_end.clone());
+            }
+            g.insert("xi".into(), 0.01.into());
+            g.insert("growth_time_constant".into(), PROTOCOL_GROWTH_T.into());
+            g.insert("gravity_during_growth".into(), (label == "gp1").into());
+            g.insert("adaptive_step".into(), true.into());
+            t.insert("protocol".into(), toml::Value::Table(g));
+            let abs = std::path::absolute(reference_result).map_err(|e| CliError::failure(e.to_string()))?;
+            set(&mut t, "container", "height_from", abs.display().to_string().into(), &[]);
+        }
         _ => {}
     }
     t.insert("seed".into(), (seed as i64).into());
@@ -73,6 +128,7 @@ fn with_knob(text: &str, knob: &str, v: f64, seed: u64, e0: f64) -> Result<Strin
 struct Point {
     knob: String,
     value: f64,
+    label: String,
     seed: u64,
     wall_seconds: f64,
     particle_steps_per_s: f64,
@@ -88,6 +144,7 @@ struct Point {
 struct Row {
     knob: String,
     value: f64,
+    label: String,
     unit: String,
     wall_seconds: f64,
     particle_steps_per_s: f64,
@@ -119,7 +176,7 @@ for knob in sorted({r["knob"] for r in rows}):
     f = sorted(front, key=lambda r: r["wall_seconds"])
     ax.plot([r["wall_seconds"] for r in f], [r["err_cn"] for r in f], "r-", label="Pareto front")
     for r in rs:
-        ax.annotate(f'{r["value"]:g}', (r["wall_seconds"], r["err_cn"]))
+        ax.annotate(r["label"], (r["wall_seconds"], r["err_cn"]))
     ax.set_xlabel("wall time per run (s)"); ax.set_ylabel("error in mean CN"); ax.set_title(f"{knob} ({rs[0]['unit']})")
     ax.legend(); fig.tight_layout(); fig.savefig(f"{out}/error_vs_time_{knob}.png")
 "#;
@@ -158,69 +215,85 @@ pub fn study_accuracy(
     let lc = load_case_file(case, extra)?;
     let gp = matches!(lc.case.protocol, dem_core::case::ProtocolSpec::GrowInPlace { .. });
     let e0 = lc.case.material.youngs_modulus;
-    let knobs = knobs(knob_names, gp)?;
+    let knobs = knobs(knob_names, gp, lc.case.material.surface_energy > 0.0)?;
     std::fs::create_dir_all(out).map_err(|e| CliError::failure(format!("{}: {e}", out.display())))?;
-    // Every (knob, value, seed) run, checked before any runs.
-    let mut runs = Vec::new();
+    // Every (knob, setting, seed) run, checked before any runs (except those whose box
+    // comes from a reference run not yet made). References run first: the protocol knob's
+    // GP runs read their box from them.
+    let file = |knob: &str, label: &str, s: u64| {
+        let stem = if knob == "protocol" || knob == "law" {
+            label.to_string()
+        } else {
+            format!("{:e}", label.parse::<f64>().unwrap_or(0.0))
+        };
+        out.join(format!("{knob}_{stem}_s{s}.h5"))
+    };
+    let mut phases: [Vec<(&str, f64, String, u64, String)>; 2] = [Vec::new(), Vec::new()];
     for k in &knobs {
-        for &v in &k.values {
+        for (idx, (v, label)) in k.settings.iter().enumerate() {
             for s in 1..=seeds {
-                let text = with_knob(&lc.text, k.name, v, s, e0)?;
-                load_case_str(&text, &[], &format!("{} ({}={v})", case.display(), k.name), lc.dir.clone())?;
-                runs.push((k.name, v, s, text));
+                let reference = file(k.name, &k.settings[0].1, s);
+                let text = with_knob(&lc.text, k.name, (*v, label), s, e0, &reference)?;
+                if idx == 0 || k.name != "protocol" {
+                    load_case_str(&text, &[], &format!("{} ({}={label})", case.display(), k.name), lc.dir.clone())?;
+                }
+                phases[usize::from(idx > 0)].push((k.name, *v, label.clone(), s, text));
             }
         }
     }
-    let next = AtomicUsize::new(0);
     let points = Mutex::new(Vec::new());
     let errors = Mutex::new(Vec::new());
-    std::thread::scope(|sc| {
-        for _ in 0..jobs.max(1).min(runs.len()) {
-            sc.spawn(|| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some((knob, v, s, text)) = runs.get(i) else { break };
-                    let h5 = out.join(format!("{knob}_{v:e}_s{s}.h5"));
-                    let run = || -> Result<Point, String> {
-                        let lc = load_case_str(text, &[], knob, lc.dir.clone()).map_err(|e| e.to_string())?;
-                        let (a, wall, steps, n): (AnalysisReport, f64, u64, usize) = if h5.exists() {
-                            // Kept from an earlier call: read, do not rerun.
-                            let f = dem_core::io::ResultFile::open(&h5).map_err(|e| e.to_string())?;
-                            let st = f.stages().map_err(|e| e.to_string())?;
-                            let a = serde_json::from_str(
-                                &f.analysis_json().map_err(|e| e.to_string())?.unwrap_or_default(),
-                            )
-                            .map_err(|e| e.to_string())?;
-                            let fin = f.final_state().map_err(|e| e.to_string())?.ok_or("no final state")?;
-                            (a, st.iter().map(|x| x.wall_seconds).sum(), fin.step, fin.positions.len())
-                        } else {
-                            let d = pool
-                                .install(|| execute(&lc, &h5, &mut Quiet, &AnalysisOptions::default()))
+    for runs in &phases {
+        let next = AtomicUsize::new(0);
+        std::thread::scope(|sc| {
+            for _ in 0..jobs.max(1).min(runs.len()) {
+                sc.spawn(|| {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some((knob, v, label, s, text)) = runs.get(i) else { break };
+                        let h5 = file(knob, label, *s);
+                        let run = || -> Result<Point, String> {
+                            let lc = load_case_str(text, &[], knob, lc.dir.clone()).map_err(|e| e.to_string())?;
+                            let (a, wall, steps, n): (AnalysisReport, f64, u64, usize) = if h5.exists() {
+                                // Kept from an earlier call: read, do not rerun.
+                                let f = dem_core::io::ResultFile::open(&h5).map_err(|e| e.to_string())?;
+                                let st = f.stages().map_err(|e| e.to_string())?;
+                                let a = serde_json::from_str(
+                                    &f.analysis_json().map_err(|e| e.to_string())?.unwrap_or_default(),
+                                )
                                 .map_err(|e| e.to_string())?;
-                            let n = d.outcome.final_state.positions.len();
-                            (d.analysis, d.outcome.wall_seconds, d.outcome.steps, n)
+                                let fin = f.final_state().map_err(|e| e.to_string())?.ok_or("no final state")?;
+                                (a, st.iter().map(|x| x.wall_seconds).sum(), fin.step, fin.positions.len())
+                            } else {
+                                let d = pool
+                                    .install(|| execute(&lc, &h5, &mut Quiet, &AnalysisOptions::default()))
+                                    .map_err(|e| e.to_string())?;
+                                let n = d.outcome.final_state.positions.len();
+                                (d.analysis, d.outcome.wall_seconds, d.outcome.steps, n)
+                            };
+                            Ok(Point {
+                                knob: knob.to_string(),
+                                value: *v,
+                                label: label.clone(),
+                                seed: *s,
+                                wall_seconds: wall,
+                                particle_steps_per_s: n as f64 * steps as f64 / wall.max(1e-9),
+                                porosity: a.porosity_cells_mean,
+                                cn_mean: a.cn_mean,
+                                cells: a.porosity_cells.iter().flatten().flatten().copied().collect(),
+                                rdf: a.rdf_g.clone(),
+                            })
                         };
-                        Ok(Point {
-                            knob: knob.to_string(),
-                            value: *v,
-                            seed: *s,
-                            wall_seconds: wall,
-                            particle_steps_per_s: n as f64 * steps as f64 / wall.max(1e-9),
-                            porosity: a.porosity_cells_mean,
-                            cn_mean: a.cn_mean,
-                            cells: a.porosity_cells.iter().flatten().flatten().copied().collect(),
-                            rdf: a.rdf_g.clone(),
-                        })
-                    };
-                    match run() {
-                        Ok(p) => points.lock().unwrap().push(p),
-                        Err(e) => errors.lock().unwrap().push(format!("{knob}={v} seed {s}: {e}")),
+                        match run() {
+                            Ok(p) => points.lock().unwrap().push(p),
+                            Err(e) => errors.lock().unwrap().push(format!("{knob}={label} seed {s}: {e}")),
+                        }
                     }
-                }
-            });
-        }
-    });
+                });
+            }
+        });
+    }
     let errors = errors.into_inner().unwrap();
     if !errors.is_empty() {
         return Err(CliError::failure(format!(
@@ -236,7 +309,7 @@ pub fn study_accuracy(
     );
     for k in &knobs {
         let at = |v: f64, s: u64| points.iter().find(|p| p.knob == k.name && p.value == v && p.seed == s);
-        let reference = k.values[0];
+        let reference = k.settings[0].0;
         // Seed spread at the reference: mean over seed pairs of the metric differences.
         let mut spread = [0.0f64; 4];
         let mut pairs = 0.0;
@@ -252,12 +325,13 @@ pub fn study_accuracy(
         }
         spread.iter_mut().for_each(|x| *x /= pairs);
         report += &format!(
-            "## {} ({})\n\nReference {} {}; seed spread: porosity {:.2e}, CN {:.3}, cell-porosity RMS {:.3e}, RDF L2 {:.3}.\n\n",
-            k.name, k.unit, reference, k.unit, spread[0], spread[1], spread[2], spread[3]
+            "## {} ({})\n\nReference {} ({}); seed spread: porosity {:.2e}, CN {:.3}, cell-porosity RMS {:.3e}, RDF L2 {:.3}.\n\n",
+            k.name, k.unit, k.settings[0].1, k.unit, spread[0], spread[1], spread[2], spread[3]
         );
         report += "| value | wall s | particle-steps/s | err porosity | err CN | cells RMS | RDF L2 | verdict |\n|---|---|---|---|---|---|---|---|\n";
         let mut krows = Vec::new();
-        for &v in &k.values {
+        for (v, label) in &k.settings {
+            let v = *v;
             let mut e = [0.0f64; 4];
             let (mut wall, mut rate) = (0.0, 0.0);
             for s in 1..=seeds {
@@ -280,7 +354,7 @@ pub fn study_accuracy(
                 "beyond seed spread".into()
             };
             report += &format!(
-                "| {v} | {:.2} | {:.3e} | {:.2e} | {:.3} | {:.3e} | {:.3} | {verdict} |\n",
+                "| {label} | {:.2} | {:.3e} | {:.2e} | {:.3} | {:.3e} | {:.3} | {verdict} |\n",
                 wall / f,
                 rate / f,
                 e[0],
@@ -291,6 +365,7 @@ pub fn study_accuracy(
             krows.push(Row {
                 knob: k.name.into(),
                 value: v,
+                label: label.clone(),
                 unit: k.unit.into(),
                 wall_seconds: wall / f,
                 particle_steps_per_s: rate / f,
@@ -305,14 +380,14 @@ pub fn study_accuracy(
         let front: Vec<String> = krows
             .iter()
             .filter(|r| !krows.iter().any(|o| o.wall_seconds < r.wall_seconds && o.err_cn < r.err_cn))
-            .map(|r| format!("{}", r.value))
+            .map(|r| r.label.clone())
             .collect();
         let fastest = krows.iter().min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds)).unwrap();
         let ref_row = &krows[0];
         report += &format!(
-            "\nPareto front (time vs CN error): {}. The fastest setting, {} {}, takes {:.2}x the reference's time with a CN error of {:.3} ({}).\n\n",
+            "\nPareto front (time vs CN error): {}. The fastest setting, {} ({}), takes {:.2}x the reference's time with a CN error of {:.3} ({}).\n\n",
             front.join(", "),
-            fastest.value,
+            fastest.label,
             k.unit,
             fastest.wall_seconds / ref_row.wall_seconds,
             fastest.err_cn,

@@ -349,3 +349,41 @@ fn reduced_accuracy_sweep_reports_reference_spread_and_verdicts() {
         assert_eq!(r["err_rdf_l2"].as_f64().unwrap(), 0.0, "{r}");
     }
 }
+
+#[test]
+fn law_and_protocol_knobs_run_gp_in_the_reference_box() {
+    let d = tmp("accuracy_law_protocol");
+    let out = dem(&[
+        "study",
+        "accuracy",
+        "cases/quick/hertz_ff.toml",
+        "--knobs",
+        "law,protocol",
+        "--seeds",
+        "2",
+        "--jobs",
+        "2",
+        "--set",
+        "particles.count=30",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    for needle in ["## law", "## protocol", "Reference hertz", "Reference ff", "| linear |", "| gp1 |", "| gp2 |"] {
+        assert!(report.contains(needle), "no {needle:?} in the report");
+    }
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("accuracy.json")).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2 + 3);
+    // GP grows in the box FF ended in: the same global solid, hence the same porosity.
+    for r in rows.iter().filter(|r| r["knob"] == "protocol") {
+        assert!(r["err_porosity"].as_f64().unwrap() < 1e-9, "{r}");
+    }
+    // The protocol knob needs a free-fall case.
+    let out =
+        dem(&["study", "accuracy", "cases/quick/hertz_gp1.toml", "--knobs", "protocol", "--out", d.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("free-fall"));
+}
