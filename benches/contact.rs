@@ -16,17 +16,13 @@ fn contacts() -> Vec<ContactGeometry> {
         .map(|_| {
             let n = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
                 .normalize();
-            ContactGeometry {
-                overlap: rng.random_range(1e-10..2e-8),
-                normal: n,
-                r_eff: 6.25e-6,
-                m_eff: 1.02e-11,
-                v_rel: Vec3::new(
-                    rng.random_range(-1e-2..1e-2),
-                    rng.random_range(-1e-2..1e-2),
-                    rng.random_range(-1e-2..1e-2),
-                ),
-            }
+            ContactGeometry::new(
+                rng.random_range(1e-10..2e-8),
+                n,
+                6.25e-6,
+                1.02e-11,
+                Vec3::new(rng.random_range(-1e-2..1e-2), rng.random_range(-1e-2..1e-2), rng.random_range(-1e-2..1e-2)),
+            )
         })
         .collect()
 }

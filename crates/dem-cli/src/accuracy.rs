@@ -124,6 +124,9 @@ fn with_knob(
     toml::to_string(&t).map_err(|e| CliError::failure(e.to_string()))
 }
 
+/// One run of the sweep: knob, setting value and label, seed, case text.
+type RunSpec<'a> = (&'a str, f64, String, u64, String);
+
 #[derive(Clone, Serialize)]
 struct Point {
     knob: String,
@@ -228,7 +231,7 @@ pub fn study_accuracy(
         };
         out.join(format!("{knob}_{stem}_s{s}.h5"))
     };
-    let mut phases: [Vec<(&str, f64, String, u64, String)>; 2] = [Vec::new(), Vec::new()];
+    let mut phases: [Vec<RunSpec>; 2] = [Vec::new(), Vec::new()];
     for k in &knobs {
         for (idx, (v, label)) in k.settings.iter().enumerate() {
             for s in 1..=seeds {

@@ -328,7 +328,7 @@ struct Pre {
 
 impl Default for Pre {
     fn default() -> Self {
-        let g = ContactGeometry { overlap: 0.0, normal: Vec3::x(), r_eff: 0.0, m_eff: 0.0, v_rel: Vec3::zeros() };
+        let g = ContactGeometry::new(0.0, Vec3::x(), 0.0, 0.0, Vec3::zeros());
         Pre { g, l_i: 0.0, l_j: 0.0, materials: (0, 0), near: false }
     }
 }
@@ -351,7 +351,7 @@ fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
         v_rel += (l_i * bi.omega + l_j * bj.omega).cross(&normal);
     }
     let (mi, mj) = (bi.mass, bj.mass);
-    let g = ContactGeometry { overlap, normal, r_eff: ri * rj / touch, m_eff: mi * mj / (mi + mj), v_rel };
+    let g = ContactGeometry::new(overlap, normal, ri * rj / touch, mi * mj / (mi + mj), v_rel);
     Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: dist2 < far * far }
 }
 
@@ -402,7 +402,7 @@ fn wall_forces<L: ContactLaw>(
         if L::ROTATES {
             v_rel += (l * b.omega).cross(&normal);
         }
-        let g = ContactGeometry { overlap, normal, r_eff: r, m_eff: b.mass, v_rel };
+        let g = ContactGeometry::new(overlap, normal, r, b.mass, v_rel);
         if let Some(c) = L::evaluate(table.wall(b.material, face), &g, h, dt) {
             f += c.force;
             if L::ROTATES {

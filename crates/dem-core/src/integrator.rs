@@ -14,11 +14,14 @@ use rayon::prelude::*;
 /// small costs more than it saves.
 pub const PARALLEL_MIN: usize = 2048;
 
+/// Position, velocity, contact velocity; force, 1/mass of one particle.
+type KickDriftItem<'a> = (((&'a mut Vec3, &'a mut Vec3), &'a mut Vec3), (&'a Vec3, &'a f64));
+
 /// First half of a step, one pass: v += h (F/m + g) (omega += h T/I when `ROTATE`), the
 /// contact velocities set to v + h a (the estimate of v(t + dt)), then x += dt v.
 pub fn kick_drift<B: BodyForce, const ROTATE: bool>(p: &mut Particles, h: f64, dt: f64, body: &B, parallel: bool) {
     let g = body.acceleration();
-    let lin = |(((x, v), vp), (f, im)): (((&mut Vec3, &mut Vec3), &mut Vec3), (&Vec3, &f64))| {
+    let lin = |(((x, v), vp), (f, im)): KickDriftItem| {
         let mut a = f * *im;
         if B::ON {
             a += g;

@@ -94,7 +94,7 @@ where
         let vn = g.v_rel.dot(&g.normal);
         // Half the overlap change of one step: the window the normal part averages over.
         let half_window = 0.5 * vn.abs() * dt;
-        let Some(ne) = N::eval(p, g.overlap, half_window, g.r_eff, g.m_eff, &mut h.0) else {
+        let Some(ne) = N::eval(p, g, half_window, &mut h.0) else {
             *h = Default::default();
             return None;
         };
@@ -118,7 +118,8 @@ where
         let mut hn = h.0;
         let mut e = N::energy(p, overlap, r_eff, m_eff, &h.0);
         if T::ON
-            && let Some(ne) = N::eval(p, overlap, 0.0, r_eff, m_eff, &mut hn)
+            && let Some(ne) =
+                N::eval(p, &ContactGeometry::new(overlap, Vec3::x(), r_eff, m_eff, Vec3::zeros()), 0.0, &mut hn)
         {
             e += T::energy(p, &ne, &h.1);
         }

@@ -49,6 +49,23 @@ pub struct ContactGeometry {
     pub m_eff: f64,
     /// Velocity of i relative to j at the contact point, m/s.
     pub v_rel: Vec3,
+    /// sqrt(R* max(overlap, 0)): the Hertzian contact radius, m.
+    pub contact_radius: f64,
+    /// sqrt(contact_radius m*), which the Hertz and Mindlin dashpots scale with.
+    pub sqrt_radius_mass: f64,
+}
+
+impl ContactGeometry {
+    /// The geometry of a contact, with its two square roots. They are taken here, with the
+    /// distance, because the force pass computes the geometry of a batch of pairs before
+    /// their laws: the roots of several pairs are then in flight at once instead of each
+    /// pair waiting on its own chain of them.
+    #[inline(always)]
+    pub fn new(overlap: f64, normal: Vec3, r_eff: f64, m_eff: f64, v_rel: Vec3) -> Self {
+        let contact_radius = (r_eff * overlap.max(0.0)).sqrt();
+        let sqrt_radius_mass = (contact_radius * m_eff).sqrt();
+        ContactGeometry { overlap, normal, r_eff, m_eff, v_rel, contact_radius, sqrt_radius_mass }
+    }
 }
 
 /// What a contact exerts on particle i.

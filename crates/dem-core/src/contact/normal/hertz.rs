@@ -5,6 +5,7 @@
 
 use super::linear::edge_window_reach;
 use super::{NormalEval, NormalModel, window_mean};
+use crate::contact::ContactGeometry;
 use crate::material::PairParams;
 
 /// Hertz's elastic sphere contact.
@@ -21,16 +22,16 @@ impl NormalModel for Hertz {
     }
 
     #[inline(always)]
-    fn eval(p: &PairParams, overlap: f64, h: f64, r_eff: f64, m_eff: f64, _: &mut ()) -> Option<NormalEval> {
+    fn eval(p: &PairParams, g: &ContactGeometry, h: f64, _: &mut ()) -> Option<NormalEval> {
+        let (overlap, r_eff) = (g.overlap, g.r_eff);
         if overlap <= -h || (h == 0.0 && overlap <= 0.0) {
             return None;
         }
         if overlap >= 8.0 * h {
             // Inside the contact (the common case): the series of `window_mean`, written
-            // with a = sqrt(R* delta) and sqrt(a m*) so that two square roots give the
-            // force (4/3 E* a delta), the dashpot (sqrt(2 E*) sqrt(a m*)) and Mindlin's.
-            let a = (r_eff * overlap).sqrt();
-            let sam = (a * m_eff).sqrt();
+            // with a = sqrt(R* delta) and sqrt(a m*) (the geometry's two roots), which give
+            // the force (4/3 E* a delta), the dashpot (sqrt(2 E*) sqrt(a m*)) and Mindlin's.
+            let (a, sam) = (g.contact_radius, g.sqrt_radius_mass);
             // Below q = 1e-8 the correction (< 1.3e-9 relative) is dropped, and with it the
             // division: in a bed at rest it always is.
             let (h2, o2) = (h * h, overlap * overlap);
@@ -50,13 +51,13 @@ impl NormalModel for Hertz {
         let sr = r_eff.sqrt();
         let p15 = window_mean(overlap, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
         let p025 = window_mean(overlap, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
-        let a = (r_eff * overlap.max(0.0)).sqrt();
+        let a = g.contact_radius;
         Some(NormalEval {
             force: 4.0 / 3.0 * p.e_star * sr * p15,
             stiffness: 2.0 * p.e_star * a,
-            damping_scale: (2.0 * p.e_star * sr * m_eff).sqrt() * p025,
+            damping_scale: (2.0 * p.e_star * sr * g.m_eff).sqrt() * p025,
             contact_radius: a,
-            sqrt_radius_mass: (a * m_eff).sqrt(),
+            sqrt_radius_mass: g.sqrt_radius_mass,
         })
     }
 
@@ -80,7 +81,8 @@ mod tests {
         let r = 6.25e-6;
         for (d, h) in [(1e-8, 0.0), (1e-8, 2.5e-9), (3e-9, 1e-10), (4e-9, 1e-9), (2e-8, 1e-11)] {
             let m = 1e-11;
-            let e = Hertz::eval(p, d, h, r, m, &mut ()).unwrap();
+            let g = ContactGeometry::new(d, crate::math::Vec3::x(), r, m, crate::math::Vec3::zeros());
+            let e = Hertz::eval(p, &g, h, &mut ()).unwrap();
             let p15 = window_mean(d, h, 1.5, |x| x * x.sqrt(), |x| x * x * x.sqrt());
             let p025 = window_mean(d, h, 0.25, |x| x.sqrt().sqrt(), |x| x * x.sqrt().sqrt());
             assert!((e.force / (4.0 / 3.0 * p.e_star * r.sqrt() * p15) - 1.0).abs() < 1e-14, "d={d} h={h}");

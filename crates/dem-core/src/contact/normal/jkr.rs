@@ -16,6 +16,7 @@
 //! jump to the unstable branch.
 
 use super::{NormalEval, NormalModel};
+use crate::contact::ContactGeometry;
 use crate::material::PairParams;
 use std::f64::consts::PI;
 
@@ -128,7 +129,8 @@ impl NormalModel for Jkr {
     }
 
     #[inline]
-    fn eval(p: &PairParams, overlap: f64, _: f64, r_eff: f64, m_eff: f64, h: &mut JkrHistory) -> Option<NormalEval> {
+    fn eval(p: &PairParams, g: &ContactGeometry, _: f64, h: &mut JkrHistory) -> Option<NormalEval> {
+        let (overlap, r_eff, m_eff) = (g.overlap, g.r_eff, g.m_eff);
         // The neck snaps on at touch and off at delta_c: real jumps, sampled as they come.
         if !h.engaged {
             if overlap < 0.0 {

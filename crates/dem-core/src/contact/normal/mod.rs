@@ -8,6 +8,7 @@ pub use hertz::Hertz;
 pub use jkr::Jkr;
 pub use linear::LinearSpring;
 
+use super::ContactGeometry;
 use crate::material::PairParams;
 
 /// What the normal part hands to the damping and tangential parts.
@@ -68,17 +69,10 @@ pub trait NormalModel: Copy + Send + Sync + Default + 'static {
     /// neck, or the edge window.
     fn reach(p: &PairParams, r_eff: f64) -> f64;
 
-    /// Evaluates the law at `overlap`, as a mean over the window overlap +- `half_window`
+    /// Evaluates the law at `g.overlap`, as a mean over the window overlap +- `half_window`
     /// where the law is not smooth (see [`window_mean`]); `None` means no contact (the
     /// caller then resets the contact's history). Must not return NaN for finite input.
-    fn eval(
-        p: &PairParams,
-        overlap: f64,
-        half_window: f64,
-        r_eff: f64,
-        m_eff: f64,
-        h: &mut Self::History,
-    ) -> Option<NormalEval>;
+    fn eval(p: &PairParams, g: &ContactGeometry, half_window: f64, h: &mut Self::History) -> Option<NormalEval>;
 
     /// Elastic (plus surface) energy stored in the contact, J, for energy checks.
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64;
