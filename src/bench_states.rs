@@ -3,7 +3,7 @@
 //! 1e3..1e6 scaling curve, in the paper's material, Hertz-Mindlin, dt 1e-8, skin 2.5e-6 m.
 
 use dem_core::contact::ContactLaw;
-use dem_core::effects::{ExponentialGrowth, Gravity, NoGrowth};
+use dem_core::effects::{ExponentialGrowth, Gravity, NoGravity, NoGrowth};
 use dem_core::io::{InitialState, read_lammps_data};
 use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
 use dem_core::math::{Aabb, Vec3};
@@ -50,22 +50,29 @@ impl Packing {
         self.pos.is_empty()
     }
 
-    /// `copies` = (nx, ny, nz) copies of the box side by side (the seams overlap a little
-    /// where a particle touched a wall; the first steps relax them).
+    /// `copies` = (nx, ny, nz) copies of the box side by side. Copies are spaced by the
+    /// box size plus the deepest wall overlaps on either side, so no seam overlaps (a seam
+    /// that overlapped would push particles apart, rebuild the lists and skew the timing).
     pub fn tiled(&self, copies: [usize; 3]) -> Packing {
         let size = self.bounds.size();
+        let (lo, hi) = (self.bounds.lo, self.bounds.hi);
+        let period = Vec3::from_fn(|k, _| {
+            let below = self.pos.iter().zip(&self.radii).map(|(p, r)| r - (p[k] - lo[k])).fold(0.0, f64::max);
+            let above = self.pos.iter().zip(&self.radii).map(|(p, r)| r - (hi[k] - p[k])).fold(0.0, f64::max);
+            size[k] + below + above
+        });
         let mut out = Packing { pos: Vec::new(), radii: Vec::new(), bounds: self.bounds };
         for cz in 0..copies[2] {
             for cy in 0..copies[1] {
                 for cx in 0..copies[0] {
-                    let shift = Vec3::new(cx as f64 * size.x, cy as f64 * size.y, cz as f64 * size.z);
+                    let shift = Vec3::new(cx as f64 * period.x, cy as f64 * period.y, cz as f64 * period.z);
                     out.pos.extend(self.pos.iter().map(|p| p + shift));
                     out.radii.extend_from_slice(&self.radii);
                 }
             }
         }
-        let hi = self.bounds.lo + Vec3::from_fn(|k, _| size[k] * copies[k] as f64);
-        out.bounds = Aabb::new(self.bounds.lo, hi);
+        let top = Vec3::from_fn(|k, _| hi[k] + period[k] * (copies[k] - 1) as f64);
+        out.bounds = Aabb::new(lo, top);
         out
     }
 
@@ -121,6 +128,15 @@ pub fn settle<L: ContactLaw>(sim: &mut Simulation<L>, steps: usize) {
     let g = Gravity::earth();
     for _ in 0..steps {
         sim.step(&g, &mut NoGrowth);
+    }
+}
+
+/// Runs `steps` steps without gravity or growth: a tiled or cut packing then stays as it
+/// is (under gravity its copies would settle onto each other and rebuild the lists often,
+/// which is not the cost of a packing at rest).
+pub fn hold<L: ContactLaw>(sim: &mut Simulation<L>, steps: usize) {
+    for _ in 0..steps {
+        sim.step(&NoGravity, &mut NoGrowth);
     }
 }
 

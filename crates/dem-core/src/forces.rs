@@ -16,6 +16,7 @@
 //! one cache line and a half per particle instead of six arrays, and one bounds check.
 
 use crate::contact::{ContactForce, ContactGeometry, ContactLaw};
+use crate::effects::BodyForce;
 use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
 use crate::neighbor::NeighborList;
@@ -144,23 +145,78 @@ pub(crate) struct Outputs<'a, H> {
     pub torque: &'a mut [Vec3],
     pub history: &'a mut [H],
     pub wall_history: &'a mut [[H; 6]],
+    /// Per particle: whether any of its wall histories is not the default (so the wall
+    /// pass need not touch, or even read, the histories of the particles far from walls).
+    pub wall_engaged: &'a mut [bool],
     pub plate_force: &'a mut [f64],
 }
 
-/// One particle's outputs in pass 2: force, torque, wall history, plate force.
-type GatherItem<'a, H> = (usize, (((&'a mut Vec3, &'a mut Vec3), &'a mut [H; 6]), &'a mut f64));
+/// The second half kick of the step, fused into pass 2, where each particle's force
+/// becomes final: v += h (F/m + g), omega += h T/I (as [`crate::integrator::kick`]).
+pub(crate) struct Kick<'a, B> {
+    pub h: f64,
+    pub body: &'a B,
+    pub vel: &'a mut [Vec3],
+    pub omega: &'a mut [Vec3],
+    pub inv_mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+}
 
-/// Runs the pass: contact forces, torques and plate forces of the current state.
-pub(crate) fn compute<L: ContactLaw>(inp: &Inputs, plan: &mut ForcePlan, out: Outputs<L::History>, parallel: bool) {
+/// Runs `run` on every block of `span` (blocks `range`), splitting with `split`: in
+/// parallel by halving with rayon::join (no allocation), serially block by block.
+fn for_blocks<S: Send>(
+    span: S,
+    range: std::ops::Range<usize>,
+    split: &(impl Fn(S, usize) -> (S, S) + Sync),
+    run: &(impl Fn(S, usize) + Sync),
+    parallel: bool,
+) {
+    let (mut rest, mut range) = (span, range);
+    while range.len() > 1 {
+        if parallel {
+            let mid = (range.start + range.end) / 2;
+            let (left, right) = split(rest, mid);
+            rayon::join(
+                || for_blocks(left, range.start..mid, split, run, true),
+                || for_blocks(right, mid..range.end, split, run, true),
+            );
+            return;
+        }
+        let (first, others) = split(rest, range.start + 1);
+        run(first, range.start);
+        rest = others;
+        range.start += 1;
+    }
+    if range.len() == 1 {
+        run(rest, range.start);
+    }
+}
+
+/// Runs the pass: contact forces, torques and plate forces of the current state, and
+/// the second half kick when `kick` is given.
+pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
+    inp: &Inputs,
+    plan: &mut ForcePlan,
+    out: Outputs<L::History>,
+    kick: Option<Kick<B>>,
+    parallel: bool,
+) {
     let n = inp.bodies.len();
+    let blocks = 0..n.div_ceil(BLOCK);
     let ForcePlan { cross_start, cross_col_start, cross_col, cross } = plan;
     let (cross_start, cross_col_start, cross_col) = (&*cross_start, &*cross_col_start, &*cross_col);
 
     // Pass 1: the pairs of each block's rows.
-    let span = Span { blocks: 0..n.div_ceil(BLOCK), force: out.force, torque: out.torque, history: out.history, cross };
-    pairs_of_blocks::<L>(inp, cross_start, span, parallel);
+    let span = Span { first_block: 0, force: &mut *out.force, torque: &mut *out.torque, history: out.history, cross };
+    for_blocks(
+        span,
+        blocks.clone(),
+        &|s: Span<L::History>, mid| s.split(mid, inp.nl, cross_start),
+        &|s, _| block_pairs::<L>(inp, s),
+        parallel,
+    );
 
-    // Pass 2: each particle gathers its cross shares, then its wall contacts.
+    // Pass 2: each particle gathers its cross shares, then its wall contacts (and kicks).
     let cross = &*cross;
     // Within `inner`, a particle's surface is beyond the reach of every active wall.
     let mut inner = inp.walls.bounds;
@@ -169,43 +225,106 @@ pub(crate) fn compute<L: ContactLaw>(inp: &Inputs, plan: &mut ForcePlan, out: Ou
         *bound =
             if inp.walls.active[face] { inp.walls.position(face) - side * inp.reach } else { side * f64::INFINITY };
     }
-    let gather = |(j, (((f, t), wh), pf)): GatherItem<L::History>| {
-        let (mut fj, mut tj) = (*f, *t);
-        for &c in &cross_col[cross_col_start[j] as usize..cross_col_start[j + 1] as usize] {
-            let o = &cross[c as usize];
-            fj += o.force;
+    let (h, g) = kick.as_ref().map_or((0.0, Vec3::zeros()), |k| (k.h, k.body.acceleration()));
+    let (inv_mass, inv_inertia) = kick.as_ref().map_or((&[][..], &[][..]), |k| (k.inv_mass, k.inv_inertia));
+    let part = Part {
+        first: 0,
+        force: out.force,
+        torque: out.torque,
+        wall_history: out.wall_history,
+        wall_engaged: out.wall_engaged,
+        plate_force: out.plate_force,
+        kick: kick.map(|k| (k.vel, k.omega)),
+    };
+    let run = |mut p: Part<L::History>, _| {
+        for l in 0..p.force.len() {
+            let j = p.first + l;
+            let (mut fj, mut tj) = (p.force[l], p.torque[l]);
+            for &c in &cross_col[cross_col_start[j] as usize..cross_col_start[j + 1] as usize] {
+                let o = &cross[c as usize];
+                fj += o.force;
+                if L::ROTATES {
+                    tj += o.torque;
+                }
+            }
+            let b = &inp.bodies[j];
+            let (fw, tw, plate) = wall_forces::<L>(
+                b,
+                inp.walls,
+                &inner,
+                inp.table,
+                &mut p.wall_history[l],
+                &mut p.wall_engaged[l],
+                inp.dt,
+                inp.reach,
+            );
+            let f = fj + fw;
+            p.force[l] = f;
             if L::ROTATES {
-                tj += o.torque;
+                p.torque[l] = tj + tw;
+            }
+            p.plate_force[l] = plate;
+            if let Some((vel, omega)) = &mut p.kick {
+                let mut a = f * inv_mass[j];
+                if B::ON {
+                    a += g;
+                }
+                vel[l] += h * a;
+                if L::ROTATES {
+                    omega[l] += (h * inv_inertia[j]) * p.torque[l];
+                }
             }
         }
-        let (fw, tw, plate) = wall_forces::<L>(&inp.bodies[j], inp.walls, &inner, inp.table, wh, inp.dt, inp.reach);
-        *f = fj + fw;
-        if L::ROTATES {
-            *t = tj + tw;
-        }
-        *pf = plate;
     };
-    if parallel {
+    for_blocks(part, blocks, &|p: Part<L::History>, mid| p.split(mid), &run, parallel);
+}
+
+/// A run of whole blocks of pass 2's outputs (and of the velocities, when it kicks).
+struct Part<'a, H> {
+    first: usize,
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    wall_history: &'a mut [[H; 6]],
+    wall_engaged: &'a mut [bool],
+    plate_force: &'a mut [f64],
+    kick: Option<(&'a mut [Vec3], &'a mut [Vec3])>,
+}
+
+impl<H> Part<'_, H> {
+    /// Splits before block `mid`.
+    fn split(self, mid: usize) -> (Self, Self) {
+        let at = mid * BLOCK - self.first;
+        let (f0, f1) = self.force.split_at_mut(at);
+        let (t0, t1) = self.torque.split_at_mut(at);
+        let (w0, w1) = self.wall_history.split_at_mut(at);
+        let (e0, e1) = self.wall_engaged.split_at_mut(at);
+        let (p0, p1) = self.plate_force.split_at_mut(at);
+        let (k0, k1) = match self.kick {
+            Some((v, o)) => {
+                let ((v0, v1), (o0, o1)) = (v.split_at_mut(at), o.split_at_mut(at));
+                (Some((v0, o0)), Some((v1, o1)))
+            }
+            None => (None, None),
+        };
+        let first = self.first;
         (
-            out.force.par_iter_mut(),
-            out.torque.par_iter_mut(),
-            out.wall_history.par_iter_mut(),
-            out.plate_force.par_iter_mut(),
+            Part { first, force: f0, torque: t0, wall_history: w0, wall_engaged: e0, plate_force: p0, kick: k0 },
+            Part {
+                first: mid * BLOCK,
+                force: f1,
+                torque: t1,
+                wall_history: w1,
+                wall_engaged: e1,
+                plate_force: p1,
+                kick: k1,
+            },
         )
-            .into_par_iter()
-            .map(|(f, t, w, p)| (((f, t), w), p))
-            .enumerate()
-            .with_min_len(BLOCK)
-            .for_each(gather);
-    } else {
-        let items = out.force.iter_mut().zip(out.torque.iter_mut()).zip(out.wall_history.iter_mut());
-        items.zip(out.plate_force.iter_mut()).enumerate().for_each(gather);
     }
 }
 
-/// A run of whole blocks and the parts of the outputs that belong to them.
+/// A run of whole blocks of pass 1's outputs.
 struct Span<'a, H> {
-    blocks: std::ops::Range<usize>,
+    first_block: usize,
     force: &'a mut [Vec3],
     torque: &'a mut [Vec3],
     history: &'a mut [H],
@@ -215,7 +334,7 @@ struct Span<'a, H> {
 impl<H> Span<'_, H> {
     /// Splits before block `mid`.
     fn split(self, mid: usize, nl: &NeighborList, cross_start: &[u32]) -> (Self, Self) {
-        let a = self.blocks.start;
+        let a = self.first_block;
         let first = (mid - a) * BLOCK;
         let pair = (nl.row_start[mid * BLOCK] - nl.row_start[a * BLOCK]) as usize;
         let slot = (cross_start[mid] - cross_start[a]) as usize;
@@ -224,32 +343,9 @@ impl<H> Span<'_, H> {
         let (h0, h1) = self.history.split_at_mut(pair);
         let (c0, c1) = self.cross.split_at_mut(slot);
         (
-            Span { blocks: a..mid, force: f0, torque: t0, history: h0, cross: c0 },
-            Span { blocks: mid..self.blocks.end, force: f1, torque: t1, history: h1, cross: c1 },
+            Span { first_block: a, force: f0, torque: t0, history: h0, cross: c0 },
+            Span { first_block: mid, force: f1, torque: t1, history: h1, cross: c1 },
         )
-    }
-}
-
-/// Pass 1 over a span of blocks. In parallel it halves the span and runs the halves with
-/// rayon::join (no allocation), down to single blocks; serially it takes block by block.
-fn pairs_of_blocks<L: ContactLaw>(inp: &Inputs, cross_start: &[u32], span: Span<L::History>, parallel: bool) {
-    let mut rest = span;
-    while rest.blocks.len() > 1 {
-        let (a, e) = (rest.blocks.start, rest.blocks.end);
-        if parallel {
-            let (left, right) = rest.split((a + e) / 2, inp.nl, cross_start);
-            rayon::join(
-                || pairs_of_blocks::<L>(inp, cross_start, left, true),
-                || pairs_of_blocks::<L>(inp, cross_start, right, true),
-            );
-            return;
-        }
-        let (first, others) = rest.split(a + 1, inp.nl, cross_start);
-        block_pairs::<L>(inp, first);
-        rest = others;
-    }
-    if rest.blocks.len() == 1 {
-        block_pairs::<L>(inp, rest);
     }
 }
 
@@ -260,8 +356,8 @@ const BATCH: usize = 8;
 /// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in pair
 /// order.
 fn block_pairs<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) {
-    let Span { blocks, force, torque, history: hist, cross } = span;
-    let a = blocks.start * BLOCK;
+    let Span { first_block, force, torque, history: hist, cross } = span;
+    let a = first_block * BLOCK;
     let end = a + force.len();
     force.fill(Vec3::zeros());
     if L::ROTATES {
@@ -372,6 +468,7 @@ fn wall_forces<L: ContactLaw>(
     inner: &Aabb,
     table: &PairTable,
     wh: &mut [L::History; 6],
+    engaged: &mut bool,
     dt: f64,
     reach: f64,
 ) -> (Vec3, Vec3, f64) {
@@ -382,7 +479,10 @@ fn wall_forces<L: ContactLaw>(
     // otherwise hoist and run for every particle).
     let near = (0..3).any(|k| x[k] - r <= inner.lo[k] || x[k] + r >= inner.hi[k]);
     if !near {
-        *wh = Default::default();
+        if *engaged {
+            *wh = Default::default();
+            *engaged = false;
+        }
         return (f, t, plate);
     }
     for (face, &(axis, side)) in FACES.iter().enumerate() {
@@ -413,5 +513,6 @@ fn wall_forces<L: ContactLaw>(
             }
         }
     }
+    *engaged = wh.iter().any(|h| *h != L::History::default());
     (f, t, plate)
 }

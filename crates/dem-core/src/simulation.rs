@@ -9,7 +9,7 @@
 //! 4. neighbour check, and rebuild with contact-history remap when needed;
 //! 5. contact forces: pairs block by block, then each particle's share of pairs reaching
 //!    across blocks and its wall contacts (see [`crate::forces`]; no atomics);
-//! 6. second half kick.
+//! 6. second half kick, in the same pass as the end of 5.
 //!
 //! The contact law `L` is a type parameter: the per-pair code is monomorphised for it.
 //! Forces are gathered in a fixed order per particle, so results do not depend on the
@@ -18,7 +18,7 @@
 use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Growth};
 use crate::error::{DemError, Result, require_positive};
-use crate::integrator::{PARALLEL_MIN, kick, kick_drift};
+use crate::integrator::{PARALLEL_MIN, kick_drift};
 
 /// Listed pairs from which the force pass runs in parallel (below, a pass takes tens of
 /// microseconds and splitting it costs more than it saves).
@@ -87,9 +87,13 @@ pub struct Simulation<L: ContactLaw> {
     bodies: Vec<Body>,
     plan: ForcePlan,
     wall_history: Vec<[L::History; 6]>,
+    /// Whether a particle has wall history (derived from `wall_history`).
+    wall_engaged: Vec<bool>,
     plate_force: Vec<f64>,
     /// Largest adhesive reach of any contact kind, m.
     reach: f64,
+    /// Wall time spent rebuilding the neighbour list, s.
+    rebuild_seconds: f64,
 }
 
 impl<L: ContactLaw> Simulation<L> {
@@ -121,8 +125,10 @@ impl<L: ContactLaw> Simulation<L> {
             bodies: Vec::new(),
             plan: ForcePlan::default(),
             wall_history: vec![Default::default(); n],
+            wall_engaged: vec![false; n],
             plate_force: vec![0.0; n],
             reach,
+            rebuild_seconds: 0.0,
         };
         sim.refresh();
         Ok(sim)
@@ -171,6 +177,7 @@ impl<L: ContactLaw> Simulation<L> {
         let js: Vec<u32> = state.pairs.iter().map(|&(_, j)| j).collect();
         sim.neighbors.remap(&rows, &js, &state.history, &mut sim.history);
         sim.particles = state.particles;
+        sim.wall_engaged = state.wall_history.iter().map(|w| w.iter().any(|h| *h != L::History::default())).collect();
         sim.wall_history = state.wall_history;
         sim.plate_force = state.plate_force;
         sim.time = state.time;
@@ -209,27 +216,29 @@ impl<L: ContactLaw> Simulation<L> {
         if self.neighbors.needs_rebuild(&self.particles.pos, &self.particles.radius, par) {
             self.rebuild_neighbors();
         }
-        self.compute_forces();
-        if L::ROTATES {
-            kick::<B, true>(&mut self.particles, h, body, par);
-        } else {
-            kick::<B, false>(&mut self.particles, h, body, par);
-        }
+        self.force_pass(Some((h, body)));
     }
 
     fn rebuild_neighbors(&mut self) {
+        let t0 = std::time::Instant::now();
         let (rows, js) = self.neighbors.take_rows();
         let p = &self.particles;
         self.neighbors.build(&p.pos, &p.radius, &self.walls.bounds, self.reach);
         self.neighbors.remap(&rows, &js, &self.history, &mut self.history_spare);
         std::mem::swap(&mut self.history, &mut self.history_spare);
         self.plan.build(&self.neighbors, self.particles.len());
+        self.rebuild_seconds += t0.elapsed().as_secs_f64();
     }
 
     /// Contact forces and torques of the current state into `particles.force/torque`
     /// (see [`crate::forces`]: the order of summation, hence the result, is the same for
     /// any number of threads).
     pub fn compute_forces(&mut self) {
+        self.force_pass::<crate::effects::NoGravity>(None);
+    }
+
+    /// The force pass, and with `kick` = (h, body force) the second half kick fused into it.
+    fn force_pass<B: BodyForce>(&mut self, kick: Option<(f64, &B)>) {
         let par_pass = self.parallel();
         forces::pack(&self.particles, &mut self.bodies, par_pass);
         let par = rayon::current_num_threads() > 1 && self.neighbors.len() >= PARALLEL_PAIRS;
@@ -241,14 +250,30 @@ impl<L: ContactLaw> Simulation<L> {
             dt: self.dt,
             reach: self.reach,
         };
+        let p = &mut self.particles;
         let out = forces::Outputs {
-            force: &mut self.particles.force,
-            torque: &mut self.particles.torque,
+            force: &mut p.force,
+            torque: &mut p.torque,
             history: &mut self.history,
             wall_history: &mut self.wall_history,
+            wall_engaged: &mut self.wall_engaged,
             plate_force: &mut self.plate_force,
         };
-        forces::compute::<L>(&inp, &mut self.plan, out, par);
+        let kick = kick.map(|(h, body)| forces::Kick {
+            h,
+            body,
+            vel: &mut p.vel,
+            omega: &mut p.omega,
+            inv_mass: &p.inv_mass,
+            inv_inertia: &p.inv_inertia,
+        });
+        forces::compute::<L, B>(&inp, &mut self.plan, out, kick, par);
+    }
+
+    /// Wall time spent rebuilding the neighbour list so far, s (for benchmarks: a state's
+    /// rebuild rate depends on how it moves, not on the code's cost per step).
+    pub fn rebuild_seconds(&self) -> f64 {
+        self.rebuild_seconds
     }
 
     /// Share of the listed pairs whose particles lie in different blocks of the force pass.
