@@ -3,7 +3,8 @@
 //! on one and two threads:
 //! - `step`: the anchors' dense (`dense_gp1`) and dilute falling (`dilute_ff`) states;
 //! - `growth`: GP1 growing from the anchors' seeds (`gp1_init`, paper time constant 8 ms);
-//! - `scale`: the dense state cut down to 1000 particles and tiled up to 1 000 000;
+//! - `scale`: the dense state cut down to ~900 particles and tiled up to 1 000 000 (without
+//!   gravity, so the tiles do not settle onto each other);
 //! - `neighbor`: one neighbour-list rebuild of the dense state.
 //!
 //! The figures are per particle-step: criterion's "elements" are particles x steps. Particles
@@ -13,7 +14,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use dem_core::contact::HertzLaw;
 use dem_core::effects::Gravity;
 use dem_core::simulation::Simulation;
-use dem_suite::bench_states::{Packing, growth, settle};
+use dem_suite::bench_states::{Packing, growth, hold, settle};
 use std::time::Duration;
 
 fn pools() -> Vec<(usize, rayon::ThreadPool)> {
@@ -94,7 +95,7 @@ fn scale(c: &mut Criterion) {
             label,
             || {
                 let mut s = p.simulation::<HertzLaw>(0.0);
-                settle(&mut s, 20);
+                hold(&mut s, 20);
                 s
             },
             steps,

@@ -248,16 +248,7 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
                 }
             }
             let b = &inp.bodies[j];
-            let (fw, tw, plate) = wall_forces::<L>(
-                b,
-                inp.walls,
-                &inner,
-                inp.table,
-                &mut p.wall_history[l],
-                &mut p.wall_engaged[l],
-                inp.dt,
-                inp.reach,
-            );
+            let (fw, tw, plate) = wall_forces::<L>(b, inp, &inner, &mut p.wall_history[l], &mut p.wall_engaged[l]);
             let f = fj + fw;
             p.force[l] = f;
             if L::ROTATES {
@@ -464,14 +455,12 @@ fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f
 #[inline(always)]
 fn wall_forces<L: ContactLaw>(
     b: &Body,
-    walls: &BoxWalls,
+    inp: &Inputs,
     inner: &Aabb,
-    table: &PairTable,
     wh: &mut [L::History; 6],
     engaged: &mut bool,
-    dt: f64,
-    reach: f64,
 ) -> (Vec3, Vec3, f64) {
+    let (walls, table, dt, reach) = (inp.walls, inp.table, inp.dt, inp.reach);
     let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
     let (x, r) = (b.pos, b.radius);
     // Most particles are near no wall: find out with six comparisons against the box
