@@ -316,26 +316,20 @@ fn reduced_quick_study_reports_every_run_and_column() {
     assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 9);
 }
 
-#[test]
-fn reduced_accuracy_sweep_reports_reference_spread_and_verdicts() {
-    let d = tmp("accuracy");
-    let out = dem(&[
-        "study",
-        "accuracy",
-        "cases/quick/hertz_gp1.toml",
-        "--knobs",
-        "skin,stiffness",
-        "--seeds",
-        "2",
-        "--jobs",
-        "2",
-        "--set",
-        "particles.count=30",
-        "--out",
-        d.to_str().unwrap(),
-    ]);
+/// A 30-particle, two-seed accuracy sweep of `knobs` on `case` into a fresh folder: the
+/// folder and the report.
+fn accuracy_sweep(name: &str, case: &str, knobs: &str) -> (PathBuf, String) {
+    let d = tmp(name);
+    let args = ["study", "accuracy", case, "--knobs", knobs, "--seeds", "2", "--jobs", "2"];
+    let out = dem(&[&args[..], &["--set", "particles.count=30", "--out", d.to_str().unwrap()]].concat());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    (d, report)
+}
+
+#[test]
+fn reduced_accuracy_sweep_reports_reference_spread_and_verdicts() {
+    let (d, report) = accuracy_sweep("accuracy", "cases/quick/hertz_gp1.toml", "skin,stiffness");
     for needle in ["## skin", "## stiffness", "seed spread", "reference", "Pareto front", "| 0.05 |", "| 0.01 |"] {
         assert!(report.contains(needle), "no {needle:?} in the report");
     }
@@ -352,24 +346,7 @@ fn reduced_accuracy_sweep_reports_reference_spread_and_verdicts() {
 
 #[test]
 fn law_and_protocol_knobs_run_gp_in_the_reference_box() {
-    let d = tmp("accuracy_law_protocol");
-    let out = dem(&[
-        "study",
-        "accuracy",
-        "cases/quick/hertz_ff.toml",
-        "--knobs",
-        "law,protocol",
-        "--seeds",
-        "2",
-        "--jobs",
-        "2",
-        "--set",
-        "particles.count=30",
-        "--out",
-        d.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    let (d, report) = accuracy_sweep("accuracy_law_protocol", "cases/quick/hertz_ff.toml", "law,protocol");
     for needle in ["## law", "## protocol", "Reference hertz", "Reference ff", "| linear |", "| gp1 |", "| gp2 |"] {
         assert!(report.contains(needle), "no {needle:?} in the report");
     }
