@@ -93,10 +93,9 @@ fn main() {
     // Growth: GP1 from the seeds at the paper's time constant, first 2000 steps.
     if let Some((mut sim, mut law)) = growth::<HertzLaw>(8e-3) {
         let g = Gravity::earth();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let t = Instant::now();
-        for _ in 0..2000 {
-            sim.step(&g, &mut law);
-        }
+        pool.install(|| (0..2000).for_each(|_| sim.step(&g, &mut law)));
         let r = 2000.0 * sim.particles.len() as f64 / t.elapsed().as_secs_f64();
         println!(
             "growth (gp1 seeds, 1 thread, first 2000 steps): {r:.3e} particle-steps/s, {} listed pairs",

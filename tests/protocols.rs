@@ -117,8 +117,8 @@ fn quick_jkr_gp2() {
 
 #[test]
 fn same_case_same_state_for_any_thread_count() {
-    // A short GP1 run with 2400 particles (five force blocks; the passes run in parallel
-    // from 2048), grown to a solid fraction of 0.55.
+    // A short GP1 run with 2400 particles (five force blocks; the force pass runs in
+    // parallel from 4096 listed pairs), grown to a solid fraction of 0.55.
     let set = [
         "protocol.t_end=0.0015",
         "protocol.growth_time_constant=3e-4",

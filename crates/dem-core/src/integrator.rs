@@ -10,9 +10,11 @@ use crate::math::Vec3;
 use crate::particles::Particles;
 use rayon::prelude::*;
 
-/// Below this many particles the passes run on the calling thread: splitting work that
-/// small costs more than it saves.
-pub const PARALLEL_MIN: usize = 2048;
+/// Below this many particles the streaming passes (kicks, drift, packing, the neighbour
+/// check) run on the calling thread: at a few ns per particle, waking the pool for 5000
+/// particles costs more than it saves (a dilute 5000-particle step ran 1.4x slower on two
+/// threads than on one when they were split from 2048).
+pub const PARALLEL_MIN: usize = 16384;
 
 /// Position, velocity, contact velocity; force, 1/mass of one particle.
 type KickDriftItem<'a> = (((&'a mut Vec3, &'a mut Vec3), &'a mut Vec3), (&'a Vec3, &'a f64));
