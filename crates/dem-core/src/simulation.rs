@@ -193,8 +193,13 @@ impl<L: ContactLaw> Simulation<L> {
         self.compute_forces();
     }
 
+    /// Whether the streaming passes are split across threads: for many particles, or for
+    /// a dense bed of a few thousand, whose step is long enough (about a millisecond) for
+    /// waking the pool to pay; a dilute bed of that size stays on one thread.
     fn parallel(&self) -> bool {
-        self.particles.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1
+        let n = self.particles.len();
+        rayon::current_num_threads() > 1
+            && (n >= PARALLEL_MIN || (n >= PARALLEL_MIN / 8 && self.neighbors.len() >= 2 * n))
     }
 
     /// Advances one time step with body force `body` and growth `growth` (see the module
