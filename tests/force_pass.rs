@@ -1,0 +1,114 @@
+//! The block-wise force pass against a plain reference: every touching pair found by brute
+//! force, each law evaluated on its own and summed per particle. With ~3000 particles in six
+//! blocks, a third of the pairs cross blocks, so a cross share that is lost, doubled or sent
+//! to the wrong particle shows. Both sides start from empty contact history (the forces a
+//! simulation evaluates when it is built).
+
+mod common;
+
+use common::*;
+use dem_core::contact::{ContactGeometry, ContactLaw, HertzLaw, JkrLaw, LinearLaw};
+use dem_core::material::{DampingMapping, Material, effective_mass, effective_radius};
+use dem_core::neighbor::{brute_force_pairs, spatial_order};
+use dem_core::particles::Particles;
+use dem_core::simulation::{Settings, Simulation};
+use dem_core::walls::BoxWalls;
+use dem_core::{Aabb, Vec3};
+use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+/// A jostled lattice with random sizes, velocities and spins: many contacts, some overlaps
+/// deep into the edge window, some pairs just apart. Stored in Morton order, as generated
+/// particles are, so blocks are compact regions.
+fn state(n_side: usize, seed: u64) -> (Vec<Vec3>, Vec<f64>, Vec<Vec3>, Vec<Vec3>, Aabb) {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let a = 2.0 * R;
+    let side = (n_side as f64 + 1.0) * a;
+    let b = Aabb::from_size(side, side, side);
+    let mut pos = Vec::new();
+    for z in 0..n_side {
+        for y in 0..n_side {
+            for x in 0..n_side {
+                let jitter = Vec3::from_fn(|_, _| rng.random_range(-0.04..0.04) * a);
+                pos.push(Vec3::new(x as f64 + 1.0, y as f64 + 1.0, z as f64 + 1.0) * a + jitter);
+            }
+        }
+    }
+    let order = spatial_order(&pos, &b, a);
+    let pos: Vec<Vec3> = order.iter().map(|&i| pos[i as usize]).collect();
+    let n = pos.len();
+    let rad = (0..n).map(|_| R * rng.random_range(0.97..1.03)).collect();
+    let vel = (0..n).map(|_| Vec3::from_fn(|_, _| rng.random_range(-0.05..0.05))).collect();
+    let omega = (0..n).map(|_| Vec3::from_fn(|_, _| rng.random_range(-2e3..2e3))).collect();
+    (pos, rad, vel, omega, b)
+}
+
+fn check<L: ContactLaw>(surface_energy: f64) {
+    let (pos, rad, vel, omega, b) = state(15, 7);
+    let n = pos.len();
+    let mat = Material { surface_energy, ..paper_material(0.5) };
+    let mut p = Particles::new(pos, rad, vec![0; n], &[mat]).unwrap();
+    p.vel = vel;
+    p.omega = omega;
+    p.sync_predicted();
+    let table = table::<L>(mat, wall(0.2), DampingMapping::Paper);
+    let mut walls = BoxWalls::closed(b);
+    walls.active = [false; 6];
+    let settings = Settings { dt: 1e-8, skin: 0.1 * R, max_radius: 0.0 };
+    let sim = Simulation::<L>::new(p.clone(), walls, table.clone(), settings).unwrap();
+    assert!(sim.cross_pair_fraction() > 0.1, "the state must exercise cross-block pairs");
+
+    let (mut force, mut torque) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
+    let mut touching = 0;
+    let reach = 0.05 * R;
+    for (i, j) in brute_force_pairs(&p.pos, &p.radius, reach) {
+        let (i, j) = (i as usize, j as usize);
+        let d = p.pos[j] - p.pos[i];
+        let dist = d.norm();
+        let normal = d / dist;
+        let overlap = p.radius[i] + p.radius[j] - dist;
+        let (l_i, l_j) = (p.radius[i] - 0.5 * overlap, p.radius[j] - 0.5 * overlap);
+        let v_rel = p.vel[i] - p.vel[j] + (l_i * p.omega[i] + l_j * p.omega[j]).cross(&normal);
+        let r_eff = effective_radius(p.radius[i], p.radius[j]);
+        let g = ContactGeometry::new(overlap, normal, r_eff, effective_mass(p.mass[i], p.mass[j]), v_rel);
+        let mut h = L::History::default();
+        if let Some(c) = L::evaluate(table.pair(0, 0), &g, &mut h, 1e-8) {
+            touching += 1;
+            force[i] += c.force;
+            force[j] -= c.force;
+            torque[i] += l_i * c.torque_dir;
+            torque[j] += l_j * c.torque_dir;
+        }
+    }
+    assert!(touching > n, "{touching} contacts among {n} particles");
+    let scale_f = force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+    let scale_t = torque.iter().map(|t| t.norm()).fold(0.0, f64::max);
+    for i in 0..n {
+        let df = (sim.particles.force[i] - force[i]).norm() / scale_f;
+        assert!(
+            df < 1e-12,
+            "{}: particle {i}: force {:?} vs reference {:?}",
+            L::name(),
+            sim.particles.force[i],
+            force[i]
+        );
+        if L::ROTATES {
+            let dt = (sim.particles.torque[i] - torque[i]).norm() / scale_t;
+            assert!(dt < 1e-12, "{}: particle {i}: torque differs by {dt:e}", L::name());
+        }
+    }
+}
+
+#[test]
+fn block_pass_equals_reference_sum_hertz_mindlin() {
+    check::<HertzLaw>(0.0);
+}
+
+#[test]
+fn block_pass_equals_reference_sum_linear() {
+    check::<LinearLaw>(0.0);
+}
+
+#[test]
+fn block_pass_equals_reference_sum_jkr() {
+    check::<JkrLaw>(0.05);
+}
