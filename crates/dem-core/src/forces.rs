@@ -152,7 +152,8 @@ pub(crate) struct Outputs<'a, H> {
 }
 
 /// The second half kick of the step, fused into pass 2, where each particle's force
-/// becomes final: v += h (F/m + g), omega += h T/I (as [`crate::integrator::kick`]).
+/// becomes final: v += h (F/m + g), omega += h T/I (the first half is
+/// [`crate::integrator::kick_drift`]).
 pub(crate) struct Kick<'a, B> {
     pub h: f64,
     pub body: &'a B,

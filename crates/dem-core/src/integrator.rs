@@ -1,6 +1,7 @@
 //! Velocity-Verlet ("kick-drift-kick") integration of translation and rotation.
 //!
-//! A step is: half kick with the old forces, drift, new forces, half kick with them. It is
+//! A step is: half kick with the old forces, drift, new forces, half kick with them (the
+//! first two here, in one pass; the last in the force pass, `crate::forces`). It is
 //! second order, time-reversible and symplectic for conservative forces, so an elastic gas
 //! keeps its energy without drift. Rotation needs no orientation for spheres: only the
 //! angular velocity is integrated, and not at all when contacts exert no torque.
@@ -42,38 +43,16 @@ pub fn kick_drift<B: BodyForce, const ROTATE: bool>(p: &mut Particles, h: f64, d
             .for_each(lin);
     }
     if ROTATE {
-        rotate::<true>(p, h, parallel);
+        rotate(p, h, parallel);
     }
 }
 
-/// Second half of a step: v += h (F/m + g), and omega += h T/I when `ROTATE`.
-pub fn kick<B: BodyForce, const ROTATE: bool>(p: &mut Particles, h: f64, body: &B, parallel: bool) {
-    let g = body.acceleration();
-    let lin = |(v, (f, im)): (&mut Vec3, (&Vec3, &f64))| {
-        let mut a = f * *im;
-        if B::ON {
-            a += g;
-        }
-        *v += h * a;
-    };
-    if parallel {
-        p.vel.par_iter_mut().zip(p.force.par_iter().zip(p.inv_mass.par_iter())).for_each(lin);
-    } else {
-        p.vel.iter_mut().zip(p.force.iter().zip(p.inv_mass.iter())).for_each(lin);
-    }
-    if ROTATE {
-        rotate::<false>(p, h, parallel);
-    }
-}
-
-/// omega += h T/I; with `PREDICT` also the contact angular velocity omega + h T/I.
-fn rotate<const PREDICT: bool>(p: &mut Particles, h: f64, parallel: bool) {
+/// omega += h T/I, and the contact angular velocity omega + h T/I.
+fn rotate(p: &mut Particles, h: f64, parallel: bool) {
     let rot = |((w, wp), (t, ii)): ((&mut Vec3, &mut Vec3), (&Vec3, &f64))| {
         let dw = (h * *ii) * t;
         *w += dw;
-        if PREDICT {
-            *wp = *w + dw;
-        }
+        *wp = *w + dw;
     };
     if parallel {
         (p.omega.par_iter_mut().zip(p.omega_pred.par_iter_mut()))
