@@ -4,15 +4,18 @@
 # and the ratios. Hertz-Mindlin with tangential history, the paper's material, dt 1e-8,
 # skin 2.5e-6 m, as in ../shared/anchors (see its README).
 #   bash benches/compare/peers.sh [STEPS]     (default 10000 timed steps per run)
-# Installs the Debian package `lammps` when `lmp` is missing and we are root.
+# Installs the Debian packages `lammps` and `liggghts` when `lmp` / `liggghts` are missing and
+# we are root.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 steps=${1:-10000}
 if [ -d ../shared/anchors ]; then anchors=$(cd ../shared/anchors && pwd); else anchors=$(cd shared/anchors && pwd); fi
 core=$(( $(nproc) > 1 ? 1 : 0 ))
-if ! command -v lmp >/dev/null && [ "$(id -u)" = 0 ]; then
-  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq lammps) >/dev/null
-fi
+for pkg in lammps:lmp liggghts:liggghts; do
+  if ! command -v "${pkg#*:}" >/dev/null && [ "$(id -u)" = 0 ]; then
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${pkg%%:*}") >/dev/null || true
+  fi
+done
 cargo build --release -q --example dense_steps
 ours=target/release/examples/dense_steps
 logs=$(mktemp -d)
