@@ -8,7 +8,7 @@ use crate::effects::Gravity;
 use crate::error::{DemError, Result, require_positive};
 use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, effective_modulus};
 use crate::math::{Aabb, Vec3};
-use crate::protocol::MAX_RSA_FILL;
+use crate::protocol::{FreeFallParams, GrowInPlaceParams, MAX_RSA_FILL};
 use crate::timestep::{hertz_contact_duration, linear_contact_duration, rayleigh_time_step};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
@@ -247,26 +247,14 @@ impl Resolved {
         // Protocol.
         let protocol = case.protocol;
         let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
+        if let Some(p) = protocol.free_fall_params(gravity, r_max) {
+            p.validate()?;
+        }
+        if let Some(p) = protocol.grow_in_place_params(gravity) {
+            p.validate()?;
+        }
         match protocol {
-            ProtocolSpec::FreeFall {
-                t_end,
-                fill_height,
-                plate_velocity,
-                compaction_ratio,
-                plate_gap,
-                quiescence,
-                relax_until_quiescent,
-            } => {
-                crate::protocol::FreeFallParams {
-                    plate_velocity,
-                    compaction_ratio,
-                    plate_gap: plate_gap.unwrap_or(1.0),
-                    quiescence,
-                    relax_until_quiescent,
-                    t_end,
-                    gravity,
-                }
-                .validate()?;
+            ProtocolSpec::FreeFall { fill_height, .. } => {
                 if let Some(h) = fill_height {
                     require_positive("protocol.fill_height", h)?;
                 }
@@ -283,24 +271,7 @@ impl Resolved {
                     ));
                 }
             }
-            ProtocolSpec::GrowInPlace {
-                t_end,
-                xi,
-                growth_time_constant,
-                gravity_during_growth,
-                adaptive_step,
-                quiescence,
-            } => {
-                crate::protocol::GrowInPlaceParams {
-                    xi,
-                    time_constant: growth_time_constant,
-                    gravity_during_growth,
-                    quiescence,
-                    t_end,
-                    gravity,
-                    adaptive_step,
-                }
-                .validate()?;
+            ProtocolSpec::GrowInPlace { .. } => {
                 if solid / bounds.volume() >= 0.74 {
                     return Err(DemError::invalid(
                         "particles.count",
@@ -578,4 +549,55 @@ pub struct CheckReport {
     pub solid_fraction_final_box: f64,
     /// Neighbour skin, m.
     pub skin: f64,
+}
+
+impl ProtocolSpec {
+    /// The FF protocol's parameters under `gravity` (None for another protocol); an unset
+    /// plate gap is a tenth of the largest radius `r_max`. Resolution validates exactly what
+    /// the run then uses.
+    pub(crate) fn free_fall_params(&self, gravity: Option<Gravity>, r_max: f64) -> Option<FreeFallParams> {
+        match *self {
+            ProtocolSpec::FreeFall {
+                t_end,
+                plate_velocity,
+                compaction_ratio,
+                plate_gap,
+                quiescence,
+                relax_until_quiescent,
+                ..
+            } => Some(FreeFallParams {
+                plate_velocity,
+                compaction_ratio,
+                plate_gap: plate_gap.unwrap_or(0.1 * r_max),
+                quiescence,
+                relax_until_quiescent,
+                t_end,
+                gravity,
+            }),
+            _ => None,
+        }
+    }
+
+    /// The GP protocol's parameters under `gravity` (None for another protocol).
+    pub(crate) fn grow_in_place_params(&self, gravity: Option<Gravity>) -> Option<GrowInPlaceParams> {
+        match *self {
+            ProtocolSpec::GrowInPlace {
+                t_end,
+                xi,
+                growth_time_constant,
+                gravity_during_growth,
+                adaptive_step,
+                quiescence,
+            } => Some(GrowInPlaceParams {
+                xi,
+                time_constant: growth_time_constant,
+                gravity_during_growth,
+                quiescence,
+                t_end,
+                gravity,
+                adaptive_step,
+            }),
+            _ => None,
+        }
+    }
 }

@@ -14,10 +14,7 @@ use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
 use crate::neighbor::spatial_order;
 use crate::particles::Particles;
-use crate::protocol::{
-    FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, Observer, Protocol, RunState, Schedule, StageRecord,
-    place_random, run,
-};
+use crate::protocol::{FreeFall, GrowInPlace, Observer, Protocol, RunState, Schedule, StageRecord, place_random, run};
 use crate::simulation::{Settings, Simulation};
 use crate::walls::BoxWalls;
 use rand::{SeedableRng, rngs::StdRng};
@@ -172,15 +169,7 @@ fn run_law<L: ContactLaw>(
         p
     };
     let (sim, stages, settled) = match res.protocol {
-        ProtocolSpec::FreeFall {
-            t_end,
-            plate_velocity,
-            compaction_ratio,
-            plate_gap,
-            relax_until_quiescent,
-            fill_height,
-            quiescence,
-        } => {
+        ProtocolSpec::FreeFall { fill_height, .. } => {
             let mut prep: Prepared<L, FreeFall> = match state {
                 Some(s) => restore(s, table, settings)?,
                 None => {
@@ -193,15 +182,7 @@ fn run_law<L: ContactLaw>(
                     let particles = with_velocities(Particles::new(pos, radii, vec![0; n], &[res.material])?);
                     let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
                     let records = first_stage(&sim, "generate", why, obs)?;
-                    let params = FreeFallParams {
-                        plate_velocity,
-                        compaction_ratio,
-                        plate_gap: plate_gap.unwrap_or(0.1 * r_max),
-                        quiescence,
-                        relax_until_quiescent,
-                        t_end,
-                        gravity: res.gravity,
-                    };
+                    let params = res.protocol.free_fall_params(res.gravity, r_max).expect("a free-fall protocol");
                     let protocol = FreeFall::new(params, &sim)?;
                     Prepared { sim, protocol, records, clock: None }
                 }
@@ -209,14 +190,7 @@ fn run_law<L: ContactLaw>(
             let stages = drive(&mut prep, &schedule, obs)?;
             (prep.sim, stages, prep.protocol.settled_height)
         }
-        ProtocolSpec::GrowInPlace {
-            t_end,
-            xi,
-            growth_time_constant,
-            gravity_during_growth,
-            adaptive_step,
-            quiescence,
-        } => {
+        ProtocolSpec::GrowInPlace { xi, .. } => {
             let mut prep: Prepared<L, GrowInPlace> = match state {
                 Some(s) => restore(s, table, settings)?,
                 None => {
@@ -226,15 +200,7 @@ fn run_law<L: ContactLaw>(
                     let particles = with_velocities(Particles::new(pos, seeds, vec![0; n], &[res.material])?);
                     let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
                     let records = first_stage(&sim, "seed", why, obs)?;
-                    let params = GrowInPlaceParams {
-                        xi,
-                        time_constant: growth_time_constant,
-                        gravity_during_growth,
-                        quiescence,
-                        t_end,
-                        gravity: res.gravity,
-                        adaptive_step,
-                    };
+                    let params = res.protocol.grow_in_place_params(res.gravity).expect("a grow-in-place protocol");
                     let protocol = GrowInPlace::new(params, reorder(&res.radii, &order), &sim)?;
                     Prepared { sim, protocol, records, clock: None }
                 }
