@@ -7,38 +7,17 @@
 
 use dem_core::contact::{ContactLaw, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw};
 use dem_core::effects::{Gravity, NoGrowth};
-use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
-use dem_core::particles::Particles;
-use dem_core::simulation::{Settings, Simulation};
-use dem_core::walls::BoxWalls;
+use dem_suite::bench_states::{Packing, settle};
 use std::time::Instant;
 
 fn run<L: ContactLaw>(steps: u64, surface_energy: f64, state: &str) {
-    let path = [format!("../shared/anchors/data/{state}.data"), format!("shared/anchors/data/{state}.data")]
-        .into_iter()
-        .find(|p| std::path::Path::new(p).exists())
-        .unwrap_or_else(|| panic!("../shared/anchors/data/{state}.data not found"));
-    let s = dem_core::io::read_lammps_data(&path).expect("readable state");
-    let m = Material { surface_energy, ..Material::paper() };
-    let n = s.len();
-    let (mut pos, mut radii) = (s.positions, s.radii);
-    if std::env::var_os("DEM_NO_SORT").is_none() {
-        // Stored along a space-filling curve, as LAMMPS sorts its atoms (atom_modify sort).
-        let order = dem_core::neighbor::spatial_order(&pos, s.bounds.as_ref().unwrap(), 2.0 * radii[0]);
-        pos = order.iter().map(|&i| pos[i as usize]).collect();
-        radii = order.iter().map(|&i| radii[i as usize]).collect();
-    }
-    let particles = Particles::new(pos, radii, vec![0; n], &[m]).unwrap();
-    let table = PairTable::new(&[m], &[WallMaterial::default(); 6], MixingOptions::default(), |e| {
-        L::damping_factors(e, DampingMapping::Paper)
-    })
-    .unwrap();
-    let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius: 0.0 };
-    let mut sim = Simulation::<L>::new(particles, BoxWalls::closed(s.bounds.unwrap()), table, settings).unwrap();
+    let p = Packing::anchor(state).unwrap_or_else(|| panic!("../shared/anchors/data/{state}.data not found"));
+    // Stored along a space-filling curve, as LAMMPS sorts its atoms (atom_modify sort).
+    let p = if std::env::var_os("DEM_NO_SORT").is_none() { p.sorted() } else { p };
+    let n = p.len();
+    let mut sim = p.simulation::<L>(surface_energy);
+    settle(&mut sim, 200);
     let g = Gravity::earth();
-    for _ in 0..200 {
-        sim.step(&g, &mut NoGrowth);
-    }
     let t = Instant::now();
     for _ in 0..steps {
         sim.step(&g, &mut NoGrowth);

@@ -110,6 +110,11 @@ impl Packing {
     /// A simulation of the packing with law `L`, the paper's material (with
     /// `surface_energy` for JKR), dt 1e-8 and skin 2.5e-6 m, closed box, at rest.
     pub fn simulation<L: ContactLaw>(&self, surface_energy: f64) -> Simulation<L> {
+        self.simulation_growing_to(surface_energy, self.radii.iter().copied().fold(0.0, f64::max))
+    }
+
+    /// The same, sized (cells, adhesive reach) for particles that will grow to `max_radius`.
+    fn simulation_growing_to<L: ContactLaw>(&self, surface_energy: f64, max_radius: f64) -> Simulation<L> {
         let m = Material { surface_energy, ..Material::paper() };
         let n = self.len();
         let particles = Particles::new(self.pos.clone(), self.radii.clone(), vec![0; n], &[m]).expect("valid radii");
@@ -117,8 +122,7 @@ impl Packing {
             L::damping_factors(e, DampingMapping::Paper)
         })
         .expect("valid material");
-        let r_max = self.radii.iter().copied().fold(0.0, f64::max);
-        let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius: r_max };
+        let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius };
         Simulation::new(particles, BoxWalls::closed(self.bounds), table, settings).expect("valid simulation")
     }
 }
@@ -146,10 +150,7 @@ pub fn growth<L: ContactLaw>(time_constant: f64) -> Option<(Simulation<L>, Expon
     let seeds = Packing::anchor("gp1_init")?.sorted();
     let target: Vec<f64> = seeds.radii.iter().map(|r| r * 100.0).collect();
     let r_final = target.iter().copied().fold(0.0, f64::max);
-    let mut sim = seeds.simulation::<L>(0.0);
-    // The adhesive reach and the cell size follow the final radius.
-    let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius: r_final };
-    sim = Simulation::new(sim.particles.clone(), sim.walls.clone(), sim.table.clone(), settings).ok()?;
+    let sim = seeds.simulation_growing_to::<L>(0.0, r_final);
     let growth = ExponentialGrowth::new(target, 0.01, time_constant, 0.0);
     Some((sim, growth))
 }

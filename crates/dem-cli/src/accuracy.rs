@@ -223,19 +223,16 @@ pub fn study_accuracy(
     // Every (knob, setting, seed) run, checked before any runs (except those whose box
     // comes from a reference run not yet made). References run first: the protocol knob's
     // GP runs read their box from them.
-    let file = |knob: &str, label: &str, s: u64| {
-        let stem = if knob == "protocol" || knob == "law" {
-            label.to_string()
-        } else {
-            format!("{:e}", label.parse::<f64>().unwrap_or(0.0))
-        };
+    // Categorical settings are named by label, numeric ones by value.
+    let file = |knob: &str, (v, label): (f64, &str), s: u64| {
+        let stem = if knob == "protocol" || knob == "law" { label.to_string() } else { format!("{v:e}") };
         out.join(format!("{knob}_{stem}_s{s}.h5"))
     };
     let mut phases: [Vec<RunSpec>; 2] = [Vec::new(), Vec::new()];
     for k in &knobs {
         for (idx, (v, label)) in k.settings.iter().enumerate() {
             for s in 1..=seeds {
-                let reference = file(k.name, &k.settings[0].1, s);
+                let reference = file(k.name, (k.settings[0].0, &k.settings[0].1), s);
                 let text = with_knob(&lc.text, k.name, (*v, label), s, e0, &reference)?;
                 if idx == 0 || k.name != "protocol" {
                     load_case_str(&text, &[], &format!("{} ({}={label})", case.display(), k.name), lc.dir.clone())?;
@@ -255,7 +252,7 @@ pub fn study_accuracy(
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some((knob, v, label, s, text)) = runs.get(i) else { break };
-                        let h5 = file(knob, label, *s);
+                        let h5 = file(knob, (*v, label), *s);
                         let run = || -> Result<Point, String> {
                             let lc = load_case_str(text, &[], knob, lc.dir.clone()).map_err(|e| e.to_string())?;
                             let (a, wall, steps, n): (AnalysisReport, f64, u64, usize) = if h5.exists() {
