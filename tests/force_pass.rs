@@ -112,3 +112,63 @@ fn block_pass_equals_reference_sum_linear() {
 fn block_pass_equals_reference_sum_jkr() {
     check::<JkrLaw>(0.05);
 }
+
+/// A growth that is "on" (so the step takes its separate kick-drift, packing and
+/// displacement passes) but changes no size.
+struct SameSize;
+impl dem_core::effects::Growth for SameSize {
+    const ON: bool = true;
+    fn apply(&mut self, _: f64, _: &mut Particles) {}
+    fn done(&self) -> bool {
+        true
+    }
+}
+
+/// A step without growth fuses kick, drift, packing and the neighbour check into one pass;
+/// with growth they are separate. Both must give the same run, bit for bit, on one thread
+/// and on two (the dense lattice splits its passes across the pool), walls and gravity on,
+/// through several neighbour-list rebuilds.
+#[test]
+fn fused_and_separate_step_passes_agree_bitwise() {
+    use dem_core::effects::{Gravity, Growth, NoGrowth};
+    let (pos, rad, vel, omega, b) = state(15, 11);
+    let n = pos.len();
+    let mat = paper_material(0.5);
+    let mut p = Particles::new(pos, rad, vec![0; n], &[mat]).unwrap();
+    p.vel = vel.iter().map(|v| v * 20.0).collect();
+    p.omega = omega;
+    p.sync_predicted();
+    let table = table::<HertzLaw>(mat, wall(0.2), DampingMapping::Paper);
+    let settings = Settings { dt: 2e-8, skin: 0.1 * R, max_radius: 0.0 };
+    let run = |threads: usize, fused: bool| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::<HertzLaw>::new(p.clone(), BoxWalls::closed(b), table.clone(), settings).unwrap();
+            fn go<G: Growth>(sim: &mut Simulation<HertzLaw>, mut g: G) {
+                for _ in 0..400 {
+                    sim.step(&Gravity::earth(), &mut g);
+                }
+            }
+            if fused {
+                go(&mut sim, NoGrowth)
+            } else {
+                go(&mut sim, SameSize)
+            }
+            let builds = sim.neighbors().builds();
+            (sim.particles, builds)
+        })
+    };
+    let (reference, builds) = run(1, false);
+    assert!(builds >= 3, "the run must rebuild its list a few times (built {builds} times)");
+    assert!(reference.vel.iter().zip(&vel).any(|(a, b)| a != b));
+    for (threads, fused) in [(1, true), (2, true), (2, false)] {
+        let (p, _) = run(threads, fused);
+        assert!(
+            p.pos == reference.pos
+                && p.vel == reference.vel
+                && p.omega == reference.omega
+                && p.force == reference.force,
+            "{threads} thread(s), fused {fused}: the run differs from the separate passes on one thread"
+        );
+    }
+}

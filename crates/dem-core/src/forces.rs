@@ -41,6 +41,13 @@ pub(crate) struct Body {
     material: u16,
 }
 
+impl Body {
+    #[inline(always)]
+    pub(crate) fn new(pos: Vec3, radius: f64, vel: Vec3, mass: f64, omega: Vec3, material: u16) -> Self {
+        Body { pos, radius, vel, mass, omega, material }
+    }
+}
+
 /// Copies the particles' contact data into `bodies`.
 pub(crate) fn pack(p: &Particles, bodies: &mut Vec<Body>, parallel: bool) {
     bodies.resize(p.len(), Body::default());
@@ -237,33 +244,45 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
         plate_force: out.plate_force,
         kick: kick.map(|k| (k.vel, k.omega)),
     };
-    let run = |mut p: Part<L::History>, _| {
-        for l in 0..p.force.len() {
-            let j = p.first + l;
-            let (mut fj, mut tj) = (p.force[l], p.torque[l]);
-            for &c in &cross_col[cross_col_start[j] as usize..cross_col_start[j + 1] as usize] {
+    let run = |p: Part<L::History>, _| {
+        // Every array cut to the block's particles up front: no bounds checks in the loop.
+        let (a, n) = (p.first, p.force.len());
+        let (force, torque, plate_force) = (p.force, &mut p.torque[..n], &mut p.plate_force[..n]);
+        let (wall_history, wall_engaged) = (&mut p.wall_history[..n], &mut p.wall_engaged[..n]);
+        let (bodies, col_start) = (&inp.bodies[a..a + n], &cross_col_start[a..a + n + 1]);
+        let mut kick = p.kick.map(|(v, o)| (&mut v[..n], &mut o[..n], &inv_mass[a..a + n], &inv_inertia[a..a + n]));
+        for l in 0..n {
+            let (mut f, mut t) = (force[l], torque[l]);
+            for &c in &cross_col[col_start[l] as usize..col_start[l + 1] as usize] {
                 let o = &cross[c as usize];
-                fj += o.force;
+                f += o.force;
                 if L::ROTATES {
-                    tj += o.torque;
+                    t += o.torque;
                 }
             }
-            let b = &inp.bodies[j];
-            let (fw, tw, plate) = wall_forces::<L>(b, inp, &inner, &mut p.wall_history[l], &mut p.wall_engaged[l]);
-            let f = fj + fw;
-            p.force[l] = f;
+            let b = &bodies[l];
+            plate_force[l] = 0.0;
+            if near_wall(b, &inner) {
+                let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
+                (f, t) = (f + fw, t + tw);
+                plate_force[l] = plate;
+                wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
+            } else if wall_engaged[l] {
+                wall_history[l] = Default::default();
+                wall_engaged[l] = false;
+            }
+            force[l] = f;
             if L::ROTATES {
-                p.torque[l] = tj + tw;
+                torque[l] = t;
             }
-            p.plate_force[l] = plate;
-            if let Some((vel, omega)) = &mut p.kick {
-                let mut a = f * inv_mass[j];
+            if let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
+                let mut acc = f * inv_mass[l];
                 if B::ON {
-                    a += g;
+                    acc += g;
                 }
-                vel[l] += h * a;
+                vel[l] += h * acc;
                 if L::ROTATES {
-                    omega[l] += (h * inv_inertia[j]) * p.torque[l];
+                    omega[l] += (h * inv_inertia[l]) * t;
                 }
             }
         }
@@ -361,6 +380,20 @@ fn block_pairs<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) {
     let mut cross = cross.iter_mut();
     let mut pre = [Pre::default(); BATCH];
     for ((is, js), hist) in is.chunks(BATCH).zip(js.chunks(BATCH)).zip(hist.chunks_mut(BATCH)) {
+        // A batch of pairs all out of reach (most of them in a dilute state) costs its
+        // distances only: no geometry, no law; its histories and cross shares are cleared.
+        // (Short-circuited: in a dense state the first pair is near, and one check is all.)
+        if !is.iter().zip(js).any(|(&i, &j)| near(&inp.bodies[i as usize], &inp.bodies[j as usize], inp.reach)) {
+            for (h, &j) in hist.iter_mut().zip(js) {
+                *h = Default::default();
+                if (j as usize) >= end
+                    && let Some(c) = cross.next()
+                {
+                    *c = CrossOut::default();
+                }
+            }
+            continue;
+        }
         for ((p, &i), &j) in pre.iter_mut().zip(is).zip(js) {
             *p = geometry::<L>(&inp.bodies[i as usize], &inp.bodies[j as usize], inp.reach);
         }
@@ -421,6 +454,13 @@ impl Default for Pre {
     }
 }
 
+/// Whether the pair (i, j) is within the law's reach.
+#[inline(always)]
+fn near(bi: &Body, bj: &Body, reach: f64) -> bool {
+    let far = bi.radius + bj.radius + reach;
+    (bj.pos - bi.pos).norm_squared() < far * far
+}
+
 /// Geometry of the pair (i, j) given their bodies; branch-free.
 #[inline(always)]
 fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
@@ -428,7 +468,6 @@ fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
     let dist2 = d.norm_squared();
     let (ri, rj) = (bi.radius, bj.radius);
     let touch = ri + rj;
-    let far = touch + reach;
     let dist = dist2.sqrt();
     // Coincident centres have no line of centres; any direction pushes them apart.
     let normal = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::x() };
@@ -440,7 +479,7 @@ fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
     }
     let (mi, mj) = (bi.mass, bj.mass);
     let g = ContactGeometry::new(overlap, normal, ri * rj / touch, mi * mj / (mi + mj), v_rel);
-    Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: dist2 < far * far }
+    Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: near(bi, bj, reach) }
 }
 
 /// The law of a pair within reach.
@@ -452,29 +491,27 @@ fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f
     }
 }
 
-/// Force, torque and force on the plate of a particle's contacts with the walls.
+/// Whether a particle may touch a wall: its surface reaches out of `inner`, the box shrunk
+/// by the reach. Most particles are near no wall, and this is all they cost; six
+/// comparisons, not short-circuited (a branch per axis cost more than the comparisons).
 #[inline(always)]
-fn wall_forces<L: ContactLaw>(
-    b: &Body,
-    inp: &Inputs,
-    inner: &Aabb,
-    wh: &mut [L::History; 6],
-    engaged: &mut bool,
-) -> (Vec3, Vec3, f64) {
+fn near_wall(b: &Body, inner: &Aabb) -> bool {
+    let (x, r) = (&b.pos, b.radius);
+    (x.x - r <= inner.lo.x)
+        | (x.y - r <= inner.lo.y)
+        | (x.z - r <= inner.lo.z)
+        | (x.x + r >= inner.hi.x)
+        | (x.y + r >= inner.hi.y)
+        | (x.z + r >= inner.hi.z)
+}
+
+/// Force, torque and force on the plate of a particle's contacts with the walls, for a
+/// particle [`near_wall`].
+#[inline(always)]
+fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) -> (Vec3, Vec3, f64) {
     let (walls, table, dt, reach) = (inp.walls, inp.table, inp.dt, inp.reach);
     let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
     let (x, r) = (b.pos, b.radius);
-    // Most particles are near no wall: find out with six comparisons against the box
-    // shrunk by the reach, before any of the law's set-up (which the compiler would
-    // otherwise hoist and run for every particle).
-    let near = (0..3).any(|k| x[k] - r <= inner.lo[k] || x[k] + r >= inner.hi[k]);
-    if !near {
-        if *engaged {
-            *wh = Default::default();
-            *engaged = false;
-        }
-        return (f, t, plate);
-    }
     for (face, &(axis, side)) in FACES.iter().enumerate() {
         if !walls.active[face] {
             continue;
@@ -503,6 +540,5 @@ fn wall_forces<L: ContactLaw>(
             }
         }
     }
-    *engaged = wh.iter().any(|h| *h != L::History::default());
     (f, t, plate)
 }

@@ -7,7 +7,9 @@
 //! angular velocity is integrated, and not at all when contacts exert no torque.
 
 use crate::effects::BodyForce;
+use crate::forces::Body;
 use crate::math::Vec3;
+use crate::neighbor::{Moved, displacement};
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -60,5 +62,159 @@ fn rotate(p: &mut Particles, h: f64, parallel: bool) {
             .for_each(rot);
     } else {
         (p.omega.iter_mut().zip(p.omega_pred.iter_mut())).zip(p.torque.iter().zip(p.inv_inertia.iter())).for_each(rot);
+    }
+}
+
+/// Particles per task of [`kick_drift_pack`] on the thread pool.
+const CHUNK: usize = 4096;
+
+/// [`kick_drift`] (with rotation when `ROTATE`), the packing of the force pass's bodies
+/// and the neighbour list's displacement check, in one pass over the particles: for a step
+/// in which the sizes do not change, which then reads the particles once instead of three
+/// times (in a dilute bed, where there are few contacts, these streaming passes are most
+/// of the step). Returns the largest displacements since the list's last build (for
+/// `NeighborList::exceeded`), or None if it was built for another number of particles.
+/// Arithmetic and results are those of the three separate passes (tests/force_pass.rs).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool>(
+    p: &mut Particles,
+    bodies: &mut Vec<Body>,
+    reference: Option<(&[Vec3], &[f64])>,
+    h: f64,
+    dt: f64,
+    body: &B,
+    parallel: bool,
+) -> Option<Moved> {
+    bodies.resize(p.len(), Body::default());
+    let (ref_pos, ref_radius) = reference.unwrap_or((&[], &[]));
+    let checked = ref_pos.len() == p.len();
+    let g = body.acceleration();
+    let run = |s: Stream, first: usize| -> Moved {
+        let n = s.pos.len();
+        // Every array cut to the same length up front, so the loop carries no bounds checks.
+        let (pos, vel, vel_pred, bodies) = (s.pos, &mut s.vel[..n], &mut s.vel_pred[..n], &mut s.bodies[..n]);
+        let (omega, omega_pred) = (&mut s.omega[..n], &mut s.omega_pred[..n]);
+        let (force, torque, inv_mass, inv_inertia) =
+            (&s.force[..n], &s.torque[..n], &s.inv_mass[..n], &s.inv_inertia[..n]);
+        let (radius, mass, material) = (&s.radius[..n], &s.mass[..n], &s.material[..n]);
+        let (ref_pos, ref_radius) =
+            if checked { (&ref_pos[first..first + n], &ref_radius[first..first + n]) } else { (&[][..], &[][..]) };
+        let mut worst = Moved::default();
+        for l in 0..n {
+            let mut a = force[l] * inv_mass[l];
+            if B::ON {
+                a += g;
+            }
+            vel[l] += h * a;
+            let vp = vel[l] + h * a;
+            vel_pred[l] = vp;
+            pos[l] += dt * vel[l];
+            if ROTATE {
+                let dw = (h * inv_inertia[l]) * torque[l];
+                omega[l] += dw;
+                omega_pred[l] = omega[l] + dw;
+            }
+            let x = pos[l];
+            bodies[l] = Body::new(x, radius[l], vp, mass[l], omega_pred[l], material[l]);
+            if checked {
+                worst = worst.max(displacement(&x, &ref_pos[l], radius[l], ref_radius[l]));
+            }
+        }
+        worst
+    };
+    let all = Stream {
+        pos: &mut p.pos,
+        vel: &mut p.vel,
+        vel_pred: &mut p.vel_pred,
+        omega: &mut p.omega,
+        omega_pred: &mut p.omega_pred,
+        bodies,
+        force: &p.force,
+        torque: &p.torque,
+        inv_mass: &p.inv_mass,
+        inv_inertia: &p.inv_inertia,
+        radius: &p.radius,
+        mass: &p.mass,
+        material: &p.material,
+    };
+    let worst = if parallel { in_chunks(all, 0, &run) } else { run(all, 0) };
+    checked.then_some(worst)
+}
+
+/// Runs `run` over `s` in chunks of [`CHUNK`] on the pool; the largest of its results.
+fn in_chunks(s: Stream, first: usize, run: &(impl Fn(Stream, usize) -> Moved + Sync)) -> Moved {
+    if s.pos.len() <= CHUNK {
+        return run(s, first);
+    }
+    let mid = (s.pos.len() / 2).div_ceil(CHUNK) * CHUNK;
+    let (a, b) = s.split(mid);
+    let (wa, wb) = rayon::join(|| in_chunks(a, first, run), || in_chunks(b, first + mid, run));
+    wa.max(wb)
+}
+
+/// The arrays [`kick_drift_pack`] writes and reads, over a range of particles.
+struct Stream<'a> {
+    pos: &'a mut [Vec3],
+    vel: &'a mut [Vec3],
+    vel_pred: &'a mut [Vec3],
+    omega: &'a mut [Vec3],
+    omega_pred: &'a mut [Vec3],
+    bodies: &'a mut [Body],
+    force: &'a [Vec3],
+    torque: &'a [Vec3],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    material: &'a [u16],
+}
+
+impl Stream<'_> {
+    fn split(self, mid: usize) -> (Self, Self) {
+        let (pos0, pos1) = self.pos.split_at_mut(mid);
+        let (vel0, vel1) = self.vel.split_at_mut(mid);
+        let (vp0, vp1) = self.vel_pred.split_at_mut(mid);
+        let (w0, w1) = self.omega.split_at_mut(mid);
+        let (wp0, wp1) = self.omega_pred.split_at_mut(mid);
+        let (b0, b1) = self.bodies.split_at_mut(mid);
+        let (f0, f1) = self.force.split_at(mid);
+        let (t0, t1) = self.torque.split_at(mid);
+        let (im0, im1) = self.inv_mass.split_at(mid);
+        let (ii0, ii1) = self.inv_inertia.split_at(mid);
+        let (r0, r1) = self.radius.split_at(mid);
+        let (m0, m1) = self.mass.split_at(mid);
+        let (mat0, mat1) = self.material.split_at(mid);
+        (
+            Stream {
+                pos: pos0,
+                vel: vel0,
+                vel_pred: vp0,
+                omega: w0,
+                omega_pred: wp0,
+                bodies: b0,
+                force: f0,
+                torque: t0,
+                inv_mass: im0,
+                inv_inertia: ii0,
+                radius: r0,
+                mass: m0,
+                material: mat0,
+            },
+            Stream {
+                pos: pos1,
+                vel: vel1,
+                vel_pred: vp1,
+                omega: w1,
+                omega_pred: wp1,
+                bodies: b1,
+                force: f1,
+                torque: t1,
+                inv_mass: im1,
+                inv_inertia: ii1,
+                radius: r1,
+                mass: m1,
+                material: mat1,
+            },
+        )
     }
 }

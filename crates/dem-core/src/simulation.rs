@@ -18,7 +18,7 @@
 use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Growth};
 use crate::error::{DemError, Result, require_positive};
-use crate::integrator::{PARALLEL_MIN, kick_drift};
+use crate::integrator::{PARALLEL_MIN, kick_drift, kick_drift_pack};
 
 /// Listed pairs from which the force pass runs in parallel (below, a pass takes tens of
 /// microseconds and splitting it costs more than it saves).
@@ -207,21 +207,35 @@ impl<L: ContactLaw> Simulation<L> {
     pub fn step<B: BodyForce, G: Growth>(&mut self, body: &B, growth: &mut G) {
         let par = self.parallel();
         let h = 0.5 * self.dt;
-        if L::ROTATES {
-            kick_drift::<B, true>(&mut self.particles, h, self.dt, body, par);
-        } else {
-            kick_drift::<B, false>(&mut self.particles, h, self.dt, body, par);
-        }
         self.walls.advance(self.dt);
         self.steps += 1;
         self.time += self.dt;
         if G::ON {
+            if L::ROTATES {
+                kick_drift::<B, true>(&mut self.particles, h, self.dt, body, par);
+            } else {
+                kick_drift::<B, false>(&mut self.particles, h, self.dt, body, par);
+            }
             growth.apply(self.time, &mut self.particles);
+            if self.neighbors.needs_rebuild(&self.particles.pos, &self.particles.radius, par) {
+                self.rebuild_neighbors();
+            }
+            self.force_pass(Some((h, body)), true);
+        } else {
+            // Sizes are fixed: the force pass's bodies are packed, and the displacements
+            // checked, in the kick-drift pass itself.
+            let reference = self.neighbors.reference(self.particles.len());
+            let (p, bodies, dt) = (&mut self.particles, &mut self.bodies, self.dt);
+            let worst = if L::ROTATES {
+                kick_drift_pack::<B, true>(p, bodies, reference, h, dt, body, par)
+            } else {
+                kick_drift_pack::<B, false>(p, bodies, reference, h, dt, body, par)
+            };
+            if worst.is_none_or(|w| self.neighbors.exceeded(w)) {
+                self.rebuild_neighbors();
+            }
+            self.force_pass(Some((h, body)), false);
         }
-        if self.neighbors.needs_rebuild(&self.particles.pos, &self.particles.radius, par) {
-            self.rebuild_neighbors();
-        }
-        self.force_pass(Some((h, body)));
     }
 
     fn rebuild_neighbors(&mut self) {
@@ -239,13 +253,16 @@ impl<L: ContactLaw> Simulation<L> {
     /// (see [`crate::forces`]: the order of summation, hence the result, is the same for
     /// any number of threads).
     pub fn compute_forces(&mut self) {
-        self.force_pass::<crate::effects::NoGravity>(None);
+        self.force_pass::<crate::effects::NoGravity>(None, true);
     }
 
-    /// The force pass, and with `kick` = (h, body force) the second half kick fused into it.
-    fn force_pass<B: BodyForce>(&mut self, kick: Option<(f64, &B)>) {
-        let par_pass = self.parallel();
-        forces::pack(&self.particles, &mut self.bodies, par_pass);
+    /// The force pass, and with `kick` = (h, body force) the second half kick fused into it;
+    /// `pack`: the bodies are packed first (else they are already).
+    fn force_pass<B: BodyForce>(&mut self, kick: Option<(f64, &B)>, pack: bool) {
+        if pack {
+            let par = self.parallel();
+            forces::pack(&self.particles, &mut self.bodies, par);
+        }
         let par = rayon::current_num_threads() > 1 && self.neighbors.len() >= PARALLEL_PAIRS;
         let inp = forces::Inputs {
             bodies: &self.bodies,

@@ -17,3 +17,4 @@ pub use brute_force::brute_force_pairs;
 pub use cell_list::CellGrid;
 pub use spatial_order::spatial_order;
 pub use verlet::NeighborList;
+pub(crate) use verlet::{Moved, displacement};

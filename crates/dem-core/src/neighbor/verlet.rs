@@ -27,6 +27,30 @@ pub struct NeighborList {
     builds: u64,
 }
 
+/// How far a particle's surface may have come towards another's since the last build, as
+/// (squared displacement of its centre, growth of its radius). The largest of each over all
+/// particles, [`Moved::max`], bounds the worst particle's sum from above, so the list is
+/// rebuilt no later than it must be, and without a square root per particle.
+#[inline(always)]
+pub(crate) fn displacement(pos: &Vec3, ref_pos: &Vec3, radius: f64, ref_radius: f64) -> Moved {
+    Moved { dist2: (pos - ref_pos).norm_squared(), growth: (radius - ref_radius).max(0.0) }
+}
+
+/// See [`displacement`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Moved {
+    pub dist2: f64,
+    pub growth: f64,
+}
+
+impl Moved {
+    /// Each component's largest.
+    #[inline(always)]
+    pub(crate) fn max(self, o: Moved) -> Moved {
+        Moved { dist2: self.dist2.max(o.dist2), growth: self.growth.max(o.growth) }
+    }
+}
+
 /// Particles per parallel task of the build.
 const CHUNK: usize = 512;
 
@@ -77,22 +101,34 @@ impl NeighborList {
     /// half the skin since the last build, or the particle count changed. `parallel`: use
     /// the thread pool (the answer is the same).
     pub fn needs_rebuild(&self, pos: &[Vec3], radius: &[f64], parallel: bool) -> bool {
-        if pos.len() != self.ref_pos.len() {
+        let Some((ref_pos, ref_radius)) = self.reference(pos.len()) else {
             return true;
-        }
-        let half = 0.5 * self.skin;
-        let moved = |((p, q), (r, r0)): ((&Vec3, &Vec3), (&f64, &f64))| (p - q).norm() + (r - r0).max(0.0);
+        };
+        let moved = |((p, q), (r, r0)): ((&Vec3, &Vec3), (&f64, &f64))| displacement(p, q, *r, *r0);
         let worst = if parallel {
             pos.par_iter()
-                .zip(&self.ref_pos)
-                .zip(radius.par_iter().zip(&self.ref_radius))
+                .zip(ref_pos)
+                .zip(radius.par_iter().zip(ref_radius))
                 .map(moved)
-                .reduce(|| 0.0, f64::max)
+                .reduce(Moved::default, Moved::max)
         } else {
-            pos.iter().zip(&self.ref_pos).zip(radius.iter().zip(&self.ref_radius)).map(moved).fold(0.0, f64::max)
+            pos.iter().zip(ref_pos).zip(radius.iter().zip(ref_radius)).map(moved).fold(Moved::default(), Moved::max)
         };
+        self.exceeded(worst)
+    }
+
+    /// Positions and radii at the last build, if it was for `n` particles.
+    pub(crate) fn reference(&self, n: usize) -> Option<(&[Vec3], &[f64])> {
+        (self.ref_pos.len() == n).then_some((&self.ref_pos, &self.ref_radius))
+    }
+
+    /// Whether the largest [`displacement`]s `worst` call for a rebuild: a surface may
+    /// have come more than half the skin closer.
+    pub(crate) fn exceeded(&self, worst: Moved) -> bool {
+        let half = 0.5 * self.skin;
+        let reach = half - worst.growth;
         // A NaN displacement also rebuilds (the run guards then report its cause).
-        worst.is_nan() || worst > half
+        worst.dist2.is_nan() || reach < 0.0 || worst.dist2 > reach * reach
     }
 
     /// Rebuilds from scratch. `extra` is added to every pair's contact distance (adhesive
