@@ -7,7 +7,7 @@
 //! angular velocity is integrated, and not at all when contacts exert no torque.
 
 use crate::effects::BodyForce;
-use crate::forces::Body;
+use crate::forces::{BLOCK, Body};
 use crate::math::Vec3;
 use crate::neighbor::{Moved, displacement};
 use crate::particles::Particles;
@@ -64,9 +64,6 @@ fn rotate(p: &mut Particles, h: f64, parallel: bool) {
         (p.omega.iter_mut().zip(p.omega_pred.iter_mut())).zip(p.torque.iter().zip(p.inv_inertia.iter())).for_each(rot);
     }
 }
-
-/// Particles per task of [`kick_drift_pack`] on the thread pool.
-const CHUNK: usize = 4096;
 
 /// [`kick_drift`] (with rotation when `ROTATE`), the packing of the force pass's bodies
 /// and the neighbour list's displacement check, in one pass over the particles: for a step
@@ -141,12 +138,17 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool>(
     checked.then_some(worst)
 }
 
-/// Runs `run` over `s` in chunks of [`CHUNK`] on the pool; the largest of its results.
+/// Runs `run` over `s` on the pool, split as the force pass splits its blocks (halves of
+/// the block range, down to single blocks), so that the thread that packs a particle's
+/// body and moves it is the one that computes its force and kicks it next: the particle's
+/// cache lines stay in that core's cache (split otherwise, this pass ran 2.7x slower on two
+/// threads than on one). The largest of the results.
 fn in_chunks(s: Stream, first: usize, run: &(impl Fn(Stream, usize) -> Moved + Sync)) -> Moved {
-    if s.pos.len() <= CHUNK {
+    let blocks = s.pos.len().div_ceil(BLOCK);
+    if blocks <= 1 {
         return run(s, first);
     }
-    let mid = (s.pos.len() / 2).div_ceil(CHUNK) * CHUNK;
+    let mid = blocks / 2 * BLOCK;
     let (a, b) = s.split(mid);
     let (wa, wb) = rayon::join(|| in_chunks(a, first, run), || in_chunks(b, first + mid, run));
     wa.max(wb)
