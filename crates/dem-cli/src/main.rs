@@ -121,6 +121,10 @@ enum StudyCommand {
         /// full (cases/paper) or quick (cases/quick).
         #[arg(long, default_value = "full", value_parser = ["full", "quick"])]
         scale: String,
+        /// Contact laws whose three runs to make and compare (comma separated), e.g. one row
+        /// of the study at a time.
+        #[arg(long, default_value = "linear,hertz,jkr", value_delimiter = ',', value_parser = ["linear", "hertz", "jkr"])]
+        laws: Vec<String>,
         /// Override a field of every case (repeatable), e.g. --set particles.count=1000.
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         set: Vec<String>,
@@ -175,8 +179,8 @@ fn main() -> ExitCode {
         Command::Study { which: StudyCommand::Accuracy { case, out, knobs, seeds, jobs, set } } => {
             accuracy::study_accuracy(&case, &out, &knobs, seeds, jobs, &set)
         }
-        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, set } } => {
-            study::study_paper(cases, &out, jobs, scale == "quick", &set)
+        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, laws, set } } => {
+            study::study_paper(cases, &out, jobs, scale == "quick", &laws, &set)
         }
         Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {
             analyze::analyze_command(&result, json, cn_cutoff, &grid, rdf_max, rdf_bins)

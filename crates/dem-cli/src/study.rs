@@ -45,6 +45,8 @@ struct Row {
     cn_std: f64,
     rdf_peaks: Vec<Option<(f64, f64)>>,
     stages: Vec<StageRecord>,
+    /// Height of the box at the end (FF: where the plate stopped), m.
+    box_height: f64,
     wall_seconds: f64,
     sim_time: f64,
     /// GP only: relative difference from the FF run of the same law.
@@ -61,6 +63,7 @@ pub fn study_paper(
     out: &Path,
     jobs: usize,
     quick: bool,
+    laws: &[String],
     overrides: &[String],
 ) -> Result<(), CliError> {
     let dir = cases.unwrap_or_else(|| PathBuf::from(if quick { "cases/quick" } else { "cases/paper" }));
@@ -68,7 +71,12 @@ pub fn study_paper(
         return Err(CliError::input("--jobs: must be at least 1"));
     }
     std::fs::create_dir_all(out).map_err(|e| CliError::failure(format!("{}: {e}", out.display())))?;
-    let names: Vec<String> = LAWS.iter().flat_map(|l| PROTOCOLS.iter().map(move |p| format!("{l}_{p}"))).collect();
+    // In the study's order, whatever the order asked for.
+    let laws: Vec<&str> = LAWS.into_iter().filter(|l| laws.iter().any(|x| x == l)).collect();
+    if laws.is_empty() {
+        return Err(CliError::input("--laws: name at least one of linear, hertz, jkr"));
+    }
+    let names: Vec<String> = laws.iter().flat_map(|l| PROTOCOLS.iter().map(move |p| format!("{l}_{p}"))).collect();
     // Check every case before running any.
     for n in &names {
         load_case_file(&dir.join(format!("{n}.toml")), overrides)?;
@@ -134,6 +142,8 @@ pub fn study_paper(
         let json = f.analysis_json().map_err(|e| CliError::failure(e.to_string()))?.unwrap_or_default();
         let a: AnalysisReport = serde_json::from_str(&json)
             .map_err(|e| CliError::failure(format!("{}: no analysis ({e}); run dem analyze on it", h5.display())))?;
+        let end = f.final_state().map_err(|e| CliError::failure(e.to_string()))?;
+        let box_height = end.map_or(f64::NAN, |s| s.bounds.hi.z - s.bounds.lo.z);
         let (law, protocol) = n.split_once('_').unwrap();
         let (pp, pc) = paper_ff(law);
         rows.push(Row {
@@ -148,6 +158,7 @@ pub fn study_paper(
             wall_seconds: stages.iter().map(|s| s.wall_seconds).sum(),
             sim_time: stages.iter().map(|s| s.sim_time).sum(),
             stages,
+            box_height,
             rel_err_porosity_cells: None,
             rel_err_cn: None,
             ff_over_gp_time: None,
@@ -155,7 +166,7 @@ pub fn study_paper(
             paper_ff_cn: pc,
         });
     }
-    for law in LAWS {
+    for &law in &laws {
         let ff = rows
             .iter()
             .find(|r| r.law == law && r.protocol == "ff")
@@ -225,14 +236,15 @@ fn report(rows: &[Row], dir: &Path, quick: bool) -> String {
     if quick {
         s += "Quick cases (300 particles, E/100): for checking the pipeline, not for comparison with the paper's numbers.\n\n";
     }
-    s += "| run | porosity | cells mean | CN | CN std | RDF peaks r (g) | wall s | sim s | cells vs FF | CN vs FF | FF/GP time |\n";
-    s += "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "| run | box height mm | porosity | cells mean | CN | CN std | RDF peaks r (g) | wall s | sim s | cells vs FF | CN vs FF | FF/GP time |\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for r in rows {
         let peaks: Vec<String> =
             r.rdf_peaks.iter().map(|p| p.map_or("-".into(), |(r, g)| format!("{r:.2} ({g:.1})"))).collect();
         s += &format!(
-            "| {} | {:.4} | {:.4} | {:.3} | {:.3} | {} | {:.1} | {:.4} | {} | {} | {} |\n",
+            "| {} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {} | {:.1} | {:.4} | {} | {} | {} |\n",
             r.case,
+            1e3 * r.box_height,
             r.porosity,
             r.porosity_cells_mean,
             r.cn_mean,

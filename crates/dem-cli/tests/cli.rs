@@ -279,6 +279,7 @@ fn reduced_quick_study_reports_every_run_and_column() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
     for col in [
+        "box height",
         "porosity",
         "cells mean",
         "CN",
@@ -306,6 +307,8 @@ fn reduced_quick_study_reports_every_run_and_column() {
                 let ff = rows.iter().find(|r| r["case"] == format!("{law}_ff").as_str()).unwrap();
                 let (a, b) = (r["porosity"].as_f64().unwrap(), ff["porosity"].as_f64().unwrap());
                 assert!((a - b).abs() < 1e-3, "{name}: porosity {a} vs FF {b}");
+                let (h, h_ff) = (r["box_height"].as_f64().unwrap(), ff["box_height"].as_f64().unwrap());
+                assert!((h / h_ff - 1.0).abs() < 1e-9, "{name}: box height {h} vs FF's final {h_ff}");
                 assert!(r["ff_over_gp_time"].as_f64().is_some());
             }
         }
@@ -314,6 +317,14 @@ fn reduced_quick_study_reports_every_run_and_column() {
     let out = dem(&args);
     assert!(out.status.success());
     assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 9);
+    // One law's row alone: its three runs, kept, and only they in the report.
+    let out = dem(&[&args[..], &["--laws", "hertz"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 3);
+    let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(report.contains("| hertz_gp2 |") && !report.contains("| linear_ff |"));
+    let out = dem(&[&args[..], &["--laws", "coulomb"]].concat());
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--laws"));
 }
 
 /// A 30-particle, two-seed accuracy sweep of `knobs` on `case` into a fresh folder: the
