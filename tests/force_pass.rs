@@ -172,3 +172,71 @@ fn fused_and_separate_step_passes_agree_bitwise() {
         );
     }
 }
+
+/// The paper's growth through `Growth::apply` (its own pass between kick-drift and the
+/// neighbour check), as a growth of any other form would run.
+struct ViaApply(dem_core::effects::ExponentialGrowth);
+impl dem_core::effects::Growth for ViaApply {
+    const ON: bool = true;
+    fn apply(&mut self, t: f64, p: &mut Particles) {
+        self.0.apply(t, p)
+    }
+    fn done(&self) -> bool {
+        self.0.done()
+    }
+}
+
+/// The paper's growth sets the radii inside the fused kick-drift pass; through `apply` it
+/// has a pass of its own. Same run, bit for bit, on one thread and two, while the
+/// particles grow into contact and the list is rebuilt for their growth.
+#[test]
+fn growth_in_the_fused_pass_agrees_bitwise_with_its_own_pass() {
+    use dem_core::effects::{ExponentialGrowth, Gravity, Growth};
+    let (pos, rad, vel, omega, b) = state(15, 5);
+    let n = pos.len();
+    let mat = paper_material(0.5);
+    let start: Vec<f64> = rad.iter().map(|r| 0.9 * r).collect();
+    let mut p = Particles::new(pos, start, vec![0; n], &[mat]).unwrap();
+    p.vel = vel;
+    p.omega = omega;
+    p.sync_predicted();
+    let table = table::<HertzLaw>(mat, wall(0.2), DampingMapping::Paper);
+    let settings = Settings { dt: 2e-8, skin: 0.1 * R, max_radius: 1.08 * R };
+    // From 0.9 of the targets to full size in ~260 steps (T ln(1/0.9) = 5.3 us), the
+    // targets 4% over the lattice's touching size.
+    let target: Vec<f64> = rad.iter().map(|r| 1.04 * r).collect();
+    let law = ExponentialGrowth::new(target.clone(), 0.9, 5e-5, 0.0);
+    let run = |threads: usize, fused: bool| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::<HertzLaw>::new(p.clone(), BoxWalls::closed(b), table.clone(), settings).unwrap();
+            fn go<G: Growth>(sim: &mut Simulation<HertzLaw>, mut g: G) {
+                for _ in 0..400 {
+                    sim.step(&Gravity::earth(), &mut g);
+                }
+            }
+            if fused {
+                go(&mut sim, law.clone())
+            } else {
+                go(&mut sim, ViaApply(law.clone()))
+            }
+            let (builds, contacts) = (sim.neighbors().builds(), sim.contact_count());
+            (sim.particles, builds, contacts)
+        })
+    };
+    let (reference, builds, contacts) = run(1, false);
+    assert!(builds >= 3, "growth must rebuild the list a few times (built {builds} times)");
+    assert!(3 * contacts > n, "the particles must grow into contact ({contacts} contacts)");
+    assert!(reference.radius == target, "the particles must reach their targets");
+    for (threads, fused) in [(1, true), (2, true), (2, false)] {
+        let (q, _, _) = run(threads, fused);
+        let same = q.pos == reference.pos
+            && q.vel == reference.vel
+            && q.omega == reference.omega
+            && q.force == reference.force
+            && q.radius == reference.radius
+            && q.inv_mass == reference.inv_mass
+            && q.inv_inertia == reference.inv_inertia;
+        assert!(same, "{threads} thread(s), fused {fused}: the run differs from growth in its own pass on one thread");
+    }
+}

@@ -56,6 +56,13 @@ pub trait Growth {
     fn apply(&mut self, time: f64, particles: &mut Particles);
     /// Whether every particle has reached its final size.
     fn done(&self) -> bool;
+    /// For a growth in which every radius is its target times one factor: the factor at
+    /// `time` and the targets, with the growth's state advanced as [`Growth::apply`] would;
+    /// the step then sets the radii inside its kick-drift pass instead of in a pass of
+    /// their own. `None`: use `apply` (the default), or the sizes no longer change.
+    fn uniform(&mut self, _time: f64) -> Option<(f64, &[f64])> {
+        None
+    }
 }
 
 /// Sizes stay as they are.
@@ -121,5 +128,13 @@ impl Growth for ExponentialGrowth {
     }
     fn done(&self) -> bool {
         self.finished
+    }
+    fn uniform(&mut self, time: f64) -> Option<(f64, &[f64])> {
+        if self.finished {
+            return None;
+        }
+        let f = self.factor(time);
+        self.finished = f >= 1.0;
+        Some((f, &self.target))
     }
 }

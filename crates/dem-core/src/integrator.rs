@@ -10,7 +10,7 @@ use crate::effects::BodyForce;
 use crate::forces::{BLOCK, Body};
 use crate::math::Vec3;
 use crate::neighbor::{Moved, displacement};
-use crate::particles::Particles;
+use crate::particles::{Particles, Sphere};
 use rayon::prelude::*;
 
 /// Below this many particles the streaming passes (kicks, drift, packing, the neighbour
@@ -65,18 +65,20 @@ fn rotate(p: &mut Particles, h: f64, parallel: bool) {
     }
 }
 
-/// [`kick_drift`] (with rotation when `ROTATE`), the packing of the force pass's bodies
-/// and the neighbour list's displacement check, in one pass over the particles: for a step
-/// in which the sizes do not change, which then reads the particles once instead of three
-/// times (in a dilute bed, where there are few contacts, these streaming passes are most
-/// of the step). Returns the largest displacements since the list's last build (for
+/// [`kick_drift`] (with rotation when `ROTATE`), the growth of every radius to its target
+/// times `growth.0` when `GROW`, the packing of the force pass's bodies and the neighbour
+/// list's displacement check, in one pass over the particles instead of four (in a dilute
+/// bed, where there are few contacts, these streaming passes are most of the step).
+/// Returns the largest displacements since the list's last build (for
 /// `NeighborList::exceeded`), or None if it was built for another number of particles.
-/// Arithmetic and results are those of the three separate passes (tests/force_pass.rs).
+/// Arithmetic and results are those of the separate passes, bit for bit
+/// (tests/force_pass.rs).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool>(
+pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool>(
     p: &mut Particles,
     bodies: &mut Vec<Body>,
     reference: Option<(&[Vec3], &[f64])>,
+    growth: (f64, &[f64]),
     h: f64,
     dt: f64,
     body: &B,
@@ -85,15 +87,18 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool>(
     bodies.resize(p.len(), Body::default());
     let (ref_pos, ref_radius) = reference.unwrap_or((&[], &[]));
     let checked = ref_pos.len() == p.len();
+    let (factor, target) = growth;
+    assert!(!GROW || target.len() == p.len(), "one target radius per particle");
     let g = body.acceleration();
     let run = |s: Stream, first: usize| -> Moved {
         let n = s.pos.len();
         // Every array cut to the same length up front, so the loop carries no bounds checks.
         let (pos, vel, vel_pred, bodies) = (s.pos, &mut s.vel[..n], &mut s.vel_pred[..n], &mut s.bodies[..n]);
         let (omega, omega_pred) = (&mut s.omega[..n], &mut s.omega_pred[..n]);
-        let (force, torque, inv_mass, inv_inertia) =
-            (&s.force[..n], &s.torque[..n], &s.inv_mass[..n], &s.inv_inertia[..n]);
-        let (radius, mass, material) = (&s.radius[..n], &s.mass[..n], &s.material[..n]);
+        let (force, torque, material) = (&s.force[..n], &s.torque[..n], &s.material[..n]);
+        let (radius, mass) = (&mut s.radius[..n], &mut s.mass[..n]);
+        let (inv_mass, inv_inertia) = (&mut s.inv_mass[..n], &mut s.inv_inertia[..n]);
+        let (density, target) = if GROW { (&s.density[..n], &target[first..first + n]) } else { (&[][..], &[][..]) };
         let (ref_pos, ref_radius) =
             if checked { (&ref_pos[first..first + n], &ref_radius[first..first + n]) } else { (&[][..], &[][..]) };
         let mut worst = Moved::default();
@@ -111,6 +116,15 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool>(
                 omega[l] += dw;
                 omega_pred[l] = omega[l] + dw;
             }
+            // After the kick, which used the old mass: as `Growth::apply` after `kick_drift`.
+            if GROW {
+                let r = target[l] * factor;
+                let sphere = Sphere::new(density[l], r);
+                radius[l] = r;
+                mass[l] = sphere.mass;
+                inv_mass[l] = sphere.inv_mass;
+                inv_inertia[l] = sphere.inv_inertia;
+            }
             let x = pos[l];
             bodies[l] = Body::new(x, radius[l], vp, mass[l], omega_pred[l], material[l]);
             if checked {
@@ -126,13 +140,14 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool>(
         omega: &mut p.omega,
         omega_pred: &mut p.omega_pred,
         bodies,
+        radius: &mut p.radius,
+        mass: &mut p.mass,
+        inv_mass: &mut p.inv_mass,
+        inv_inertia: &mut p.inv_inertia,
         force: &p.force,
         torque: &p.torque,
-        inv_mass: &p.inv_mass,
-        inv_inertia: &p.inv_inertia,
-        radius: &p.radius,
-        mass: &p.mass,
         material: &p.material,
+        density: &p.density,
     };
     let worst = if parallel { in_chunks(all, 0, &run) } else { run(all, 0) };
     checked.then_some(worst)
@@ -162,13 +177,14 @@ struct Stream<'a> {
     omega: &'a mut [Vec3],
     omega_pred: &'a mut [Vec3],
     bodies: &'a mut [Body],
+    radius: &'a mut [f64],
+    mass: &'a mut [f64],
+    inv_mass: &'a mut [f64],
+    inv_inertia: &'a mut [f64],
     force: &'a [Vec3],
     torque: &'a [Vec3],
-    inv_mass: &'a [f64],
-    inv_inertia: &'a [f64],
-    radius: &'a [f64],
-    mass: &'a [f64],
     material: &'a [u16],
+    density: &'a [f64],
 }
 
 impl Stream<'_> {
@@ -179,44 +195,46 @@ impl Stream<'_> {
         let (w0, w1) = self.omega.split_at_mut(mid);
         let (wp0, wp1) = self.omega_pred.split_at_mut(mid);
         let (b0, b1) = self.bodies.split_at_mut(mid);
+        let (r0, r1) = self.radius.split_at_mut(mid);
+        let (m0, m1) = self.mass.split_at_mut(mid);
+        let (im0, im1) = self.inv_mass.split_at_mut(mid);
+        let (ii0, ii1) = self.inv_inertia.split_at_mut(mid);
         let (f0, f1) = self.force.split_at(mid);
         let (t0, t1) = self.torque.split_at(mid);
-        let (im0, im1) = self.inv_mass.split_at(mid);
-        let (ii0, ii1) = self.inv_inertia.split_at(mid);
-        let (r0, r1) = self.radius.split_at(mid);
-        let (m0, m1) = self.mass.split_at(mid);
         let (mat0, mat1) = self.material.split_at(mid);
-        (
-            Stream {
-                pos: pos0,
-                vel: vel0,
-                vel_pred: vp0,
-                omega: w0,
-                omega_pred: wp0,
-                bodies: b0,
-                force: f0,
-                torque: t0,
-                inv_mass: im0,
-                inv_inertia: ii0,
-                radius: r0,
-                mass: m0,
-                material: mat0,
-            },
-            Stream {
-                pos: pos1,
-                vel: vel1,
-                vel_pred: vp1,
-                omega: w1,
-                omega_pred: wp1,
-                bodies: b1,
-                force: f1,
-                torque: t1,
-                inv_mass: im1,
-                inv_inertia: ii1,
-                radius: r1,
-                mass: m1,
-                material: mat1,
-            },
-        )
+        let (d0, d1) = self.density.split_at(mid);
+        let first = Stream {
+            pos: pos0,
+            vel: vel0,
+            vel_pred: vp0,
+            omega: w0,
+            omega_pred: wp0,
+            bodies: b0,
+            radius: r0,
+            mass: m0,
+            inv_mass: im0,
+            inv_inertia: ii0,
+            force: f0,
+            torque: t0,
+            material: mat0,
+            density: d0,
+        };
+        let second = Stream {
+            pos: pos1,
+            vel: vel1,
+            vel_pred: vp1,
+            omega: w1,
+            omega_pred: wp1,
+            bodies: b1,
+            radius: r1,
+            mass: m1,
+            inv_mass: im1,
+            inv_inertia: ii1,
+            force: f1,
+            torque: t1,
+            material: mat1,
+            density: d1,
+        };
+        (first, second)
     }
 }

@@ -11,6 +11,23 @@ use crate::material::Material;
 use crate::math::Vec3;
 use std::f64::consts::PI;
 
+/// Mass, 1/mass and 1/(moment of inertia) of a solid sphere: the one formula every radius
+/// change goes through, so that all of them agree to the bit.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Sphere {
+    pub mass: f64,
+    pub inv_mass: f64,
+    pub inv_inertia: f64,
+}
+
+impl Sphere {
+    #[inline(always)]
+    pub(crate) fn new(density: f64, r: f64) -> Sphere {
+        let m = density * 4.0 / 3.0 * PI * r * r * r;
+        Sphere { mass: m, inv_mass: 1.0 / m, inv_inertia: 1.0 / (0.4 * m * r * r) }
+    }
+}
+
 /// All particles of a simulation.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
@@ -42,7 +59,7 @@ pub struct Particles {
     /// Material index into the simulation's material list.
     pub material: Vec<u16>,
     /// Density of each particle's material (cached for radius changes), kg/m3.
-    density: Vec<f64>,
+    pub(crate) density: Vec<f64>,
 }
 
 impl Particles {
@@ -103,11 +120,11 @@ impl Particles {
     /// Sets a radius and the mass and inertia that follow from it at constant density.
     #[inline]
     pub fn set_radius(&mut self, i: usize, r: f64) {
-        let m = self.density[i] * 4.0 / 3.0 * PI * r * r * r;
+        let s = Sphere::new(self.density[i], r);
         self.radius[i] = r;
-        self.mass[i] = m;
-        self.inv_mass[i] = 1.0 / m;
-        self.inv_inertia[i] = 1.0 / (0.4 * m * r * r);
+        self.mass[i] = s.mass;
+        self.inv_mass[i] = s.inv_mass;
+        self.inv_inertia[i] = s.inv_inertia;
     }
 
     /// Makes the contact velocities equal the current ones (after setting velocities by hand).

@@ -210,32 +210,36 @@ impl<L: ContactLaw> Simulation<L> {
         self.walls.advance(self.dt);
         self.steps += 1;
         self.time += self.dt;
-        if G::ON {
+        let time = self.time;
+        let uniform = if G::ON { growth.uniform(time) } else { None };
+        if G::ON && uniform.is_none() {
+            // A growth of its own form: separate passes, its own in the middle.
             if L::ROTATES {
                 kick_drift::<B, true>(&mut self.particles, h, self.dt, body, par);
             } else {
                 kick_drift::<B, false>(&mut self.particles, h, self.dt, body, par);
             }
-            growth.apply(self.time, &mut self.particles);
+            growth.apply(time, &mut self.particles);
             if self.neighbors.needs_rebuild(&self.particles.pos, &self.particles.radius, par) {
                 self.rebuild_neighbors();
             }
             self.force_pass(Some((h, body)), true);
-        } else {
-            // Sizes are fixed: the force pass's bodies are packed, and the displacements
-            // checked, in the kick-drift pass itself.
-            let reference = self.neighbors.reference(self.particles.len());
-            let (p, bodies, dt) = (&mut self.particles, &mut self.bodies, self.dt);
-            let worst = if L::ROTATES {
-                kick_drift_pack::<B, true>(p, bodies, reference, h, dt, body, par)
-            } else {
-                kick_drift_pack::<B, false>(p, bodies, reference, h, dt, body, par)
-            };
-            if worst.is_none_or(|w| self.neighbors.exceeded(w)) {
-                self.rebuild_neighbors();
-            }
-            self.force_pass(Some((h, body)), false);
+            return;
         }
+        // Sizes fixed or grown by one factor: the kick-drift pass also sets the radii,
+        // packs the force pass's bodies and checks the displacements.
+        let reference = self.neighbors.reference(self.particles.len());
+        let (p, bodies, dt) = (&mut self.particles, &mut self.bodies, self.dt);
+        let worst = match (L::ROTATES, uniform) {
+            (true, Some(g)) => kick_drift_pack::<B, true, true>(p, bodies, reference, g, h, dt, body, par),
+            (false, Some(g)) => kick_drift_pack::<B, false, true>(p, bodies, reference, g, h, dt, body, par),
+            (true, None) => kick_drift_pack::<B, true, false>(p, bodies, reference, (1.0, &[]), h, dt, body, par),
+            (false, None) => kick_drift_pack::<B, false, false>(p, bodies, reference, (1.0, &[]), h, dt, body, par),
+        };
+        if worst.is_none_or(|w| self.neighbors.exceeded(w)) {
+            self.rebuild_neighbors();
+        }
+        self.force_pass(Some((h, body)), false);
     }
 
     fn rebuild_neighbors(&mut self) {
