@@ -85,11 +85,30 @@ pub(crate) struct ForcePlan {
     cross_col_start: Vec<u32>,
     cross_col: Vec<u32>,
     cross: Vec<CrossOut>,
+    /// Block boundaries of each thread's run (`crate::threads`), for the pool that last
+    /// asked; empty until then and after each rebuild.
+    cuts: Vec<usize>,
 }
 
 impl ForcePlan {
+    /// The threads' runs of blocks for the current pool: cut by pairs plus particles (a
+    /// pair and a particle's streaming and wall work cost about the same), recomputed
+    /// after a rebuild or for another pool.
+    pub(crate) fn cuts(&mut self, nl: &NeighborList, n: usize) -> &[usize] {
+        let threads = rayon::current_num_threads();
+        if self.cuts.len() != threads + 1 && (2..=crate::threads::MAX_THREADS).contains(&threads) {
+            let cost = |b: usize| {
+                let i = (b * BLOCK).min(n);
+                nl.row_start.get(i).map_or(0, |&k| k as usize) + i
+            };
+            crate::threads::balanced_cuts(threads, n.div_ceil(BLOCK), cost, &mut self.cuts);
+        }
+        &self.cuts
+    }
+
     /// Classifies the pairs of `nl` (built for `n` particles).
     pub(crate) fn build(&mut self, nl: &NeighborList, n: usize) {
+        self.cuts.clear();
         let blocks = n.div_ceil(BLOCK);
         // Per particle: the first pair of its row whose second particle is in a later block
         // (rows are sorted, so the local pairs come first).
@@ -171,8 +190,29 @@ pub(crate) struct Kick<'a, B> {
 }
 
 /// Runs `run` on every block of `span` (blocks `range`), splitting with `split`: in
-/// parallel by halving with rayon::join (no allocation), serially block by block.
+/// parallel one run of blocks per thread, `cuts` (`crate::threads`), or by halving with
+/// rayon::join on a pool the cuts are not for; serially block by block.
 fn for_blocks<S: Send>(
+    span: S,
+    range: std::ops::Range<usize>,
+    split: &(impl Fn(S, usize) -> (S, S) + Sync),
+    run: &(impl Fn(S, usize) + Sync),
+    cuts: &[usize],
+    parallel: bool,
+) {
+    let span = if parallel && range.start == 0 {
+        let serial = |s: S, r: std::ops::Range<usize>| for_blocks_stealing(s, r, split, run, false);
+        match crate::threads::per_thread(span, cuts, split, &serial, |(), ()| ()) {
+            Ok(_) => return,
+            Err(span) => span,
+        }
+    } else {
+        span
+    };
+    for_blocks_stealing(span, range, split, run, parallel)
+}
+
+fn for_blocks_stealing<S: Send>(
     span: S,
     range: std::ops::Range<usize>,
     split: &(impl Fn(S, usize) -> (S, S) + Sync),
@@ -185,8 +225,8 @@ fn for_blocks<S: Send>(
             let mid = (range.start + range.end) / 2;
             let (left, right) = split(rest, mid);
             rayon::join(
-                || for_blocks(left, range.start..mid, split, run, true),
-                || for_blocks(right, mid..range.end, split, run, true),
+                || for_blocks_stealing(left, range.start..mid, split, run, true),
+                || for_blocks_stealing(right, mid..range.end, split, run, true),
             );
             return;
         }
@@ -211,7 +251,11 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
 ) {
     let n = inp.bodies.len();
     let blocks = 0..n.div_ceil(BLOCK);
-    let ForcePlan { cross_start, cross_col_start, cross_col, cross } = plan;
+    if parallel {
+        plan.cuts(inp.nl, n);
+    }
+    let ForcePlan { cross_start, cross_col_start, cross_col, cross, cuts } = plan;
+    let cuts = &*cuts;
     let (cross_start, cross_col_start, cross_col) = (&*cross_start, &*cross_col_start, &*cross_col);
 
     // Pass 1: the pairs of each block's rows.
@@ -221,6 +265,7 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
         blocks.clone(),
         &|s: Span<L::History>, mid| s.split(mid, inp.nl, cross_start),
         &|s, _| block_pairs::<L>(inp, s),
+        cuts,
         parallel,
     );
 
@@ -287,7 +332,7 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
             }
         }
     };
-    for_blocks(part, blocks, &|p: Part<L::History>, mid| p.split(mid), &run, parallel);
+    for_blocks(part, blocks, &|p: Part<L::History>, mid| p.split(mid), &run, cuts, parallel);
 }
 
 /// A run of whole blocks of pass 2's outputs (and of the velocities, when it kicks).

@@ -69,6 +69,7 @@ fn rotate(p: &mut Particles, h: f64, parallel: bool) {
 /// times `growth.0` when `GROW`, the packing of the force pass's bodies and the neighbour
 /// list's displacement check, in one pass over the particles instead of four (in a dilute
 /// bed, where there are few contacts, these streaming passes are most of the step).
+/// `parallel`: the threads' runs of blocks (`ForcePlan::cuts`), None for one thread.
 /// Returns the largest displacements since the list's last build (for
 /// `NeighborList::exceeded`), or None if it was built for another number of particles.
 /// Arithmetic and results are those of the separate passes, bit for bit
@@ -82,7 +83,7 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
     h: f64,
     dt: f64,
     body: &B,
-    parallel: bool,
+    parallel: Option<&[usize]>,
 ) -> Option<Moved> {
     bodies.resize(p.len(), Body::default());
     let (ref_pos, ref_radius) = reference.unwrap_or((&[], &[]));
@@ -149,15 +150,22 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
         material: &p.material,
         density: &p.density,
     };
-    let worst = if parallel { in_chunks(all, 0, &run) } else { run(all, 0) };
+    let worst = if let Some(cuts) = parallel {
+        let split = split_at_block;
+        let mine = |(first, s): (usize, Stream<'_>), _| run(s, first);
+        match crate::threads::per_thread((0, all), cuts, &split, &mine, Moved::max) {
+            Ok(worst) => worst.unwrap_or_default(),
+            Err((_, all)) => in_chunks(all, 0, &run),
+        }
+    } else {
+        run(all, 0)
+    };
     checked.then_some(worst)
 }
 
-/// Runs `run` over `s` on the pool, split as the force pass splits its blocks (halves of
-/// the block range, down to single blocks), so that the thread that packs a particle's
-/// body and moves it is the one that computes its force and kicks it next: the particle's
-/// cache lines stay in that core's cache (split otherwise, this pass ran 2.7x slower on two
-/// threads than on one). The largest of the results.
+/// Runs `run` over `s` on a pool too large for `crate::threads::per_thread`, split as the
+/// force pass then splits its blocks (halves of the block range, down to single blocks).
+/// The largest of the results.
 fn in_chunks(s: Stream, first: usize, run: &(impl Fn(Stream, usize) -> Moved + Sync)) -> Moved {
     let blocks = s.pos.len().div_ceil(BLOCK);
     if blocks <= 1 {
@@ -167,6 +175,12 @@ fn in_chunks(s: Stream, first: usize, run: &(impl Fn(Stream, usize) -> Moved + S
     let (a, b) = s.split(mid);
     let (wa, wb) = rayon::join(|| in_chunks(a, first, run), || in_chunks(b, first + mid, run));
     wa.max(wb)
+}
+
+/// Cuts a stream of particles from `first` before block `b`.
+fn split_at_block<'a>((first, s): (usize, Stream<'a>), b: usize) -> ((usize, Stream<'a>), (usize, Stream<'a>)) {
+    let (x, y) = s.split(b * BLOCK - first);
+    ((first, x), (b * BLOCK, y))
 }
 
 /// The arrays [`kick_drift_pack`] writes and reads, over a range of particles.

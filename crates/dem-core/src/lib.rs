@@ -21,6 +21,7 @@ pub mod neighbor;
 pub mod particles;
 pub mod protocol;
 pub mod simulation;
+mod threads;
 pub mod timestep;
 pub mod walls;
 

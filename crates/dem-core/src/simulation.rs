@@ -228,8 +228,10 @@ impl<L: ContactLaw> Simulation<L> {
         }
         // Sizes fixed or grown by one factor: the kick-drift pass also sets the radii,
         // packs the force pass's bodies and checks the displacements.
-        let reference = self.neighbors.reference(self.particles.len());
-        let (p, bodies, dt) = (&mut self.particles, &mut self.bodies, self.dt);
+        let n = self.particles.len();
+        let reference = self.neighbors.reference(n);
+        let cuts = if par { Some(self.plan.cuts(&self.neighbors, n)) } else { None };
+        let (p, bodies, dt, par) = (&mut self.particles, &mut self.bodies, self.dt, cuts);
         let worst = match (L::ROTATES, uniform) {
             (true, Some(g)) => kick_drift_pack::<B, true, true>(p, bodies, reference, g, h, dt, body, par),
             (false, Some(g)) => kick_drift_pack::<B, false, true>(p, bodies, reference, g, h, dt, body, par),

@@ -1,0 +1,94 @@
+//! A pass over the particles' blocks split across the thread pool with fixed ownership:
+//! the blocks are cut into one contiguous run per thread, and thread k takes run k in every
+//! pass of every step. A particle's data then stays in the cache of the core that moves
+//! it, computes its forces and kicks it; with work stealing (rayon::join) the runs went to
+//! whichever thread was free, and on two threads the streaming passes paid for cache lines
+//! moving between cores every step.
+
+use std::ops::Range;
+use std::sync::Mutex;
+
+/// A thread's run of blocks, handed over to it.
+type Slot<S> = Mutex<Option<(S, Range<usize>)>>;
+
+/// Most threads the fixed split serves; a larger pool falls back to work stealing.
+pub(crate) const MAX_THREADS: usize = 64;
+
+/// Cuts of the blocks `0..blocks` into one run per thread (`threads + 1` block boundaries)
+/// of about equal cost, `cost(b)` being the cost of the blocks before block `b`: a bed
+/// settled under gravity is denser at the bottom, and equal runs of blocks gave one of two
+/// threads 20% more pairs.
+pub(crate) fn balanced_cuts(threads: usize, blocks: usize, cost: impl Fn(usize) -> usize, cuts: &mut Vec<usize>) {
+    cuts.clear();
+    cuts.push(0);
+    let total = cost(blocks);
+    for k in 1..threads {
+        let goal = total * k / threads;
+        // The boundary nearest the goal, leaving a block to every run where there are enough.
+        let prev = cuts[k - 1];
+        let (lo, hi) = ((prev + 1).min(blocks), blocks.saturating_sub(threads - k).max(prev));
+        let b = (lo..=hi.max(lo)).min_by_key(|&b| cost(b).abs_diff(goal)).unwrap_or(lo);
+        cuts.push(b);
+    }
+    cuts.push(blocks);
+}
+
+/// Runs `run` once per thread of the current pool, thread k on blocks `cuts[k]..cuts[k + 1]`
+/// of `span` (cut with `split(span, b)` before block `b`), and folds the results with
+/// `combine`. Gives `span` back if the cuts are not for this pool's thread count, or the
+/// pool has one thread or more than [`MAX_THREADS`].
+pub(crate) fn per_thread<S: Send, R: Send>(
+    span: S,
+    cuts: &[usize],
+    split: &(impl Fn(S, usize) -> (S, S) + Sync),
+    run: &(impl Fn(S, Range<usize>) -> R + Sync),
+    combine: impl Fn(R, R) -> R,
+) -> Result<Option<R>, S> {
+    let threads = rayon::current_num_threads();
+    if !(2..=MAX_THREADS).contains(&threads) || cuts.len() != threads + 1 {
+        return Err(span);
+    }
+    let slots: [Slot<S>; MAX_THREADS] = std::array::from_fn(|_| Mutex::new(None));
+    let mut rest = Some(span);
+    for (k, slot) in slots.iter().enumerate().take(threads) {
+        let (a, b) = (cuts[k], cuts[k + 1]);
+        let s = rest.take().expect("one span left to cut");
+        let mine = if k + 1 < threads {
+            let (mine, others) = split(s, b);
+            rest = Some(others);
+            mine
+        } else {
+            s
+        };
+        *slot.lock().unwrap() = Some((mine, a..b));
+    }
+    let results = rayon::broadcast(|ctx| {
+        let mine = slots.get(ctx.index()).and_then(|m| m.lock().unwrap().take());
+        mine.map(|(s, r)| run(s, r))
+    });
+    Ok(results.into_iter().flatten().reduce(combine))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cuts_balance_cost_and_leave_no_run_empty() {
+        let mut cuts = Vec::new();
+        // Blocks of cost 3, 1, 1, 1, 1, 1 (cost before b: prefix sums).
+        let w = [3usize, 1, 1, 1, 1, 1];
+        let cost = |b: usize| w[..b].iter().sum::<usize>();
+        balanced_cuts(2, 6, cost, &mut cuts);
+        assert_eq!(cuts, [0, 2, 6]);
+        balanced_cuts(3, 6, cost, &mut cuts);
+        assert_eq!(cuts, [0, 1, 3, 6]);
+        // More threads than blocks: every block its own run, the rest empty at the end.
+        balanced_cuts(4, 2, |b| b, &mut cuts);
+        assert_eq!(cuts.len(), 5);
+        assert!(cuts.windows(2).all(|c| c[0] <= c[1]) && cuts[0] == 0 && cuts[4] == 2);
+        // No blocks at all.
+        balanced_cuts(2, 0, |_| 0, &mut cuts);
+        assert_eq!(cuts, [0, 0, 0]);
+    }
+}
