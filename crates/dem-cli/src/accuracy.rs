@@ -48,6 +48,10 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             "dt" => Knob::numeric("dt", &[0.05, 0.1, 0.235, 0.35, 0.5, 0.7], "x Rayleigh step"),
             "growth" if gp => Knob::numeric("growth", &[16e-3, 8e-3, 4e-3, 2e-3, 1e-3], "s (T)"),
             "growth" => continue,
+            // Larger seeds start nearer their size: fewer growth steps when dt follows the size.
+            "seed_size" if gp => Knob::numeric("seed_size", &[0.01, 0.05, 0.2], "xi (seed / final radius)"),
+            "growth_step" if gp => Knob::categorical("growth_step", &["adaptive", "fixed"], "dt while growing"),
+            "seed_size" | "growth_step" => continue,
             "stiffness" => Knob::numeric("stiffness", &[1.0, 0.1, 0.01], "x E (dt follows)"),
             "skin" => Knob::numeric("skin", &[0.5, 0.3, 0.1, 0.05], "x d"),
             "law" => Knob::categorical("law", if adhesive { &ADHESIVE_LAWS[..] } else { &LAWS[..] }, "contact law"),
@@ -59,7 +63,7 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             }
             other => {
                 return Err(CliError::input(format!(
-                    "--knobs: unknown knob {other:?} (dt, growth, stiffness, skin, law, protocol)"
+                    "--knobs: unknown knob {other:?} (dt, growth, seed_size, growth_step, stiffness, skin, law, protocol)"
                 )));
             }
         });
@@ -93,6 +97,8 @@ fn with_knob(
     match knob {
         "dt" => set(&mut t, "time", "rayleigh_fraction", v.into(), &["step"]),
         "growth" => set(&mut t, "protocol", "growth_time_constant", v.into(), &[]),
+        "seed_size" => set(&mut t, "protocol", "xi", v.into(), &[]),
+        "growth_step" => set(&mut t, "protocol", "adaptive_step", (label == "adaptive").into(), &[]),
         "stiffness" => {
             set(&mut t, "material", "youngs_modulus", (e0 * v).into(), &[]);
             // Keep the case's dt as a fraction of the (now larger) Rayleigh step.

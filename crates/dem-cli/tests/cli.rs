@@ -356,6 +356,22 @@ fn reduced_accuracy_sweep_reports_reference_spread_and_verdicts() {
 }
 
 #[test]
+fn seed_size_and_growth_step_knobs_sweep_a_gp_case() {
+    let (d, report) = accuracy_sweep("accuracy_seed_step", "cases/quick/hertz_gp1.toml", "seed_size,growth_step");
+    for needle in ["## seed_size", "## growth_step", "Reference 0.01", "Reference adaptive", "| 0.2 |", "| fixed |"] {
+        assert!(report.contains(needle), "no {needle:?} in the report");
+    }
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("accuracy.json")).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 3 + 2);
+    assert!(rows.iter().all(|r| r["err_cn"].as_f64().is_some_and(f64::is_finite)), "{rows:?}");
+    // An FF case has no growth to tune: the knobs are left out, not run.
+    let (_, report) = accuracy_sweep("accuracy_seed_step_ff", "cases/quick/hertz_ff.toml", "seed_size,skin");
+    assert!(!report.contains("## seed_size") && report.contains("## skin"));
+}
+
+#[test]
 fn law_and_protocol_knobs_run_gp_in_the_reference_box() {
     let (d, report) = accuracy_sweep("accuracy_law_protocol", "cases/quick/hertz_ff.toml", "law,protocol");
     for needle in ["## law", "## protocol", "Reference hertz", "Reference ff", "| linear |", "| gp1 |", "| gp2 |"] {
