@@ -439,9 +439,7 @@ fn block_pairs<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) {
             }
             continue;
         }
-        for ((p, &i), &j) in pre.iter_mut().zip(is).zip(js) {
-            *p = geometry::<L>(&inp.bodies[i as usize], &inp.bodies[j as usize], inp.reach);
-        }
+        batch_geometry::<L>(inp.bodies, is, js, inp.reach, &mut pre);
         for (((p, &i), &j), h) in pre.iter().zip(is).zip(js).zip(hist) {
             let o = if p.near {
                 evaluate::<L>(p, inp.table, h, inp.dt)
@@ -506,25 +504,64 @@ fn near(bi: &Body, bj: &Body, reach: f64) -> bool {
     (bj.pos - bi.pos).norm_squared() < far * far
 }
 
-/// Geometry of the pair (i, j) given their bodies; branch-free.
+/// Geometry of a batch of pairs (is[k], js[k]), at most [`BATCH`]; branch-free. The square
+/// roots and divisions of the batch (distance, 1/distance, R*, m*, the Hertzian contact
+/// radius and sqrt(a m*): six per pair, on one divider) are taken lane by lane over arrays,
+/// which the compiler packs two to an instruction; the arithmetic, hence every result, is
+/// that of one pair at a time.
 #[inline(always)]
-fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
-    let d = bj.pos - bi.pos;
-    let dist2 = d.norm_squared();
-    let (ri, rj) = (bi.radius, bj.radius);
-    let touch = ri + rj;
-    let dist = dist2.sqrt();
-    // Coincident centres have no line of centres; any direction pushes them apart.
-    let normal = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::x() };
-    let overlap = touch - dist;
-    let (l_i, l_j) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
-    let mut v_rel = bi.vel - bj.vel;
-    if L::ROTATES {
-        v_rel += (l_i * bi.omega + l_j * bj.omega).cross(&normal);
+fn batch_geometry<L: ContactLaw>(bodies: &[Body], is: &[u32], js: &[u32], reach: f64, pre: &mut [Pre; BATCH]) {
+    let k = is.len().min(BATCH);
+    // Lanes beyond the batch hold harmless values (unit distance, unit masses).
+    let (mut d, mut dist2) = ([Vec3::zeros(); BATCH], [1.0f64; BATCH]);
+    let (mut touch, mut rr, mut mm, mut msum) = ([1.0f64; BATCH], [1.0f64; BATCH], [1.0f64; BATCH], [1.0f64; BATCH]);
+    for l in 0..k {
+        let (bi, bj) = (&bodies[is[l] as usize], &bodies[js[l] as usize]);
+        d[l] = bj.pos - bi.pos;
+        dist2[l] = d[l].norm_squared();
+        touch[l] = bi.radius + bj.radius;
+        rr[l] = bi.radius * bj.radius;
+        mm[l] = bi.mass * bj.mass;
+        msum[l] = bi.mass + bj.mass;
     }
-    let (mi, mj) = (bi.mass, bj.mass);
-    let g = ContactGeometry::new(overlap, normal, ri * rj / touch, mi * mj / (mi + mj), v_rel);
-    Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: near(bi, bj, reach) }
+    let (mut dist, mut inv, mut r_eff, mut m_eff) =
+        ([0.0f64; BATCH], [0.0f64; BATCH], [0.0f64; BATCH], [0.0f64; BATCH]);
+    for l in 0..BATCH {
+        dist[l] = dist2[l].sqrt();
+        inv[l] = 1.0 / dist[l];
+        r_eff[l] = rr[l] / touch[l];
+        m_eff[l] = mm[l] / msum[l];
+    }
+    let (mut overlap, mut radius) = ([0.0f64; BATCH], [0.0f64; BATCH]);
+    for l in 0..BATCH {
+        overlap[l] = touch[l] - dist[l];
+        radius[l] = (r_eff[l] * overlap[l].max(0.0)).sqrt();
+    }
+    let mut radius_mass = [0.0f64; BATCH];
+    for l in 0..BATCH {
+        radius_mass[l] = (radius[l] * m_eff[l]).sqrt();
+    }
+    for l in 0..k {
+        let (bi, bj) = (&bodies[is[l] as usize], &bodies[js[l] as usize]);
+        // Coincident centres have no line of centres; any direction pushes them apart.
+        let normal = if dist[l] > 0.0 { d[l] * inv[l] } else { Vec3::x() };
+        let (l_i, l_j) = (bi.radius - 0.5 * overlap[l], bj.radius - 0.5 * overlap[l]);
+        let mut v_rel = bi.vel - bj.vel;
+        if L::ROTATES {
+            v_rel += (l_i * bi.omega + l_j * bj.omega).cross(&normal);
+        }
+        let g = ContactGeometry {
+            overlap: overlap[l],
+            normal,
+            r_eff: r_eff[l],
+            m_eff: m_eff[l],
+            v_rel,
+            contact_radius: radius[l],
+            sqrt_radius_mass: radius_mass[l],
+        };
+        let far = touch[l] + reach;
+        pre[l] = Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: dist2[l] < far * far };
+    }
 }
 
 /// The law of a pair within reach.
@@ -586,4 +623,58 @@ fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) 
         }
     }
     (f, t, plate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One pair at a time, as the pass computed the geometry before it was batched.
+    fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
+        let d = bj.pos - bi.pos;
+        let (ri, rj) = (bi.radius, bj.radius);
+        let touch = ri + rj;
+        let dist = d.norm_squared().sqrt();
+        let normal = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::x() };
+        let overlap = touch - dist;
+        let (l_i, l_j) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+        let v_rel = bi.vel - bj.vel + (l_i * bi.omega + l_j * bj.omega).cross(&normal);
+        let (mi, mj) = (bi.mass, bj.mass);
+        let g = ContactGeometry::new(overlap, normal, ri * rj / touch, mi * mj / (mi + mj), v_rel);
+        Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: near(bi, bj, reach) }
+    }
+
+    fn bits(p: &Pre) -> Vec<u64> {
+        let g = &p.g;
+        let mut v: Vec<u64> = [g.overlap, g.r_eff, g.m_eff, g.contact_radius, g.sqrt_radius_mass, p.l_i, p.l_j]
+            .iter()
+            .map(|x| x.to_bits())
+            .collect();
+        v.extend(g.normal.iter().chain(g.v_rel.iter()).map(|x| x.to_bits()));
+        v.push(p.near as u64);
+        v
+    }
+
+    #[test]
+    fn batched_geometry_is_pair_geometry_bit_for_bit() {
+        // Touching, apart, deep and coincident pairs of unequal bodies, in full and partial batches.
+        let body = |k: usize| {
+            let f = k as f64;
+            let pos = Vec3::new((f * 0.37).sin(), (f * 0.71).cos(), 0.1 * f) * 1e-5;
+            let pos = if k == 5 { Vec3::new(0.0, 1e-5, 0.0) } else { pos };
+            let (vel, omega) = (Vec3::new(f, -2.0 * f, 0.5) * 1e-3, Vec3::new(0.3, f, -f) * 10.0);
+            Body::new(pos, 1e-5 * (1.0 + 0.1 * (f * 1.3).sin()), vel, 1e-11 * (1.0 + 0.05 * f), omega, 0)
+        };
+        let bodies: Vec<Body> = (0..12).map(body).collect();
+        let pairs: Vec<(u32, u32)> = (0..12u32).flat_map(|i| (i..12).map(move |j| (i, j))).collect();
+        let (is, js): (Vec<u32>, Vec<u32>) = pairs.into_iter().unzip();
+        let mut pre = [Pre::default(); BATCH];
+        for (ic, jc) in is.chunks(BATCH).zip(js.chunks(BATCH)).chain([(&is[..3], &js[..3])]) {
+            batch_geometry::<crate::contact::HertzLaw>(&bodies, ic, jc, 1e-7, &mut pre);
+            for (p, (&i, &j)) in pre.iter().zip(ic.iter().zip(jc)) {
+                let want = geometry::<crate::contact::HertzLaw>(&bodies[i as usize], &bodies[j as usize], 1e-7);
+                assert_eq!(bits(p), bits(&want), "pair ({i}, {j})");
+            }
+        }
+    }
 }
