@@ -630,7 +630,7 @@ mod tests {
     use super::*;
 
     /// One pair at a time, as the pass computed the geometry before it was batched.
-    fn geometry<L: ContactLaw>(bi: &Body, bj: &Body, reach: f64) -> Pre {
+    fn geometry(bi: &Body, bj: &Body, reach: f64) -> Pre {
         let d = bj.pos - bi.pos;
         let (ri, rj) = (bi.radius, bj.radius);
         let touch = ri + rj;
@@ -672,7 +672,7 @@ mod tests {
         for (ic, jc) in is.chunks(BATCH).zip(js.chunks(BATCH)).chain([(&is[..3], &js[..3])]) {
             batch_geometry::<crate::contact::HertzLaw>(&bodies, ic, jc, 1e-7, &mut pre);
             for (p, (&i, &j)) in pre.iter().zip(ic.iter().zip(jc)) {
-                let want = geometry::<crate::contact::HertzLaw>(&bodies[i as usize], &bodies[j as usize], 1e-7);
+                let want = geometry(&bodies[i as usize], &bodies[j as usize], 1e-7);
                 assert_eq!(bits(p), bits(&want), "pair ({i}, {j})");
             }
         }
