@@ -161,6 +161,17 @@ pub struct PairParams {
     pub kt_ratio: f64,
     /// Linear law: tangential over normal damping coefficient.
     pub ct_ratio: f64,
+    /// sqrt(2 E*), of the Hertz and JKR dashpots (derived: [`PairParams::with_roots`]).
+    pub sqrt_2e_star: f64,
+    /// sqrt(8 G*), of Mindlin's dashpot (derived: [`PairParams::with_roots`]).
+    pub sqrt_8g_star: f64,
+}
+
+impl PairParams {
+    /// Sets the derived square roots from E* and G*, so that no contact takes them.
+    pub fn with_roots(self) -> Self {
+        PairParams { sqrt_2e_star: (2.0 * self.e_star).sqrt(), sqrt_8g_star: (8.0 * self.g_star).sqrt(), ..self }
+    }
 }
 
 /// beta = ln e / sqrt(ln^2 e + pi^2), negative for e < 1 (paper, after eq 8).
@@ -271,7 +282,10 @@ impl PairTable {
                 impact_velocity: opts.impact_velocity,
                 kt_ratio: opts.kt_ratio,
                 ct_ratio: opts.ct_ratio,
+                sqrt_2e_star: 0.0,
+                sqrt_8g_star: 0.0,
             }
+            .with_roots()
         };
         let mut pairs = Vec::with_capacity(n * n);
         for a in materials {

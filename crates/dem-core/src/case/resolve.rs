@@ -361,7 +361,10 @@ impl Resolved {
                     impact_velocity: v,
                     kt_ratio: 1.0,
                     ct_ratio: 1.0,
-                };
+                    sqrt_2e_star: 0.0,
+                    sqrt_8g_star: 0.0,
+                }
+                .with_roots();
                 let k = crate::contact::LinearSpring::stiffness(&p, r_eff, m_eff);
                 let c = -2.0 * crate::material::beta(m.restitution) * (k * m_eff).sqrt();
                 linear_contact_duration(k, c, m_eff)

@@ -43,7 +43,7 @@ impl NormalModel for Hertz {
             return Some(NormalEval {
                 force: 2.0 / 3.0 * stiffness * overlap * c15,
                 stiffness,
-                damping_scale: (2.0 * p.e_star).sqrt() * sam * c025,
+                damping_scale: p.sqrt_2e_star * sam * c025,
                 contact_radius: a,
                 sqrt_radius_mass: sam,
             });

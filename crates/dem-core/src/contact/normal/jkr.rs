@@ -149,7 +149,7 @@ impl NormalModel for Jkr {
         Some(NormalEval {
             force: Self::force_at_radius(p, a, r_eff),
             stiffness: s,
-            damping_scale: (2.0 * p.e_star).sqrt() * sam,
+            damping_scale: p.sqrt_2e_star * sam,
             contact_radius: a,
             sqrt_radius_mass: sam,
         })

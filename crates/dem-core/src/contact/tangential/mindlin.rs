@@ -26,7 +26,7 @@ impl Tangential for Mindlin {
         dt: f64,
     ) -> Vec3 {
         let kt = 8.0 * p.g_star * n.contact_radius;
-        let ct = p.eta_t * (8.0 * p.g_star).sqrt() * n.sqrt_radius_mass;
+        let ct = p.eta_t * p.sqrt_8g_star * n.sqrt_radius_mass;
         spring_dashpot_coulomb(kt, ct, p.friction, fn_total, normal, v_t, h, dt)
     }
     fn energy(p: &PairParams, n: &NormalEval, h: &TangentialHistory) -> f64 {
