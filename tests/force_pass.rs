@@ -113,6 +113,28 @@ fn block_pass_equals_reference_sum_jkr() {
     check::<JkrLaw>(0.05);
 }
 
+/// 400 steps of `p` in a closed box under gravity with growth `g`, on a pool of `threads`:
+/// the particles, the neighbour-list builds and the final contacts.
+fn steps_on<G: dem_core::effects::Growth + Send>(
+    threads: usize,
+    p: &Particles,
+    b: Aabb,
+    settings: Settings,
+    mut g: G,
+) -> (Particles, u64, usize) {
+    let mat = paper_material(0.5);
+    let table = table::<HertzLaw>(mat, wall(0.2), DampingMapping::Paper);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::<HertzLaw>::new(p.clone(), BoxWalls::closed(b), table, settings).unwrap();
+        for _ in 0..400 {
+            sim.step(&dem_core::effects::Gravity::earth(), &mut g);
+        }
+        let (builds, contacts) = (sim.neighbors().builds(), sim.contact_count());
+        (sim.particles, builds, contacts)
+    })
+}
+
 /// A growth that is "on" (so the step takes its separate kick-drift, packing and
 /// displacement passes) but changes no size.
 struct SameSize;
@@ -130,7 +152,7 @@ impl dem_core::effects::Growth for SameSize {
 /// through several neighbour-list rebuilds.
 #[test]
 fn fused_and_separate_step_passes_agree_bitwise() {
-    use dem_core::effects::{Gravity, Growth, NoGrowth};
+    use dem_core::effects::NoGrowth;
     let (pos, rad, vel, omega, b) = state(15, 11);
     let n = pos.len();
     let mat = paper_material(0.5);
@@ -138,25 +160,14 @@ fn fused_and_separate_step_passes_agree_bitwise() {
     p.vel = vel.iter().map(|v| v * 20.0).collect();
     p.omega = omega;
     p.sync_predicted();
-    let table = table::<HertzLaw>(mat, wall(0.2), DampingMapping::Paper);
     let settings = Settings { dt: 2e-8, skin: 0.1 * R, max_radius: 0.0 };
     let run = |threads: usize, fused: bool| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mut sim = Simulation::<HertzLaw>::new(p.clone(), BoxWalls::closed(b), table.clone(), settings).unwrap();
-            fn go<G: Growth>(sim: &mut Simulation<HertzLaw>, mut g: G) {
-                for _ in 0..400 {
-                    sim.step(&Gravity::earth(), &mut g);
-                }
-            }
-            if fused {
-                go(&mut sim, NoGrowth)
-            } else {
-                go(&mut sim, SameSize)
-            }
-            let builds = sim.neighbors().builds();
-            (sim.particles, builds)
-        })
+        let (q, builds, _) = if fused {
+            steps_on(threads, &p, b, settings, NoGrowth)
+        } else {
+            steps_on(threads, &p, b, settings, SameSize)
+        };
+        (q, builds)
     };
     let (reference, builds) = run(1, false);
     assert!(builds >= 3, "the run must rebuild its list a few times (built {builds} times)");
@@ -191,7 +202,7 @@ impl dem_core::effects::Growth for ViaApply {
 /// particles grow into contact and the list is rebuilt for their growth.
 #[test]
 fn growth_in_the_fused_pass_agrees_bitwise_with_its_own_pass() {
-    use dem_core::effects::{ExponentialGrowth, Gravity, Growth};
+    use dem_core::effects::ExponentialGrowth;
     let (pos, rad, vel, omega, b) = state(15, 5);
     let n = pos.len();
     let mat = paper_material(0.5);
@@ -200,29 +211,17 @@ fn growth_in_the_fused_pass_agrees_bitwise_with_its_own_pass() {
     p.vel = vel;
     p.omega = omega;
     p.sync_predicted();
-    let table = table::<HertzLaw>(mat, wall(0.2), DampingMapping::Paper);
     let settings = Settings { dt: 2e-8, skin: 0.1 * R, max_radius: 1.08 * R };
     // From 0.9 of the targets to full size in ~260 steps (T ln(1/0.9) = 5.3 us), the
     // targets 4% over the lattice's touching size.
     let target: Vec<f64> = rad.iter().map(|r| 1.04 * r).collect();
     let law = ExponentialGrowth::new(target.clone(), 0.9, 5e-5, 0.0);
     let run = |threads: usize, fused: bool| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mut sim = Simulation::<HertzLaw>::new(p.clone(), BoxWalls::closed(b), table.clone(), settings).unwrap();
-            fn go<G: Growth>(sim: &mut Simulation<HertzLaw>, mut g: G) {
-                for _ in 0..400 {
-                    sim.step(&Gravity::earth(), &mut g);
-                }
-            }
-            if fused {
-                go(&mut sim, law.clone())
-            } else {
-                go(&mut sim, ViaApply(law.clone()))
-            }
-            let (builds, contacts) = (sim.neighbors().builds(), sim.contact_count());
-            (sim.particles, builds, contacts)
-        })
+        if fused {
+            steps_on(threads, &p, b, settings, law.clone())
+        } else {
+            steps_on(threads, &p, b, settings, ViaApply(law.clone()))
+        }
     };
     let (reference, builds, contacts) = run(1, false);
     assert!(builds >= 3, "growth must rebuild the list a few times (built {builds} times)");
