@@ -25,9 +25,10 @@ use crate::walls::{BoxWalls, FACES, TOP};
 use rayon::prelude::*;
 
 /// Particles per block. Fixed (results depend on it, not on the thread count); small
-/// enough that 5000 particles make ten blocks for two threads, large enough that most
-/// pairs are local.
-pub const BLOCK: usize = 512;
+/// enough that 5000 particles make twenty blocks, so two threads' runs of them can be cut
+/// within 3% of equal work (with 512, one of two threads had 20% more pairs: 1.59x one
+/// thread against 1.71x now), large enough that three quarters of the pairs are local.
+pub const BLOCK: usize = 256;
 
 /// What a contact needs of a particle, packed.
 #[derive(Clone, Copy, Debug, Default)]
