@@ -21,6 +21,7 @@ use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
 use crate::neighbor::NeighborList;
 use crate::particles::Particles;
+use crate::threads::for_blocks;
 use crate::walls::{BoxWalls, FACES, TOP};
 use rayon::prelude::*;
 
@@ -190,57 +191,6 @@ pub(crate) struct Kick<'a, B> {
     pub inv_inertia: &'a [f64],
 }
 
-/// Runs `run` on every block of `span` (blocks `range`), splitting with `split`: in
-/// parallel one run of blocks per thread, `cuts` (`crate::threads`), or by halving with
-/// rayon::join on a pool the cuts are not for; serially block by block.
-fn for_blocks<S: Send>(
-    span: S,
-    range: std::ops::Range<usize>,
-    split: &(impl Fn(S, usize) -> (S, S) + Sync),
-    run: &(impl Fn(S, usize) + Sync),
-    cuts: &[usize],
-    parallel: bool,
-) {
-    let span = if parallel && range.start == 0 {
-        let serial = |s: S, r: std::ops::Range<usize>| for_blocks_stealing(s, r, split, run, false);
-        match crate::threads::per_thread(span, cuts, split, &serial, |(), ()| ()) {
-            Ok(_) => return,
-            Err(span) => span,
-        }
-    } else {
-        span
-    };
-    for_blocks_stealing(span, range, split, run, parallel)
-}
-
-fn for_blocks_stealing<S: Send>(
-    span: S,
-    range: std::ops::Range<usize>,
-    split: &(impl Fn(S, usize) -> (S, S) + Sync),
-    run: &(impl Fn(S, usize) + Sync),
-    parallel: bool,
-) {
-    let (mut rest, mut range) = (span, range);
-    while range.len() > 1 {
-        if parallel {
-            let mid = (range.start + range.end) / 2;
-            let (left, right) = split(rest, mid);
-            rayon::join(
-                || for_blocks_stealing(left, range.start..mid, split, run, true),
-                || for_blocks_stealing(right, mid..range.end, split, run, true),
-            );
-            return;
-        }
-        let (first, others) = split(rest, range.start + 1);
-        run(first, range.start);
-        rest = others;
-        range.start += 1;
-    }
-    if range.len() == 1 {
-        run(rest, range.start);
-    }
-}
-
 /// Runs the pass: contact forces, torques and plate forces of the current state, and
 /// the second half kick when `kick` is given.
 pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
@@ -266,6 +216,7 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
         blocks.clone(),
         &|s: Span<L::History>, mid| s.split(mid, inp.nl, cross_start),
         &|s, _| block_pairs::<L>(inp, s),
+        &|(), ()| (),
         cuts,
         parallel,
     );
@@ -333,7 +284,7 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
             }
         }
     };
-    for_blocks(part, blocks, &|p: Part<L::History>, mid| p.split(mid), &run, cuts, parallel);
+    for_blocks(part, blocks, &|p: Part<L::History>, mid| p.split(mid), &run, &|(), ()| (), cuts, parallel);
 }
 
 /// A run of whole blocks of pass 2's outputs (and of the velocities, when it kicks).

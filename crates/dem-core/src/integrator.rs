@@ -11,6 +11,7 @@ use crate::forces::{BLOCK, Body};
 use crate::math::Vec3;
 use crate::neighbor::{Moved, displacement};
 use crate::particles::{Particles, Sphere};
+use crate::threads::for_blocks;
 use rayon::prelude::*;
 
 /// Below this many particles the streaming passes (kicks, drift, packing, the neighbour
@@ -86,6 +87,7 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
     parallel: Option<&[usize]>,
 ) -> Option<Moved> {
     bodies.resize(p.len(), Body::default());
+    let p_len = p.len();
     let (ref_pos, ref_radius) = reference.unwrap_or((&[], &[]));
     let checked = ref_pos.len() == p.len();
     let (factor, target) = growth;
@@ -151,30 +153,15 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
         density: &p.density,
     };
     let worst = if let Some(cuts) = parallel {
-        let split = split_at_block;
+        // Split as the force pass splits its blocks, so each thread moves the particles it
+        // then computes and kicks (`crate::threads`).
         let mine = |(first, s): (usize, Stream<'_>), _| run(s, first);
-        match crate::threads::per_thread((0, all), cuts, &split, &mine, Moved::max) {
-            Ok(worst) => worst.unwrap_or_default(),
-            Err((_, all)) => in_chunks(all, 0, &run),
-        }
+        let blocks = 0..p_len.div_ceil(BLOCK);
+        for_blocks((0, all), blocks, &split_at_block, &mine, &Moved::max, cuts, true).unwrap_or_default()
     } else {
         run(all, 0)
     };
     checked.then_some(worst)
-}
-
-/// Runs `run` over `s` on a pool too large for `crate::threads::per_thread`, split as the
-/// force pass then splits its blocks (halves of the block range, down to single blocks).
-/// The largest of the results.
-fn in_chunks(s: Stream, first: usize, run: &(impl Fn(Stream, usize) -> Moved + Sync)) -> Moved {
-    let blocks = s.pos.len().div_ceil(BLOCK);
-    if blocks <= 1 {
-        return run(s, first);
-    }
-    let mid = blocks / 2 * BLOCK;
-    let (a, b) = s.split(mid);
-    let (wa, wb) = rayon::join(|| in_chunks(a, first, run), || in_chunks(b, first + mid, run));
-    wa.max(wb)
 }
 
 /// Cuts a stream of particles from `first` before block `b`.

@@ -8,6 +8,71 @@
 use std::ops::Range;
 use std::sync::Mutex;
 
+/// Runs `run` on every block of `span` (blocks `range`), splitting with `split`, and folds
+/// the results with `combine` (None for no blocks): in parallel one run of blocks per
+/// thread, `cuts` ([`per_thread`]), or by halving with rayon::join on a pool the cuts are
+/// not for; serially block by block.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn for_blocks<S: Send, R: Send>(
+    span: S,
+    range: Range<usize>,
+    split: &(impl Fn(S, usize) -> (S, S) + Sync),
+    run: &(impl Fn(S, usize) -> R + Sync),
+    combine: &(impl Fn(R, R) -> R + Sync),
+    cuts: &[usize],
+    parallel: bool,
+) -> Option<R> {
+    let span = if parallel && range.start == 0 {
+        let serial = |s: S, r: Range<usize>| stealing(s, r, split, run, combine, false);
+        match per_thread(span, cuts, split, &serial, |a, b| fold(a, b, combine)) {
+            Ok(r) => return r.flatten(),
+            Err(span) => span,
+        }
+    } else {
+        span
+    };
+    stealing(span, range, split, run, combine, parallel)
+}
+
+/// [`for_blocks`] by work stealing (halves of the block range on the pool) or serially.
+fn stealing<S: Send, R: Send>(
+    span: S,
+    range: Range<usize>,
+    split: &(impl Fn(S, usize) -> (S, S) + Sync),
+    run: &(impl Fn(S, usize) -> R + Sync),
+    combine: &(impl Fn(R, R) -> R + Sync),
+    parallel: bool,
+) -> Option<R> {
+    let (mut rest, mut range, mut acc) = (span, range, None);
+    while range.len() > 1 {
+        if parallel {
+            let mid = (range.start + range.end) / 2;
+            let (left, right) = split(rest, mid);
+            let (a, b) = rayon::join(
+                || stealing(left, range.start..mid, split, run, combine, true),
+                || stealing(right, mid..range.end, split, run, combine, true),
+            );
+            return fold(fold(acc, a, combine), b, combine);
+        }
+        let (first, others) = split(rest, range.start + 1);
+        acc = fold(acc, Some(run(first, range.start)), combine);
+        rest = others;
+        range.start += 1;
+    }
+    if range.len() == 1 {
+        acc = fold(acc, Some(run(rest, range.start)), combine);
+    }
+    acc
+}
+
+/// Folds two optional results.
+fn fold<R>(a: Option<R>, b: Option<R>, combine: &impl Fn(R, R) -> R) -> Option<R> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(combine(a, b)),
+        (a, b) => a.or(b),
+    }
+}
+
 /// A thread's run of blocks, handed over to it.
 type Slot<S> = Mutex<Option<(S, Range<usize>)>>;
 
