@@ -9,41 +9,14 @@ mod common;
 use common::*;
 use dem_core::contact::{ContactGeometry, ContactLaw, HertzLaw, JkrLaw, LinearLaw};
 use dem_core::material::{DampingMapping, Material, effective_mass, effective_radius};
-use dem_core::neighbor::{brute_force_pairs, spatial_order};
+use dem_core::neighbor::brute_force_pairs;
 use dem_core::particles::Particles;
 use dem_core::simulation::{Settings, Simulation};
 use dem_core::walls::BoxWalls;
 use dem_core::{Aabb, Vec3};
-use rand::{RngExt, SeedableRng, rngs::StdRng};
-
-/// A jostled lattice with random sizes, velocities and spins: many contacts, some overlaps
-/// deep into the edge window, some pairs just apart. Stored in Morton order, as generated
-/// particles are, so blocks are compact regions.
-fn state(n_side: usize, seed: u64) -> (Vec<Vec3>, Vec<f64>, Vec<Vec3>, Vec<Vec3>, Aabb) {
-    let mut rng = StdRng::seed_from_u64(seed);
-    let a = 2.0 * R;
-    let side = (n_side as f64 + 1.0) * a;
-    let b = Aabb::from_size(side, side, side);
-    let mut pos = Vec::new();
-    for z in 0..n_side {
-        for y in 0..n_side {
-            for x in 0..n_side {
-                let jitter = Vec3::from_fn(|_, _| rng.random_range(-0.04..0.04) * a);
-                pos.push(Vec3::new(x as f64 + 1.0, y as f64 + 1.0, z as f64 + 1.0) * a + jitter);
-            }
-        }
-    }
-    let order = spatial_order(&pos, &b, a);
-    let pos: Vec<Vec3> = order.iter().map(|&i| pos[i as usize]).collect();
-    let n = pos.len();
-    let rad = (0..n).map(|_| R * rng.random_range(0.97..1.03)).collect();
-    let vel = (0..n).map(|_| Vec3::from_fn(|_, _| rng.random_range(-0.05..0.05))).collect();
-    let omega = (0..n).map(|_| Vec3::from_fn(|_, _| rng.random_range(-2e3..2e3))).collect();
-    (pos, rad, vel, omega, b)
-}
 
 fn check<L: ContactLaw>(surface_energy: f64) {
-    let (pos, rad, vel, omega, b) = state(15, 7);
+    let (pos, rad, vel, omega, b) = jostled_lattice(15, 7);
     let n = pos.len();
     let mat = Material { surface_energy, ..paper_material(0.5) };
     let mut p = Particles::new(pos, rad, vec![0; n], &[mat]).unwrap();
@@ -153,7 +126,7 @@ impl dem_core::effects::Growth for SameSize {
 #[test]
 fn fused_and_separate_step_passes_agree_bitwise() {
     use dem_core::effects::NoGrowth;
-    let (pos, rad, vel, omega, b) = state(15, 11);
+    let (pos, rad, vel, omega, b) = jostled_lattice(15, 11);
     let n = pos.len();
     let mat = paper_material(0.5);
     let mut p = Particles::new(pos, rad, vec![0; n], &[mat]).unwrap();
@@ -203,7 +176,7 @@ impl dem_core::effects::Growth for ViaApply {
 #[test]
 fn growth_in_the_fused_pass_agrees_bitwise_with_its_own_pass() {
     use dem_core::effects::ExponentialGrowth;
-    let (pos, rad, vel, omega, b) = state(15, 5);
+    let (pos, rad, vel, omega, b) = jostled_lattice(15, 5);
     let n = pos.len();
     let mat = paper_material(0.5);
     let start: Vec<f64> = rad.iter().map(|r| 0.9 * r).collect();

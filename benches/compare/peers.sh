@@ -3,14 +3,14 @@
 # anchors' 5000-particle states, in one run, on the same core: particle-steps per second
 # and the ratios. Hertz-Mindlin with tangential history, the paper's material, dt 1e-8,
 # skin 2.5e-6 m, as in ../shared/anchors (see its README).
-#   bash benches/compare/peers.sh [STEPS]     (default 10000 timed steps per run)
+#   bash benches/compare/peers.sh [STEPS]     (default 10000 timed steps per run; DEM_CORE=k pins to core k)
 # Installs the Debian packages `lammps` and `liggghts` when `lmp` / `liggghts` are missing and
 # we are root.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 steps=${1:-10000}
 if [ -d ../shared/anchors ]; then anchors=$(cd ../shared/anchors && pwd); else anchors=$(cd shared/anchors && pwd); fi
-core=$(( $(nproc) > 1 ? 1 : 0 ))
+core=${DEM_CORE:-$(( $(nproc) > 1 ? 1 : 0 ))}   # DEM_CORE=k picks the core
 for pkg in lammps:lmp liggghts:liggghts; do
   if ! command -v "${pkg#*:}" >/dev/null && [ "$(id -u)" = 0 ]; then
     (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${pkg%%:*}") >/dev/null || true

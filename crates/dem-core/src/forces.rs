@@ -361,9 +361,14 @@ impl<H> Span<'_, H> {
 /// pairs in flight at once), then their laws.
 const BATCH: usize = 8;
 
-/// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in pair
-/// order.
-fn block_pairs<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) {
+crate::isa::multiversion! {
+    /// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in
+    /// pair order.
+    fn block_pairs<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) => block_pairs_body
+}
+
+#[inline(always)]
+fn block_pairs_body<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) {
     let Span { first_block, force, torque, history: hist, cross } = span;
     let a = first_block * BLOCK;
     let end = a + force.len();

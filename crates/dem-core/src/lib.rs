@@ -15,6 +15,7 @@ pub mod error;
 pub mod forces;
 pub mod integrator;
 pub mod io;
+pub mod isa;
 pub mod material;
 pub mod math;
 pub mod neighbor;

@@ -1,0 +1,64 @@
+//! The step's kernels compiled for AVX2 + FMA (taken where the processor has them) against
+//! their baseline x86-64 build: the same run, bit for bit, for every law. (Its own test
+//! binary: the instruction-set choice is process-wide.)
+
+mod common;
+
+use common::*;
+use dem_core::contact::{ContactLaw, HertzLaw, JkrLaw, LinearLaw};
+use dem_core::effects::{Gravity, NoGrowth};
+use dem_core::material::{DampingMapping, Material};
+use dem_core::particles::Particles;
+use dem_core::simulation::{Settings, Simulation};
+use dem_core::walls::BoxWalls;
+
+/// 300 steps of a dense jostled lattice in a closed box under gravity, on one thread.
+fn run<L: ContactLaw>(surface_energy: f64, baseline: bool) -> (Particles, usize) {
+    dem_core::isa::force_baseline(baseline);
+    let (pos, rad, vel, omega, b) = jostled_lattice(12, 3);
+    let n = pos.len();
+    let mat = Material { surface_energy, ..paper_material(0.5) };
+    // Swollen 4%: most neighbours overlap, a few pairs deep.
+    let rad = rad.iter().map(|r| 1.04 * r).collect();
+    let mut p = Particles::new(pos, rad, vec![0; n], &[mat]).unwrap();
+    p.vel = vel;
+    p.omega = omega;
+    p.sync_predicted();
+    let table = table::<L>(mat, wall(0.2), DampingMapping::Paper);
+    let settings = Settings { dt: 2e-8, skin: 0.1 * R, max_radius: 0.0 };
+    let mut sim = Simulation::<L>::new(p, BoxWalls::closed(b), table, settings).unwrap();
+    for _ in 0..300 {
+        sim.step(&Gravity::earth(), &mut NoGrowth);
+    }
+    let contacts = sim.contact_count();
+    dem_core::isa::force_baseline(false);
+    (sim.particles, contacts)
+}
+
+fn same_bits<L: ContactLaw>(surface_energy: f64) {
+    let (wide, contacts) = run::<L>(surface_energy, false);
+    let (base, _) = run::<L>(surface_energy, true);
+    eprintln!("{}: {contacts} contacts", L::name());
+    assert!(4 * contacts > wide.len(), "the lattice must stay in contact ({contacts} contacts)");
+    let same = wide.pos == base.pos && wide.vel == base.vel && wide.omega == base.omega && wide.force == base.force;
+    assert!(same, "{}: the {} kernels and the baseline ones give different runs", L::name(), dem_core::isa::name());
+}
+
+/// One test (the choice is process-wide, and tests run side by side): all three laws, and
+/// whether the wide kernels ran at all.
+#[test]
+fn wide_kernels_give_the_baseline_bits() {
+    #[cfg(target_arch = "x86_64")]
+    let wide = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    let wide = false;
+    dem_core::isa::force_baseline(false);
+    if wide {
+        assert_eq!(dem_core::isa::name(), "avx2+fma");
+    } else {
+        eprintln!("no AVX2 + FMA here: the checks compare the baseline with itself");
+    }
+    same_bits::<LinearLaw>(0.0);
+    same_bits::<HertzLaw>(0.0);
+    same_bits::<JkrLaw>(0.0199);
+}
