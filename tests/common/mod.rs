@@ -3,10 +3,10 @@
 
 use dem_core::contact::ContactLaw;
 use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
+use dem_core::neighbor::spatial_order;
 use dem_core::particles::Particles;
 use dem_core::simulation::{Settings, Simulation};
 use dem_core::walls::BoxWalls;
-use dem_core::neighbor::spatial_order;
 use dem_core::{Aabb, Vec3};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 

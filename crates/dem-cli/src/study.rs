@@ -1,17 +1,36 @@
 //! `dem study paper`: the paper's nine runs (3 laws x FF/GP1/GP2), run over parallel jobs,
 //! analysed, and compared in `OUT/report.md` and `OUT/summary.json`. The three FF runs go
 //! first; each GP box takes its height from the final plate of its law's FF run. Resumable:
-//! a case whose result file exists is not run again.
+//! a case whose result file exists is not run again, and one that was stopped (Ctrl-C, or
+//! killed after a periodic checkpoint) continues from its checkpoint when that checkpoint is
+//! of the same settings.
 
 use crate::CliError;
 use dem_core::analysis::{AnalysisOptions, AnalysisReport};
-use dem_core::case::{execute, load_case_file};
-use dem_core::io::{ResultFile, StageRecord};
+use dem_core::case::{LoadedCase, execute, load_case_file, resume};
+use dem_core::io::{CheckpointFile, ResultFile, StageRecord, checkpoint_path};
 use dem_core::protocol::Observer;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Whether the run of `lc` may continue from checkpoint `cp`: Ok(false) where there is
+/// none; an error (why not) where it is unreadable or of other settings (another --set, an
+/// edited case), so the run starts over.
+fn resumable(cp: &Path, lc: &LoadedCase) -> Result<bool, String> {
+    let text = match std::fs::read(cp) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(e) => return Err(e.to_string()),
+    };
+    let old: CheckpointFile = serde_json::from_slice(&text).map_err(|e| format!("not a checkpoint: {e}"))?;
+    let now = serde_json::to_string(&lc.case).map_err(|e| e.to_string())?;
+    if old.info.resolved_case_json != now {
+        return Err("it is of other settings".into());
+    }
+    Ok(true)
+}
 
 const LAWS: [&str; 3] = ["linear", "hertz", "jkr"];
 const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
@@ -114,10 +133,24 @@ pub fn study_paper(
                             let ff = std::path::absolute(out.join(format!("{law}_ff.h5"))).unwrap_or_default();
                             set.push(format!("container.height_from=\"{}\"", ff.display()));
                         }
-                        eprintln!("{name}: running");
                         let mut obs = Stop(stop.clone());
-                        let run = load_case_file(&dir.join(format!("{name}.toml")), &set)
-                            .and_then(|lc| pool.install(|| execute(&lc, &h5, &mut obs, &AnalysisOptions::default())));
+                        let opts = AnalysisOptions::default();
+                        let run = load_case_file(&dir.join(format!("{name}.toml")), &set).and_then(|lc| {
+                            let cp = checkpoint_path(&h5);
+                            match resumable(&cp, &lc) {
+                                Ok(true) => {
+                                    eprintln!("{name}: resuming {}", cp.display());
+                                    pool.install(|| resume(&cp, &mut obs, &opts))
+                                }
+                                state => {
+                                    if let Err(why) = state {
+                                        eprintln!("{name}: not resuming {} ({why}); starting over", cp.display());
+                                    }
+                                    eprintln!("{name}: running");
+                                    pool.install(|| execute(&lc, &h5, &mut obs, &opts))
+                                }
+                            }
+                        });
                         match run {
                             Ok(done) => eprintln!("{name}: done in {:.1} s", done.outcome.wall_seconds),
                             Err(e) => errors.lock().unwrap().push(format!("{name}: {e}")),

@@ -260,6 +260,77 @@ fn sigkill_at_any_moment_leaves_readable_snapshots_and_a_resumable_checkpoint() 
     assert!(partials >= 2 && resumed >= 1, "kills must land mid-run: {partials} partial files read, {resumed} resumed");
 }
 
+/// A study killed mid-run continues its unfinished run from the run's last checkpoint, to
+/// the same result as a study never stopped; a checkpoint of other settings is not resumed.
+#[cfg(unix)]
+#[test]
+fn killed_study_resumes_its_run_from_the_checkpoint() {
+    let (d, straight, other) = (tmp("study-kill"), tmp("study-straight"), tmp("study-other"));
+    let args = |out: &Path, count: &str| -> Vec<String> {
+        [
+            "study",
+            "paper",
+            "--scale",
+            "quick",
+            "--laws",
+            "hertz",
+            "--jobs",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            &format!("particles.count={count}"),
+            "--set",
+            "output.checkpoint_interval=0.001",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let child = Command::new(env!("CARGO_BIN_EXE_dem"))
+        .args(args(&d, "150"))
+        .current_dir(root())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let cp = d.join("hertz_ff.h5.checkpoint.json");
+    let t0 = std::time::Instant::now();
+    while !cp.exists() && !d.join("hertz_ff.h5").exists() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = Command::new("kill").args(["-KILL", &child.id().to_string()]).status();
+    let _ = child.wait_with_output();
+    if d.join("hertz_ff.h5").exists() || !cp.exists() {
+        eprintln!("the FF run finished before the kill; resume not exercised this time");
+        return;
+    }
+    std::fs::copy(&cp, other.join("hertz_ff.h5.checkpoint.json")).unwrap();
+    let a: Vec<String> = args(&d, "150");
+    let out = dem(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("hertz_ff: resuming"), "{err}");
+    let a = args(&straight, "150");
+    assert!(dem(&a.iter().map(String::as_str).collect::<Vec<_>>()).status.success());
+    let rows = |dir: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    };
+    let (resumed, whole) = (rows(&d), rows(&straight));
+    for case in ["hertz_ff", "hertz_gp1", "hertz_gp2"] {
+        let row = |v: &serde_json::Value| v.as_array().unwrap().iter().find(|r| r["case"] == case).unwrap().clone();
+        let (r, w) = (row(&resumed), row(&whole));
+        for key in ["porosity", "cn_mean", "cn_std", "box_height"] {
+            assert_eq!(r[key], w[key], "{case} {key}: resumed {} vs straight {}", r[key], w[key]);
+        }
+    }
+    // Other settings (another particle count): that checkpoint is left alone.
+    let a = args(&other, "140");
+    let out = dem(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("not resuming") && err.contains("other settings"), "{err}");
+}
+
 #[test]
 fn reduced_quick_study_reports_every_run_and_column() {
     let d = tmp("study");
