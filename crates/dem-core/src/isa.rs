@@ -2,10 +2,11 @@
 //!
 //! The release build targets baseline x86-64 (SSE2), so that the binary runs on any user's
 //! machine; the kernels of the step are also compiled for AVX2 + FMA and taken where the
-//! processor has them (wider registers: more of a batch's lanes per instruction, and more
-//! registers for the law's temporaries). Both give the same bits: Rust never fuses
-//! `a * b + c` on its own (only `mul_add` does, and the kernels do not call it), and square
-//! roots and divisions are exactly rounded in either set; `tests/force_pass.rs` checks it.
+//! processor has them (wider registers: four of a batch's lanes per instruction where the
+//! compiler packs them, and three-operand instructions that save the copies SSE2 needs).
+//! Both give the same bits: Rust never fuses `a * b + c` on its own (only `mul_add` does, and
+//! the kernels do not call it), square roots and divisions are exactly rounded in either
+//! set, and library calls (powf, cbrt) are the same code; `tests/isa.rs` checks it.
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
