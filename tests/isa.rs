@@ -38,7 +38,6 @@ fn run<L: ContactLaw>(surface_energy: f64, baseline: bool) -> (Particles, usize)
 fn same_bits<L: ContactLaw>(surface_energy: f64) {
     let (wide, contacts) = run::<L>(surface_energy, false);
     let (base, _) = run::<L>(surface_energy, true);
-    eprintln!("{}: {contacts} contacts", L::name());
     assert!(4 * contacts > wide.len(), "the lattice must stay in contact ({contacts} contacts)");
     let same = wide.pos == base.pos && wide.vel == base.vel && wide.omega == base.omega && wide.force == base.force;
     assert!(same, "{}: the {} kernels and the baseline ones give different runs", L::name(), dem_core::isa::name());

@@ -7,7 +7,7 @@
 
 use crate::CliError;
 use dem_core::analysis::{AnalysisOptions, AnalysisReport};
-use dem_core::case::{LoadedCase, execute, load_case_file, resume};
+use dem_core::case::{LoadedCase, execute, load_case_file, read_checkpoint, resume_checkpoint};
 use dem_core::io::{CheckpointFile, ResultFile, StageRecord, checkpoint_path};
 use dem_core::protocol::Observer;
 use serde::Serialize;
@@ -15,21 +15,20 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Whether the run of `lc` may continue from checkpoint `cp`: Ok(false) where there is
-/// none; an error (why not) where it is unreadable or of other settings (another --set, an
-/// edited case), so the run starts over.
-fn resumable(cp: &Path, lc: &LoadedCase) -> Result<bool, String> {
-    let text = match std::fs::read(cp) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
-        Err(e) => return Err(e.to_string()),
-    };
-    let old: CheckpointFile = serde_json::from_slice(&text).map_err(|e| format!("not a checkpoint: {e}"))?;
+/// The checkpoint `cp` the run of `lc` may continue from: None where there is none; an
+/// error (why not) where it is unreadable or of other settings (another --set, an edited
+/// case), so the run starts over.
+fn resumable(cp: &Path, lc: &LoadedCase) -> Result<Option<CheckpointFile>, String> {
+    if !cp.exists() {
+        return Ok(None);
+    }
+    let old = read_checkpoint(cp).map_err(|e| e.to_string())?;
+    // As `execute` records the case it runs.
     let now = serde_json::to_string(&lc.case).map_err(|e| e.to_string())?;
     if old.info.resolved_case_json != now {
         return Err("it is of other settings".into());
     }
-    Ok(true)
+    Ok(Some(old))
 }
 
 const LAWS: [&str; 3] = ["linear", "hertz", "jkr"];
@@ -138,9 +137,9 @@ pub fn study_paper(
                         let run = load_case_file(&dir.join(format!("{name}.toml")), &set).and_then(|lc| {
                             let cp = checkpoint_path(&h5);
                             match resumable(&cp, &lc) {
-                                Ok(true) => {
+                                Ok(Some(old)) => {
                                     eprintln!("{name}: resuming {}", cp.display());
-                                    pool.install(|| resume(&cp, &mut obs, &opts))
+                                    pool.install(|| resume_checkpoint(old, &cp, &mut obs, &opts))
                                 }
                                 state => {
                                     if let Err(why) = state {

@@ -267,25 +267,12 @@ fn sigkill_at_any_moment_leaves_readable_snapshots_and_a_resumable_checkpoint() 
 fn killed_study_resumes_its_run_from_the_checkpoint() {
     let (d, straight, other) = (tmp("study-kill"), tmp("study-straight"), tmp("study-other"));
     let args = |out: &Path, count: &str| -> Vec<String> {
-        [
-            "study",
-            "paper",
-            "--scale",
-            "quick",
-            "--laws",
-            "hertz",
-            "--jobs",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            &format!("particles.count={count}"),
-            "--set",
-            "output.checkpoint_interval=0.001",
-        ]
-        .map(String::from)
-        .to_vec()
+        let count = format!("particles.count={count}");
+        let out = out.to_str().unwrap();
+        let a = ["study", "paper", "--scale", "quick", "--laws", "hertz", "--jobs", "1", "--out", out, "--set", &count];
+        [&a[..], &["--set", "output.checkpoint_interval=0.001"]].concat().into_iter().map(String::from).collect()
     };
+    let study = |out: &Path, count: &str| dem(&args(out, count).iter().map(String::as_str).collect::<Vec<_>>());
     let child = Command::new(env!("CARGO_BIN_EXE_dem"))
         .args(args(&d, "150"))
         .current_dir(root())
@@ -305,13 +292,11 @@ fn killed_study_resumes_its_run_from_the_checkpoint() {
         return;
     }
     std::fs::copy(&cp, other.join("hertz_ff.h5.checkpoint.json")).unwrap();
-    let a: Vec<String> = args(&d, "150");
-    let out = dem(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let out = study(&d, "150");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("hertz_ff: resuming"), "{err}");
-    let a = args(&straight, "150");
-    assert!(dem(&a.iter().map(String::as_str).collect::<Vec<_>>()).status.success());
+    assert!(study(&straight, "150").status.success());
     let rows = |dir: &Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
     };
@@ -324,8 +309,7 @@ fn killed_study_resumes_its_run_from_the_checkpoint() {
         }
     }
     // Other settings (another particle count): that checkpoint is left alone.
-    let a = args(&other, "140");
-    let out = dem(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let out = study(&other, "140");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("not resuming") && err.contains("other settings"), "{err}");

@@ -43,8 +43,8 @@ fn detected() -> bool {
 
 /// Makes the kernels take (`true`) their baseline versions from now on, or the best the
 /// processor has (`false`). For tests and benchmarks that compare the two; the setting is
-/// process-wide. (The environment variable `DEM_BASELINE_ISA`, set to other than "" or "0", does the same
-/// from the start.)
+/// process-wide. (The environment variable `DEM_BASELINE_ISA`, set to other than "" or
+/// "0", does the same from the start.)
 pub fn force_baseline(baseline: bool) {
     LEVEL.store(if baseline || !detected() { BASELINE } else { AVX2 }, Ordering::Relaxed);
 }

@@ -74,6 +74,11 @@ pub fn execute(lc: &LoadedCase, out: &Path, extra: &mut dyn Observer, analysis: 
 /// resume) into its result file, with `extra` observing too. Snapshots already in the
 /// result's `.partial` file are kept.
 pub fn resume(checkpoint: &Path, extra: &mut dyn Observer, analysis: &AnalysisOptions) -> Result<Executed> {
+    resume_checkpoint(read_checkpoint(checkpoint)?, checkpoint, extra, analysis)
+}
+
+/// Reads a checkpoint file and checks its format.
+pub fn read_checkpoint(checkpoint: &Path) -> Result<CheckpointFile> {
     let source = checkpoint.display().to_string();
     let text = std::fs::read(checkpoint)
         .map_err(|e| DemError::invalid(source.clone(), format!("cannot read the checkpoint: {e}")))?;
@@ -82,6 +87,17 @@ pub fn resume(checkpoint: &Path, extra: &mut dyn Observer, analysis: &AnalysisOp
     if cp.format != "dem-checkpoint" || cp.version != 1 {
         return Err(DemError::invalid(source, format!("unknown checkpoint format {} v{}", cp.format, cp.version)));
     }
+    Ok(cp)
+}
+
+/// [`resume`] of a checkpoint already read (by [`read_checkpoint`] from `checkpoint`).
+pub fn resume_checkpoint(
+    cp: CheckpointFile,
+    checkpoint: &Path,
+    extra: &mut dyn Observer,
+    analysis: &AnalysisOptions,
+) -> Result<Executed> {
+    let source = checkpoint.display().to_string();
     let lc = load_case_str(&cp.info.case_text, &[], &source, cp.case_dir.clone())?;
     let res = Resolved::new(&lc, &Readers::files())?;
     let partial = {

@@ -8,7 +8,7 @@ pub mod resolve;
 pub mod run;
 pub mod schema;
 
-pub use execute::{Executed, execute, resume};
+pub use execute::{Executed, execute, read_checkpoint, resume, resume_checkpoint};
 pub use load::{LoadedCase, apply_override, case_from_table, load_case_file, load_case_str};
 pub use resolve::{CheckReport, GivenState, Readers, Resolved};
 pub use run::{RunOutcome, law_name, resume_resolved, run_resolved};
