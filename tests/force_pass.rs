@@ -12,7 +12,7 @@ use dem_core::material::{DampingMapping, Material, effective_mass, effective_rad
 use dem_core::neighbor::brute_force_pairs;
 use dem_core::particles::Particles;
 use dem_core::simulation::{Settings, Simulation};
-use dem_core::walls::BoxWalls;
+use dem_core::walls::{BoxWalls, PlateMotion};
 use dem_core::{Aabb, Vec3};
 
 fn check<L: ContactLaw>(surface_energy: f64) {
@@ -86,8 +86,9 @@ fn block_pass_equals_reference_sum_jkr() {
     check::<JkrLaw>(0.05);
 }
 
-/// 400 steps of `p` in a closed box under gravity with growth `g`, on a pool of `threads`:
-/// the particles, the neighbour-list builds and the final contacts.
+/// 400 steps of `p` in a closed box under gravity with growth `g`, on a pool of `threads`,
+/// the plate coming down onto the top layer and stopping 0.1 R into it: the particles, the
+/// neighbour-list builds and the final contacts.
 fn steps_on<G: dem_core::effects::Growth + Send>(
     threads: usize,
     p: &Particles,
@@ -98,11 +99,18 @@ fn steps_on<G: dem_core::effects::Growth + Send>(
     let mat = paper_material(0.5);
     let table = table::<HertzLaw>(mat, wall(0.2), DampingMapping::Paper);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let mut walls = BoxWalls::closed(b);
+    // The top layer's surfaces are R below the lid.
+    walls.plate = PlateMotion { velocity: -3.0, stop_at: Some(b.hi.z - 1.1 * R) };
     pool.install(|| {
-        let mut sim = Simulation::<HertzLaw>::new(p.clone(), BoxWalls::closed(b), table, settings).unwrap();
+        let mut sim = Simulation::<HertzLaw>::new(p.clone(), walls, table, settings).unwrap();
+        let mut pressed = false;
         for _ in 0..400 {
             sim.step(&dem_core::effects::Gravity::earth(), &mut g);
+            pressed |= sim.plate_force() > 0.0;
         }
+        assert!(pressed, "the plate must press on the particles");
+        assert_eq!(sim.walls.top(), b.hi.z - 1.1 * R, "the plate must stop");
         let (builds, contacts) = (sim.neighbors().builds(), sim.contact_count());
         (sim.particles, builds, contacts)
     })
@@ -121,8 +129,8 @@ impl dem_core::effects::Growth for SameSize {
 
 /// A step without growth fuses kick, drift, packing and the neighbour check into one pass;
 /// with growth they are separate. Both must give the same run, bit for bit, on one thread
-/// and on two (the dense lattice splits its passes across the pool), walls and gravity on,
-/// through several neighbour-list rebuilds.
+/// and on two (the dense lattice splits its passes across the pool), walls, plate and
+/// gravity on, through several neighbour-list rebuilds.
 #[test]
 fn fused_and_separate_step_passes_agree_bitwise() {
     use dem_core::effects::NoGrowth;
