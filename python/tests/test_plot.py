@@ -38,3 +38,25 @@ def test_plot_default_size_and_labels_check(quick_result: dem.Result, tmp_path: 
     assert _png_size(out) == (640, 480)
     with pytest.raises(ValueError, match="labels"):
         dem.plot.rdf([quick_result], labels=["a", "b"])
+
+
+def test_runtime_bars_stack_each_run_in_its_stage_order(quick_result: dem.Result, tmp_path: Path) -> None:
+    # An FF run first: its stages (generate, settle) come before the GP run's (seed, grow,
+    # settle) in the legend, but each bar must still stack its own stages as they ran.
+    from conftest import FAST, ROOT
+
+    ff = dem.run(ROOT / "cases" / "quick" / "hertz_ff.toml", overrides=FAST, output=tmp_path / "ff.h5")
+    runs = [ff, quick_result]
+    fig = dem.plot.runtime_bars(runs)
+    bars = list(fig.axes[0].patches)
+    assert len(bars) == sum(len(r.stages) for r in runs)
+    for k, r in enumerate(runs):
+        mine = [b for b in bars if b.get_x() + 0.5 * b.get_width() == pytest.approx(k)]
+        assert [b.get_height() for b in mine] == pytest.approx([s["wall_s"] for s in r.stages])
+        tops = [b.get_y() + b.get_height() for b in mine]
+        assert [b.get_y() for b in mine] == pytest.approx([0.0] + tops[:-1])
+        names = [s["name"] for s in r.stages]
+        colours = {s["name"]: b.get_facecolor() for b, s in zip(mine, r.stages)}
+        assert len(colours) == len(set(names))
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend == list(dict.fromkeys(s["name"] for r in runs for s in r.stages))

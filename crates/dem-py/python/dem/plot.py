@@ -65,14 +65,23 @@ def rdf(
     figsize: Size = (6.4, 4.8),
     dpi: float = 100,
 ) -> "Figure":
-    """g(r) against r in mean diameters, one curve per result (paper Fig 2)."""
+    """g(r) against r in mean diameters, one curve per result (paper Fig 2); an inset
+    shows the split second peak (sqrt 3 and 2 d), which the contact peak dwarfs."""
     rs = _as_list(results)
     fig = _figure(figsize, dpi)
     ax = fig.add_subplot()
+    inset = ax.inset_axes((0.42, 0.17, 0.55, 0.38)) if rs else None
     for r, label in zip(rs, _labels(rs, labels)):
         a = _analysis(r)
         ax.plot(a["rdf_r"], a["rdf_g"], label=label, lw=1.2)
+        if inset is not None:
+            inset.plot(a["rdf_r"], a["rdf_g"], lw=1.0)
     ax.axhline(1.0, color="0.6", lw=0.8, ls=":")
+    if inset is not None:
+        inset.set_xlim(1.4, 2.4)
+        inset.set_ylim(0.0, 2.5)
+        inset.axhline(1.0, color="0.6", lw=0.8, ls=":")
+        inset.tick_params(labelsize=7)
     ax.set_xlabel("r / d")
     ax.set_ylabel("g(r)")
     ax.set_title("Radial distribution function")
@@ -125,7 +134,8 @@ def runtime_bars(
     figsize: Size = (6.4, 4.8),
     dpi: float = 100,
 ) -> "Figure":
-    """Wall time of each result, stacked by stage (paper Fig 5)."""
+    """Wall time of each result, stacked by stage in the order the stages ran, one colour
+    per stage name (paper Fig 5)."""
     rs = _as_list(results)
     names = _labels(rs, labels)
     stages: List[str] = []
@@ -133,14 +143,19 @@ def runtime_bars(
         for s in r.stages:
             if s["name"] not in stages:
                 stages.append(s["name"])
+    colour = {st: f"C{k % 10}" for k, st in enumerate(stages)}
     fig = _figure(figsize, dpi)
     ax = fig.add_subplot()
     x = np.arange(len(rs))
-    bottom = np.zeros(len(rs))
-    for st in stages:
-        h = np.array([sum(s["wall_s"] for s in r.stages if s["name"] == st) for r in rs])
-        ax.bar(x, h, bottom=bottom, label=st)
-        bottom += h
+    labelled = set()
+    for k, r in enumerate(rs):
+        bottom = 0.0
+        for s in r.stages:
+            st = s["name"]
+            label = st if st not in labelled else None
+            labelled.add(st)
+            ax.bar(x[k], s["wall_s"], bottom=bottom, color=colour[st], label=label)
+            bottom += s["wall_s"]
     ax.set_xticks(x)
     ax.set_xticklabels(names, rotation=30, ha="right")
     ax.set_ylabel("wall time / s")
