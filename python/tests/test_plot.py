@@ -50,13 +50,15 @@ def test_runtime_bars_stack_each_run_in_its_stage_order(quick_result: dem.Result
     fig = dem.plot.runtime_bars(runs)
     bars = list(fig.axes[0].patches)
     assert len(bars) == sum(len(r.stages) for r in runs)
+    colour_of: dict = {}
     for k, r in enumerate(runs):
         mine = [b for b in bars if b.get_x() + 0.5 * b.get_width() == pytest.approx(k)]
         assert [b.get_height() for b in mine] == pytest.approx([s["wall_s"] for s in r.stages])
         tops = [b.get_y() + b.get_height() for b in mine]
         assert [b.get_y() for b in mine] == pytest.approx([0.0] + tops[:-1])
-        names = [s["name"] for s in r.stages]
-        colours = {s["name"]: b.get_facecolor() for b, s in zip(mine, r.stages)}
-        assert len(colours) == len(set(names))
+        # One colour per stage name, the same in every bar (settle in both runs).
+        for b, s in zip(mine, r.stages):
+            assert colour_of.setdefault(s["name"], b.get_facecolor()) == b.get_facecolor(), s["name"]
+    assert len(set(colour_of.values())) == len(colour_of), "two stages share a colour"
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert legend == list(dict.fromkeys(s["name"] for r in runs for s in r.stages))

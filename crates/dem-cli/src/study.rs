@@ -23,9 +23,7 @@ fn resumable(cp: &Path, lc: &LoadedCase) -> Result<Option<CheckpointFile>, Strin
         return Ok(None);
     }
     let old = read_checkpoint(cp).map_err(|e| e.to_string())?;
-    // As `execute` records the case it runs.
-    let now = serde_json::to_string(&lc.case).map_err(|e| e.to_string())?;
-    if old.info.resolved_case_json != now {
+    if old.info.resolved_case_json != lc.resolved_json() {
         return Err("it is of other settings".into());
     }
     Ok(Some(old))

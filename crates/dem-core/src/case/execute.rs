@@ -55,7 +55,7 @@ pub fn execute(lc: &LoadedCase, out: &Path, extra: &mut dyn Observer, analysis: 
     let info = RunInfo {
         engine_version: env!("CARGO_PKG_VERSION").to_string(),
         case_text: lc.text.clone(),
-        resolved_case_json: serde_json::to_string(&lc.case).unwrap_or_default(),
+        resolved_case_json: lc.resolved_json(),
         seed: res.seed,
         contact_law: law_name(&res),
         damping_mapping: format!("{:?}", res.damping),

@@ -19,6 +19,14 @@ pub struct LoadedCase {
     pub source: String,
 }
 
+impl LoadedCase {
+    /// The case after overrides and defaults, as JSON: what a result records
+    /// (`RunInfo::resolved_case_json`), so two runs of the same settings compare equal.
+    pub fn resolved_json(&self) -> String {
+        serde_json::to_string(&self.case).unwrap_or_default()
+    }
+}
+
 /// Reads and parses `path`, applying `overrides` (`key.path=value`).
 pub fn load_case_file(path: &Path, overrides: &[String]) -> Result<LoadedCase> {
     let source = path.display().to_string();
