@@ -15,10 +15,11 @@ use crate::threads::for_blocks;
 use rayon::prelude::*;
 
 /// Below this many particles the streaming passes (kicks, drift, packing, the neighbour
-/// check) run on the calling thread: at a few ns per particle, waking the pool for 5000
-/// particles costs more than it saves (a dilute 5000-particle step ran 1.4x slower on two
-/// threads than on one when they were split from 2048).
-pub const PARALLEL_MIN: usize = 16384;
+/// check) run on the calling thread. Handed to the step's team (`crate::team`, a fraction
+/// of a microsecond) they pay from a few thousand: a dilute 5000-particle step ran 1.5x
+/// faster on two threads than on one; through `rayon::broadcast` (3-8 us a hand-over) it
+/// ran no faster, and with rayon's work stealing 1.4x slower.
+pub const PARALLEL_MIN: usize = 2048;
 
 /// Position, velocity, contact velocity; force, 1/mass of one particle.
 type KickDriftItem<'a> = (((&'a mut Vec3, &'a mut Vec3), &'a mut Vec3), (&'a Vec3, &'a f64));

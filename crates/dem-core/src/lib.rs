@@ -22,6 +22,7 @@ pub mod neighbor;
 pub mod particles;
 pub mod protocol;
 pub mod simulation;
+mod team;
 mod threads;
 pub mod timestep;
 pub mod walls;

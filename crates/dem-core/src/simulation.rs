@@ -20,9 +20,9 @@ use crate::effects::{BodyForce, Growth};
 use crate::error::{DemError, Result, require_positive};
 use crate::integrator::{PARALLEL_MIN, kick_drift, kick_drift_pack};
 
-/// Listed pairs from which the force pass runs in parallel (below, a pass takes tens of
+/// Listed pairs from which the force pass runs in parallel (below, a pass takes a few
 /// microseconds and splitting it costs more than it saves).
-const PARALLEL_PAIRS: usize = 4096;
+const PARALLEL_PAIRS: usize = 1024;
 use crate::forces::{self, Body, ForcePlan};
 use crate::material::{PairTable, effective_mass, effective_radius};
 use crate::neighbor::NeighborList;

@@ -98,7 +98,8 @@ pub(crate) fn balanced_cuts(threads: usize, blocks: usize, cost: impl Fn(usize) 
     cuts.push(blocks);
 }
 
-/// Runs `run` once per thread of the current pool, thread k on blocks `cuts[k]..cuts[k + 1]`
+/// Runs `run` once per thread of the current pool (on the caller's [`crate::team`], or
+/// through `rayon::broadcast` if a pass asks from inside one), thread k on blocks `cuts[k]..cuts[k + 1]`
 /// of `span` (cut with `split(span, b)` before block `b`), and folds the results with
 /// `combine`. Gives `span` back if the cuts are not for this pool's thread count, or the
 /// pool has one thread or more than [`MAX_THREADS`].
@@ -127,10 +128,12 @@ pub(crate) fn per_thread<S: Send, R: Send>(
         };
         *slot.lock().unwrap() = Some((mine, a..b));
     }
-    let results = rayon::broadcast(|ctx| {
-        let mine = slots.get(ctx.index()).and_then(|m| m.lock().unwrap().take());
-        mine.map(|(s, r)| run(s, r))
-    });
+    let take = |k: usize| slots.get(k).and_then(|m| m.lock().unwrap().take()).map(|(s, r)| run(s, r));
+    let results: [Mutex<Option<R>>; MAX_THREADS] = std::array::from_fn(|_| Mutex::new(None));
+    if crate::team::run(threads, &|k| *results[k].lock().unwrap() = take(k)) {
+        return Ok(results.into_iter().take(threads).filter_map(|m| m.into_inner().unwrap()).reduce(combine));
+    }
+    let results = rayon::broadcast(|ctx| take(ctx.index()));
     Ok(results.into_iter().flatten().reduce(combine))
 }
 

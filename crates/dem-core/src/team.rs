@@ -1,0 +1,238 @@
+//! A team of threads that stays awake between the passes of a step.
+//!
+//! A step is three passes over the particles, each split across the threads with fixed
+//! ownership (`crate::threads`), so each pass hands every thread its run of blocks and waits
+//! for all of them. Through `rayon::broadcast` a hand-over cost 3-8 us in a 600 us dense
+//! step of 5000 particles on two threads: the pool's idle workers yield to the kernel and
+//! are woken by a syscall, and the caller reaches its own share only after waking them. The
+//! team's helpers instead spin on a counter for a while after each pass ([`SPIN`]), so the
+//! next pass, a few microseconds later, starts on every thread at once; past that they sleep
+//! on a condition variable, and a run that ends leaves no thread spinning for long.
+//!
+//! One team per calling thread (a thread-local), with one helper fewer than the threads of
+//! the rayon pool the caller runs in: the caller takes share 0.
+
+use std::cell::{RefCell, UnsafeCell};
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+/// How long a helper waits for the next pass awake before it sleeps: longer than the gaps
+/// between the passes of a step and between steps (a few to tens of microseconds), shorter
+/// than what a spinning core costs a machine whose run has ended.
+const SPIN: Duration = Duration::from_micros(500);
+
+/// How long the caller spins for the helpers to finish before it yields its core between
+/// checks (for machines with fewer free cores than threads).
+const CALLER_SPIN: Duration = Duration::from_micros(100);
+
+/// A share of work: called once per thread with the thread's index (0 = the caller).
+type Job<'a> = &'a (dyn Fn(usize) + Sync);
+
+struct Shared {
+    /// Bumped once per job; a helper runs the job when it sees a new value.
+    generation: AtomicU64,
+    /// The current job, written by the caller before it bumps `generation` and cleared
+    /// after every helper has finished it (its lifetime is the caller's `run` call).
+    job: UnsafeCell<Option<Job<'static>>>,
+    /// Helpers that have not finished the current job.
+    remaining: AtomicUsize,
+    panicked: AtomicBool,
+    exit: AtomicBool,
+    /// Helpers asleep or about to sleep on `wake` (counted under `lock`).
+    sleepers: AtomicUsize,
+    lock: Mutex<()>,
+    wake: Condvar,
+}
+
+// SAFETY: `job` is written only by the caller while no helper reads it (before the
+// generation is bumped, after `remaining` reached zero), and read by helpers in between.
+unsafe impl Sync for Shared {}
+
+/// The helpers of one calling thread.
+pub(crate) struct Team {
+    shared: Arc<Shared>,
+    helpers: Vec<std::thread::JoinHandle<()>>,
+}
+
+thread_local! {
+    static TEAM: RefCell<Option<Team>> = const { RefCell::new(None) };
+}
+
+/// Runs `job(k)` for k in `0..threads` at once, k = 0 on the calling thread, the others on
+/// its team (made, or remade for another count, on first use). Returns false without
+/// running anything if the team is busy (a job that itself asked for the team).
+pub(crate) fn run(threads: usize, job: Job<'_>) -> bool {
+    TEAM.with(|cell| {
+        let Ok(mut slot) = cell.try_borrow_mut() else {
+            return false;
+        };
+        if slot.as_ref().is_none_or(|t| t.helpers.len() + 1 != threads) {
+            *slot = None; // the old team's helpers leave first
+            *slot = Some(Team::new(threads - 1));
+        }
+        slot.as_ref().expect("a team").run(job);
+        true
+    })
+}
+
+impl Team {
+    fn new(helpers: usize) -> Team {
+        let shared = Arc::new(Shared {
+            generation: AtomicU64::new(0),
+            job: UnsafeCell::new(None),
+            remaining: AtomicUsize::new(0),
+            panicked: AtomicBool::new(false),
+            exit: AtomicBool::new(false),
+            sleepers: AtomicUsize::new(0),
+            lock: Mutex::new(()),
+            wake: Condvar::new(),
+        });
+        let helpers = (1..=helpers)
+            .map(|index| {
+                let shared = Arc::clone(&shared);
+                std::thread::Builder::new()
+                    .name(format!("dem-team-{index}"))
+                    .spawn(move || helper(&shared, index))
+                    .expect("spawn a team thread")
+            })
+            .collect();
+        Team { shared, helpers }
+    }
+
+    fn run(&self, job: Job<'_>) {
+        let s = &*self.shared;
+        // SAFETY: no helper reads `job` now (all finished the previous one), and this call
+        // does not return before every helper has finished this one, so the borrow the
+        // 'static reference stands for outlives every use of it.
+        unsafe { *s.job.get() = Some(std::mem::transmute::<Job<'_>, Job<'static>>(job)) };
+        s.remaining.store(self.helpers.len(), Ordering::Relaxed);
+        s.generation.fetch_add(1, Ordering::SeqCst);
+        // A helper counts itself a sleeper before it checks the generation a last time, so
+        // either it sees the new generation or this sees it counted and wakes it.
+        if s.sleepers.load(Ordering::SeqCst) > 0 {
+            let _guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
+            s.wake.notify_all();
+        }
+        let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let start = Instant::now();
+        while s.remaining.load(Ordering::Acquire) != 0 {
+            if start.elapsed() < CALLER_SPIN {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        // SAFETY: every helper has finished the job.
+        unsafe { *s.job.get() = None };
+        if let Err(p) = mine {
+            s.panicked.store(false, Ordering::Relaxed);
+            resume_unwind(p);
+        }
+        if s.panicked.swap(false, Ordering::Relaxed) {
+            panic!("a thread of the step's team panicked");
+        }
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        let s = &*self.shared;
+        s.exit.store(true, Ordering::SeqCst);
+        {
+            let _guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
+            s.wake.notify_all();
+        }
+        for h in self.helpers.drain(..) {
+            let _ = h.join();
+        }
+    }
+}
+
+/// A helper's life: wait for a new generation (spinning, then asleep), run its share.
+fn helper(s: &Shared, index: usize) {
+    let mut seen = 0;
+    loop {
+        let mut since = Instant::now();
+        let mut polls = 0u32;
+        loop {
+            if s.generation.load(Ordering::Acquire) != seen {
+                break;
+            }
+            if s.exit.load(Ordering::Acquire) {
+                return;
+            }
+            polls = polls.wrapping_add(1);
+            if polls.is_multiple_of(256) && since.elapsed() > SPIN {
+                let guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
+                s.sleepers.fetch_add(1, Ordering::SeqCst);
+                if s.generation.load(Ordering::SeqCst) == seen && !s.exit.load(Ordering::SeqCst) {
+                    drop(s.wake.wait(guard).unwrap_or_else(|e| e.into_inner()));
+                }
+                s.sleepers.fetch_sub(1, Ordering::SeqCst);
+                since = Instant::now();
+            }
+            std::hint::spin_loop();
+        }
+        seen = s.generation.load(Ordering::Acquire);
+        // SAFETY: the caller wrote the job before bumping the generation and clears it only
+        // after this helper has counted itself done below.
+        let job = unsafe { (*s.job.get()).expect("a job for the new generation") };
+        if catch_unwind(AssertUnwindSafe(|| job(index))).is_err() {
+            s.panicked.store(true, Ordering::Relaxed);
+        }
+        s.remaining.fetch_sub(1, Ordering::Release);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_share_runs_once_per_job_and_the_team_follows_the_thread_count() {
+        for threads in [2, 3, 2] {
+            for _ in 0..1000 {
+                let hits: Vec<AtomicUsize> = (0..threads).map(|_| AtomicUsize::new(0)).collect();
+                assert!(run(threads, &|k| {
+                    hits[k].fetch_add(1, Ordering::Relaxed);
+                }));
+                assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1));
+            }
+        }
+    }
+
+    #[test]
+    fn a_helper_that_sleeps_is_woken_and_a_panic_reaches_the_caller() {
+        let hits = AtomicUsize::new(0);
+        assert!(run(2, &|_| {
+            hits.fetch_add(1, Ordering::Relaxed);
+        }));
+        std::thread::sleep(SPIN * 4); // the helper is asleep by now
+        assert!(run(2, &|_| {
+            hits.fetch_add(1, Ordering::Relaxed);
+        }));
+        assert_eq!(hits.load(Ordering::Relaxed), 4);
+        let caught = catch_unwind(AssertUnwindSafe(|| {
+            run(2, &|k| assert!(k == 0, "share {k} fails"));
+        }));
+        assert!(caught.is_err());
+        // The team still works after a panic.
+        assert!(run(2, &|_| {
+            hits.fetch_add(1, Ordering::Relaxed);
+        }));
+        assert_eq!(hits.load(Ordering::Relaxed), 6);
+    }
+
+    #[test]
+    fn a_job_that_asks_for_the_team_again_is_refused() {
+        let inner = AtomicBool::new(true);
+        assert!(run(2, &|k| {
+            if k == 0 {
+                inner.store(run(2, &|_| ()), Ordering::Relaxed);
+            }
+        }));
+        assert!(!inner.load(Ordering::Relaxed));
+    }
+}
