@@ -5,8 +5,9 @@
 //! GP1 growth from the anchors' seeds.
 //!   cargo run --release --example scaling -- [max_particles [min_particles]]   (default 1000000, 0)
 //! Prints one row per size: particles, listed pairs, share of cross-block pairs, steps
-//! timed (both runs) and neighbour rebuilds among them,
-//! particle-steps/s on 1 thread (all, and without the rebuilds' time) and on 2 threads,
+//! timed (all three runs) and neighbour rebuilds among them,
+//! particle-steps/s on 1 thread (the mean of a run before and one after the 2-thread run;
+//! all, and without the rebuilds' time) and on 2 threads,
 //! their ratio, cost per particle-step without rebuilds relative to the 5000-particle
 //! state, and the process's peak resident memory so far.
 
@@ -67,8 +68,12 @@ fn main() {
         hold(&mut sim, 20);
         let steps = (20_000_000 / p.len()).clamp(20, 2000);
         let builds = sim.neighbors().builds();
-        let r1 = rate(&mut sim, steps, 1);
-        let r2 = rate(&mut sim, steps, 2);
+        // One thread before and after two: the state's cost per step drifts as it relaxes
+        // (the dense packing, loaded without tangential history, gets ~30% cheaper over its
+        // first 6000 steps), so a ratio of two runs taken one after the other would credit
+        // the later one; the mean of the runs around it does not.
+        let (before, r2, after) = (rate(&mut sim, steps, 1), rate(&mut sim, steps, 2), rate(&mut sim, steps, 1));
+        let r1 = (0.5 * (before.0 + after.0), 0.5 * (before.1 + after.1));
         if p.len() == 5000 {
             base = Some(r1.1);
         }
@@ -80,7 +85,7 @@ fn main() {
             p.len(),
             sim.neighbors().len(),
             sim.cross_pair_fraction(),
-            2 * steps,
+            3 * steps,
             sim.neighbors().builds() - builds,
             r1.0,
             r1.1,
