@@ -47,7 +47,10 @@ impl Moved {
     /// Each component's largest.
     #[inline(always)]
     pub(crate) fn max(self, o: Moved) -> Moved {
-        Moved { dist2: self.dist2.max(o.dist2), growth: self.growth.max(o.growth) }
+        // A compare and a select (f64::max's NaN handling took several instructions in a
+        // loop of a few dozen per particle); a NaN already held stays.
+        let larger = |a: f64, b: f64| if b > a { b } else { a };
+        Moved { dist2: larger(self.dist2, o.dist2), growth: larger(self.growth, o.growth) }
     }
 }
 
@@ -127,7 +130,8 @@ impl NeighborList {
     pub(crate) fn exceeded(&self, worst: Moved) -> bool {
         let half = 0.5 * self.skin;
         let reach = half - worst.growth;
-        // A NaN displacement also rebuilds (the run guards then report its cause).
+        // A NaN displacement held in `worst` also rebuilds; one that [`Moved::max`] passed
+        // over is caught by the run's guards on the state, which report its cause.
         worst.dist2.is_nan() || reach < 0.0 || worst.dist2 > reach * reach
     }
 
