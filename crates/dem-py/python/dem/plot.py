@@ -86,7 +86,7 @@ def rdf(
     ax.set_ylabel("g(r)")
     ax.set_title("Radial distribution function")
     if rs:
-        ax.legend()
+        ax.legend(loc="upper left", fontsize=8)
     return _finish(fig, save)
 
 
@@ -161,6 +161,6 @@ def runtime_bars(
     ax.set_ylabel("wall time / s")
     ax.set_title("Run time by stage")
     if stages:
-        ax.legend()
+        ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     return _finish(fig, save)
