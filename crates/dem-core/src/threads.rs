@@ -114,7 +114,28 @@ pub(crate) fn per_thread<S: Send, R: Send>(
     if !(2..=MAX_THREADS).contains(&threads) || cuts.len() != threads + 1 {
         return Err(span);
     }
-    let slots: [Slot<S>; MAX_THREADS] = std::array::from_fn(|_| Mutex::new(None));
+    // Slots on the stack for as many threads as there are, near enough: 64 of them for two
+    // threads were ~30 KB of stack set up three times a step.
+    if threads <= FEW_THREADS {
+        Ok(dispatch::<S, R, FEW_THREADS>(span, threads, cuts, split, run, combine))
+    } else {
+        Ok(dispatch::<S, R, MAX_THREADS>(span, threads, cuts, split, run, combine))
+    }
+}
+
+/// Slots for this many threads serve most machines without the [`MAX_THREADS`] array.
+const FEW_THREADS: usize = 4;
+
+/// [`per_thread`] with room for `N` >= `threads` threads.
+fn dispatch<S: Send, R: Send, const N: usize>(
+    span: S,
+    threads: usize,
+    cuts: &[usize],
+    split: &(impl Fn(S, usize) -> (S, S) + Sync),
+    run: &(impl Fn(S, Range<usize>) -> R + Sync),
+    combine: impl Fn(R, R) -> R,
+) -> Option<R> {
+    let slots: [Slot<S>; N] = std::array::from_fn(|_| Mutex::new(None));
     let mut rest = Some(span);
     for (k, slot) in slots.iter().enumerate().take(threads) {
         let (a, b) = (cuts[k], cuts[k + 1]);
@@ -129,12 +150,12 @@ pub(crate) fn per_thread<S: Send, R: Send>(
         *slot.lock().unwrap() = Some((mine, a..b));
     }
     let take = |k: usize| slots.get(k).and_then(|m| m.lock().unwrap().take()).map(|(s, r)| run(s, r));
-    let results: [Mutex<Option<R>>; MAX_THREADS] = std::array::from_fn(|_| Mutex::new(None));
+    let results: [Mutex<Option<R>>; N] = std::array::from_fn(|_| Mutex::new(None));
     if crate::team::run(threads, &|k| *results[k].lock().unwrap() = take(k)) {
-        return Ok(results.into_iter().take(threads).filter_map(|m| m.into_inner().unwrap()).reduce(combine));
+        return results.into_iter().take(threads).filter_map(|m| m.into_inner().unwrap()).reduce(combine);
     }
     let results = rayon::broadcast(|ctx| take(ctx.index()));
-    Ok(results.into_iter().flatten().reduce(combine))
+    results.into_iter().flatten().reduce(combine)
 }
 
 #[cfg(test)]
