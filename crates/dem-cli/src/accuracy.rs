@@ -155,7 +155,11 @@ struct Row {
     value: f64,
     label: String,
     unit: String,
+    /// Mean over the seeds, and the fastest and slowest seed (a run slowed by a busy machine
+    /// shows as a wide range).
     wall_seconds: f64,
+    wall_seconds_min: f64,
+    wall_seconds_max: f64,
     particle_steps_per_s: f64,
     err_porosity: f64,
     err_cn: f64,
@@ -334,12 +338,13 @@ pub fn study_accuracy(
             "## {} ({})\n\nReference {} ({}); seed spread: porosity {:.2e}, CN {:.3}, cell-porosity RMS {:.3e}, RDF L2 {:.3}.\n\n",
             k.name, k.unit, k.settings[0].1, k.unit, spread[0], spread[1], spread[2], spread[3]
         );
-        report += "| value | wall s | particle-steps/s | err porosity | err CN | cells RMS | RDF L2 | verdict |\n|---|---|---|---|---|---|---|---|\n";
+        report += "| value | wall s (seeds' range) | particle-steps/s | err porosity | err CN | cells RMS | RDF L2 | verdict |\n|---|---|---|---|---|---|---|---|\n";
         let mut krows = Vec::new();
         for (v, label) in &k.settings {
             let v = *v;
             let mut e = [0.0f64; 4];
             let (mut wall, mut rate) = (0.0, 0.0);
+            let (mut fastest_seed, mut slowest_seed) = (f64::INFINITY, 0.0f64);
             for s in 1..=seeds {
                 let (p, r) = (at(v, s).unwrap(), at(reference, s).unwrap());
                 e[0] += (p.porosity - r.porosity).abs();
@@ -347,6 +352,8 @@ pub fn study_accuracy(
                 e[2] += rms(&p.cells, &r.cells);
                 e[3] += rms(&p.rdf, &r.rdf);
                 wall += p.wall_seconds;
+                fastest_seed = fastest_seed.min(p.wall_seconds);
+                slowest_seed = slowest_seed.max(p.wall_seconds);
                 rate += p.particle_steps_per_s;
             }
             let f = seeds as f64;
@@ -360,7 +367,7 @@ pub fn study_accuracy(
                 "beyond seed spread".into()
             };
             report += &format!(
-                "| {label} | {:.2} | {:.3e} | {:.2e} | {:.3} | {:.3e} | {:.3} | {verdict} |\n",
+                "| {label} | {:.2} ({fastest_seed:.1}-{slowest_seed:.1}) | {:.3e} | {:.2e} | {:.3} | {:.3e} | {:.3} | {verdict} |\n",
                 wall / f,
                 rate / f,
                 e[0],
@@ -374,6 +381,8 @@ pub fn study_accuracy(
                 label: label.clone(),
                 unit: k.unit.into(),
                 wall_seconds: wall / f,
+                wall_seconds_min: fastest_seed,
+                wall_seconds_max: slowest_seed,
                 particle_steps_per_s: rate / f,
                 err_porosity: e[0],
                 err_cn: e[1],

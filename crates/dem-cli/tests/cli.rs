@@ -403,6 +403,14 @@ fn reduced_accuracy_sweep_reports_reference_spread_and_verdicts() {
         serde_json::from_str(&std::fs::read_to_string(d.join("accuracy.json")).unwrap()).unwrap();
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), 4 + 3);
+    for r in rows {
+        let (lo, mean, hi) =
+            (r["wall_seconds_min"].as_f64(), r["wall_seconds"].as_f64(), r["wall_seconds_max"].as_f64());
+        let (lo, mean, hi) = (lo.unwrap(), mean.unwrap(), hi.unwrap());
+        assert!(0.0 < lo && lo <= mean && mean <= hi, "seeds' wall times {lo} {mean} {hi}");
+        let label = r["label"].as_str().unwrap();
+        assert!(report.contains(&format!("| {label} | {mean:.2} ({lo:.1}-{hi:.1}) |")), "no time range for {label}");
+    }
     // The skin changes which pairs are listed, never a force: the packing is bit-identical.
     for r in rows.iter().filter(|r| r["knob"] == "skin") {
         assert_eq!(r["err_cells_rms"].as_f64().unwrap(), 0.0, "{r}");
