@@ -209,7 +209,9 @@ mod tests {
         assert!(run(2, &|_| {
             hits.fetch_add(1, Ordering::Relaxed);
         }));
-        std::thread::sleep(SPIN * 4); // the helper is asleep by now
+        std::thread::sleep(SPIN * 4);
+        let asleep = TEAM.with(|t| t.borrow().as_ref().map(|t| t.shared.sleepers.load(Ordering::SeqCst)));
+        assert_eq!(asleep, Some(1), "the helper sleeps after spinning for SPIN");
         assert!(run(2, &|_| {
             hits.fetch_add(1, Ordering::Relaxed);
         }));
