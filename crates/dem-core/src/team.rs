@@ -209,9 +209,14 @@ mod tests {
         assert!(run(2, &|_| {
             hits.fetch_add(1, Ordering::Relaxed);
         }));
-        std::thread::sleep(SPIN * 4);
-        let asleep = TEAM.with(|t| t.borrow().as_ref().map(|t| t.shared.sleepers.load(Ordering::SeqCst)));
-        assert_eq!(asleep, Some(1), "the helper sleeps after spinning for SPIN");
+        // The helper sleeps after spinning for SPIN (waited for up to 2 s: on a busy machine
+        // it may not get a core at once).
+        let asleep = || TEAM.with(|t| t.borrow().as_ref().map(|t| t.shared.sleepers.load(Ordering::SeqCst)));
+        let t0 = Instant::now();
+        while asleep() != Some(1) && t0.elapsed() < Duration::from_secs(2) {
+            std::thread::sleep(SPIN);
+        }
+        assert_eq!(asleep(), Some(1), "the helper sleeps after spinning for SPIN");
         assert!(run(2, &|_| {
             hits.fetch_add(1, Ordering::Relaxed);
         }));
