@@ -18,8 +18,14 @@ use rayon::prelude::*;
 /// check) run on the calling thread. Handed to the step's team (`crate::team`, a fraction
 /// of a microsecond) they pay from a few thousand: a dilute 5000-particle step ran 1.5x
 /// faster on two threads than on one; through `rayon::broadcast` (3-8 us a hand-over) it
-/// ran no faster, and with rayon's work stealing 1.4x slower.
+/// ran no faster, and with rayon's work stealing ([`STEALING_MIN`]) 1.4x slower.
 pub const PARALLEL_MIN: usize = 2048;
+
+/// The same for the passes split by rayon's work stealing (the separate kick and drift of a
+/// growth of its own form, the neighbour check beside it, packing after a change from
+/// outside): waking the pool's idle workers costs 3-8 us a pass, and split from 2048 particles
+/// a dilute 5000-particle step ran 1.4x slower on two threads than on one.
+pub const STEALING_MIN: usize = 16384;
 
 /// Position, velocity, contact velocity; force, 1/mass of one particle.
 type KickDriftItem<'a> = (((&'a mut Vec3, &'a mut Vec3), &'a mut Vec3), (&'a Vec3, &'a f64));

@@ -18,7 +18,7 @@
 use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Growth};
 use crate::error::{DemError, Result, require_positive};
-use crate::integrator::{PARALLEL_MIN, kick_drift, kick_drift_pack};
+use crate::integrator::{PARALLEL_MIN, STEALING_MIN, kick_drift, kick_drift_pack};
 
 /// Listed pairs from which the force pass runs in parallel (below, a pass takes a few
 /// microseconds and splitting it costs more than it saves).
@@ -193,19 +193,18 @@ impl<L: ContactLaw> Simulation<L> {
         self.compute_forces();
     }
 
-    /// Whether the streaming passes are split across threads: for many particles, or for
-    /// a dense bed of a few thousand, whose step is long enough (about a millisecond) for
-    /// waking the pool to pay; a dilute bed of that size stays on one thread.
-    fn parallel(&self) -> bool {
+    /// Whether a streaming pass is split across threads: from `min` particles, or from an
+    /// eighth of that in a dense bed (two listed pairs a particle), whose step is long enough
+    /// for the split to pay. `min` is [`PARALLEL_MIN`] for the passes the step's team runs
+    /// and [`STEALING_MIN`] for those split by rayon's work stealing, which costs more.
+    fn parallel(&self, min: usize) -> bool {
         let n = self.particles.len();
-        rayon::current_num_threads() > 1
-            && (n >= PARALLEL_MIN || (n >= PARALLEL_MIN / 8 && self.neighbors.len() >= 2 * n))
+        rayon::current_num_threads() > 1 && (n >= min || (n >= min / 8 && self.neighbors.len() >= 2 * n))
     }
 
     /// Advances one time step with body force `body` and growth `growth` (see the module
     /// documentation for the order).
     pub fn step<B: BodyForce, G: Growth>(&mut self, body: &B, growth: &mut G) {
-        let par = self.parallel();
         let h = 0.5 * self.dt;
         self.walls.advance(self.dt);
         self.steps += 1;
@@ -214,6 +213,7 @@ impl<L: ContactLaw> Simulation<L> {
         let uniform = if G::ON { growth.uniform(time) } else { None };
         if G::ON && uniform.is_none() {
             // A growth of its own form: separate passes, its own in the middle.
+            let par = self.parallel(STEALING_MIN);
             if L::ROTATES {
                 kick_drift::<B, true>(&mut self.particles, h, self.dt, body, par);
             } else {
@@ -230,6 +230,7 @@ impl<L: ContactLaw> Simulation<L> {
         // packs the force pass's bodies and checks the displacements.
         let n = self.particles.len();
         let reference = self.neighbors.reference(n);
+        let par = self.parallel(PARALLEL_MIN);
         let cuts = if par { Some(self.plan.cuts(&self.neighbors, n)) } else { None };
         let (p, bodies, dt, par) = (&mut self.particles, &mut self.bodies, self.dt, cuts);
         let worst = match (L::ROTATES, uniform) {
@@ -266,7 +267,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// `pack`: the bodies are packed first (else they are already).
     fn force_pass<B: BodyForce>(&mut self, kick: Option<(f64, &B)>, pack: bool) {
         if pack {
-            let par = self.parallel();
+            let par = self.parallel(STEALING_MIN);
             forces::pack(&self.particles, &mut self.bodies, par);
         }
         let par = rayon::current_num_threads() > 1 && self.neighbors.len() >= PARALLEL_PAIRS;
