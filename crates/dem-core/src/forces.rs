@@ -242,47 +242,55 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
         kick: kick.map(|k| (k.vel, k.omega)),
     };
     let run = |p: Part<L::History>, _| {
-        // Every array cut to the block's particles up front: no bounds checks in the loop.
-        let (a, n) = (p.first, p.force.len());
-        let (force, torque, plate_force) = (p.force, &mut p.torque[..n], &mut p.plate_force[..n]);
-        let (wall_history, wall_engaged) = (&mut p.wall_history[..n], &mut p.wall_engaged[..n]);
-        let (bodies, col_start) = (&inp.bodies[a..a + n], &cross_col_start[a..a + n + 1]);
-        let mut kick = p.kick.map(|(v, o)| (&mut v[..n], &mut o[..n], &inv_mass[a..a + n], &inv_inertia[a..a + n]));
-        for l in 0..n {
-            let (mut f, mut t) = (force[l], torque[l]);
-            for &c in &cross_col[col_start[l] as usize..col_start[l + 1] as usize] {
-                let o = &cross[c as usize];
-                f += o.force;
-                if L::ROTATES {
-                    t += o.torque;
+        // Compiled for AVX2 too, as pass 1 is: where few pairs touch (a falling bed, early
+        // growth) these streaming passes are most of the step (dilute: +8%).
+        crate::isa::wide(
+            #[inline(always)]
+            move || {
+                // Every array cut to the block's particles up front: no bounds checks in the loop.
+                let (a, n) = (p.first, p.force.len());
+                let (force, torque, plate_force) = (p.force, &mut p.torque[..n], &mut p.plate_force[..n]);
+                let (wall_history, wall_engaged) = (&mut p.wall_history[..n], &mut p.wall_engaged[..n]);
+                let (bodies, col_start) = (&inp.bodies[a..a + n], &cross_col_start[a..a + n + 1]);
+                let mut kick =
+                    p.kick.map(|(v, o)| (&mut v[..n], &mut o[..n], &inv_mass[a..a + n], &inv_inertia[a..a + n]));
+                for l in 0..n {
+                    let (mut f, mut t) = (force[l], torque[l]);
+                    for &c in &cross_col[col_start[l] as usize..col_start[l + 1] as usize] {
+                        let o = &cross[c as usize];
+                        f += o.force;
+                        if L::ROTATES {
+                            t += o.torque;
+                        }
+                    }
+                    let b = &bodies[l];
+                    plate_force[l] = 0.0;
+                    if near_wall(b, &inner) {
+                        let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
+                        (f, t) = (f + fw, t + tw);
+                        plate_force[l] = plate;
+                        wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
+                    } else if wall_engaged[l] {
+                        wall_history[l] = Default::default();
+                        wall_engaged[l] = false;
+                    }
+                    force[l] = f;
+                    if L::ROTATES {
+                        torque[l] = t;
+                    }
+                    if let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
+                        let mut acc = f * inv_mass[l];
+                        if B::ON {
+                            acc += g;
+                        }
+                        vel[l] += h * acc;
+                        if L::ROTATES {
+                            omega[l] += (h * inv_inertia[l]) * t;
+                        }
+                    }
                 }
-            }
-            let b = &bodies[l];
-            plate_force[l] = 0.0;
-            if near_wall(b, &inner) {
-                let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
-                (f, t) = (f + fw, t + tw);
-                plate_force[l] = plate;
-                wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
-            } else if wall_engaged[l] {
-                wall_history[l] = Default::default();
-                wall_engaged[l] = false;
-            }
-            force[l] = f;
-            if L::ROTATES {
-                torque[l] = t;
-            }
-            if let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
-                let mut acc = f * inv_mass[l];
-                if B::ON {
-                    acc += g;
-                }
-                vel[l] += h * acc;
-                if L::ROTATES {
-                    omega[l] += (h * inv_inertia[l]) * t;
-                }
-            }
-        }
+            },
+        )
     };
     for_blocks(part, blocks, &|p: Part<L::History>, mid| p.split(mid), &run, &|(), ()| (), cuts, parallel);
 }
@@ -545,8 +553,9 @@ fn near_wall(b: &Body, inner: &Aabb) -> bool {
 }
 
 /// Force, torque and force on the plate of a particle's contacts with the walls, for a
-/// particle [`near_wall`].
-#[inline(always)]
+/// particle [`near_wall`]. Out of line: such particles are few, and inlined into pass 2
+/// the law's registers pushed the loop's onto the stack (a dilute step ran 4% slower).
+#[inline(never)]
 fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) -> (Vec3, Vec3, f64) {
     let (walls, table, dt, reach) = (inp.walls, inp.table, inp.dt, inp.reach);
     let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);

@@ -103,48 +103,58 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
     assert!(!GROW || target.len() == p.len(), "one target radius per particle");
     let g = body.acceleration();
     let run = |s: Stream, first: usize| -> Moved {
-        let n = s.pos.len();
-        // Every array cut to the same length up front, so the loop carries no bounds checks.
-        let (pos, vel, bodies) = (s.pos, &mut s.vel[..n], &mut s.bodies[..n]);
-        let (omega, omega_pred) = (&mut s.omega[..n], &s.omega_pred[..n]);
-        let (force, torque, material) = (&s.force[..n], &s.torque[..n], &s.material[..n]);
-        let (radius, mass) = (&mut s.radius[..n], &mut s.mass[..n]);
-        let (inv_mass, inv_inertia) = (&mut s.inv_mass[..n], &mut s.inv_inertia[..n]);
-        let (density, target) = if GROW { (&s.density[..n], &target[first..first + n]) } else { (&[][..], &[][..]) };
-        let (ref_pos, ref_radius) =
-            if checked { (&ref_pos[first..first + n], &ref_radius[first..first + n]) } else { (&[][..], &[][..]) };
-        let mut worst = Moved::default();
-        for l in 0..n {
-            let mut a = force[l] * inv_mass[l];
-            if B::ON {
-                a += g;
-            }
-            vel[l] += h * a;
-            let vp = vel[l] + h * a;
-            pos[l] += dt * vel[l];
-            let wp = if ROTATE {
-                let dw = (h * inv_inertia[l]) * torque[l];
-                omega[l] += dw;
-                omega[l] + dw
-            } else {
-                omega_pred[l]
-            };
-            // After the kick, which used the old mass: as `Growth::apply` after `kick_drift`.
-            if GROW {
-                let r = target[l] * factor;
-                let sphere = Sphere::new(density[l], r);
-                radius[l] = r;
-                mass[l] = sphere.mass;
-                inv_mass[l] = sphere.inv_mass;
-                inv_inertia[l] = sphere.inv_inertia;
-            }
-            let x = pos[l];
-            bodies[l] = Body::new(x, radius[l], vp, mass[l], wp, material[l]);
-            if checked {
-                worst = worst.max(displacement(&x, &ref_pos[l], radius[l], ref_radius[l]));
-            }
-        }
-        worst
+        // Compiled for AVX2 too (`crate::isa`): a dilute step +5%, a dense one +1%.
+        crate::isa::wide(
+            #[inline(always)]
+            move || {
+                let n = s.pos.len();
+                // Every array cut to the same length up front, so the loop carries no bounds checks.
+                let (pos, vel, bodies) = (s.pos, &mut s.vel[..n], &mut s.bodies[..n]);
+                let (omega, omega_pred) = (&mut s.omega[..n], &s.omega_pred[..n]);
+                let (force, torque, material) = (&s.force[..n], &s.torque[..n], &s.material[..n]);
+                let (radius, mass) = (&mut s.radius[..n], &mut s.mass[..n]);
+                let (inv_mass, inv_inertia) = (&mut s.inv_mass[..n], &mut s.inv_inertia[..n]);
+                let (density, target) =
+                    if GROW { (&s.density[..n], &target[first..first + n]) } else { (&[][..], &[][..]) };
+                let (ref_pos, ref_radius) = if checked {
+                    (&ref_pos[first..first + n], &ref_radius[first..first + n])
+                } else {
+                    (&[][..], &[][..])
+                };
+                let mut worst = Moved::default();
+                for l in 0..n {
+                    let mut a = force[l] * inv_mass[l];
+                    if B::ON {
+                        a += g;
+                    }
+                    vel[l] += h * a;
+                    let vp = vel[l] + h * a;
+                    pos[l] += dt * vel[l];
+                    let wp = if ROTATE {
+                        let dw = (h * inv_inertia[l]) * torque[l];
+                        omega[l] += dw;
+                        omega[l] + dw
+                    } else {
+                        omega_pred[l]
+                    };
+                    // After the kick, which used the old mass: as `Growth::apply` after `kick_drift`.
+                    if GROW {
+                        let r = target[l] * factor;
+                        let sphere = Sphere::new(density[l], r);
+                        radius[l] = r;
+                        mass[l] = sphere.mass;
+                        inv_mass[l] = sphere.inv_mass;
+                        inv_inertia[l] = sphere.inv_inertia;
+                    }
+                    let x = pos[l];
+                    bodies[l] = Body::new(x, radius[l], vp, mass[l], wp, material[l]);
+                    if checked {
+                        worst = worst.max(displacement(&x, &ref_pos[l], radius[l], ref_radius[l]));
+                    }
+                }
+                worst
+            },
+        )
     };
     let all = Stream {
         pos: &mut p.pos,

@@ -54,6 +54,26 @@ pub fn name() -> &'static str {
     if avx2() { "avx2+fma" } else { "x86-64 baseline" }
 }
 
+/// Runs `f` (an `#[inline(always)]` closure) compiled for AVX2 + FMA where [`avx2`] says
+/// so: the closure's body is inlined into two callers, one built for each set. For the
+/// kernels whose generics the [`multiversion`] macro does not take (const parameters,
+/// closures over a pass's captures).
+#[inline(always)]
+pub(crate) fn wide<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        if avx2() {
+            // SAFETY: `avx2()` checked that this processor has AVX2 and FMA.
+            return unsafe { with_avx2(f) };
+        }
+    }
+    f()
+}
+
 /// Defines `$name` calling `$body` (a generic `#[inline(always)]` fn with the same
 /// parameters), through a copy of it compiled for AVX2 + FMA where [`avx2`] says so.
 macro_rules! multiversion {
