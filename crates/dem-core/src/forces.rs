@@ -380,9 +380,9 @@ fn block_pairs_body<L: ContactLaw>(inp: &Inputs, span: Span<L::History>) {
     let Span { first_block, force, torque, history: hist, cross } = span;
     let a = first_block * BLOCK;
     let end = a + force.len();
-    force.fill(Vec3::zeros());
+    zero(force);
     if L::ROTATES {
-        torque.fill(Vec3::zeros());
+        zero(torque);
     }
     let nl = inp.nl;
     let (k0, k1) = (nl.row_start[a] as usize, nl.row_start[end] as usize);
@@ -536,6 +536,16 @@ fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f
         Some(ContactForce { force, torque_dir, .. }) => PairOut { force, torque_dir, l_i: p.l_i, l_j: p.l_j },
         None => PairOut::default(),
     }
+}
+
+/// Sets every vector of `v` to zero through `memset`: `fill(Vec3::zeros())` came out as
+/// one 16-byte and one 8-byte store per vector in some builds (which of them depended on
+/// unrelated code), making a dilute step 6% slower than in the builds that called memset.
+#[inline(always)]
+fn zero(v: &mut [Vec3]) {
+    // SAFETY: the pointer and length are those of the slice, and all-zero bytes are a valid
+    // Vec3 (three f64 zeros).
+    unsafe { std::ptr::write_bytes(v.as_mut_ptr(), 0, v.len()) };
 }
 
 /// Whether a particle may touch a wall: its surface reaches out of `inner`, the box shrunk

@@ -199,7 +199,15 @@ impl<L: ContactLaw> Simulation<L> {
     /// and [`STEALING_MIN`] for those split by rayon's work stealing, which costs more.
     fn parallel(&self, min: usize) -> bool {
         let n = self.particles.len();
-        rayon::current_num_threads() > 1 && (n >= min || (n >= min / 8 && self.neighbors.len() >= 2 * n))
+        self.enough_blocks() && (n >= min || (n >= min / 8 && self.neighbors.len() >= 2 * n))
+    }
+
+    /// Whether there are threads to split over and at least two force blocks for each, so
+    /// that the runs of blocks can be cut to equal work: with one each, a 300-particle bed
+    /// was split 256 / 44 particles and ran slower on two threads than on one.
+    fn enough_blocks(&self) -> bool {
+        let threads = rayon::current_num_threads();
+        threads > 1 && self.particles.len().div_ceil(forces::BLOCK) >= 2 * threads
     }
 
     /// Advances one time step with body force `body` and growth `growth` (see the module
@@ -270,7 +278,7 @@ impl<L: ContactLaw> Simulation<L> {
             let par = self.parallel(STEALING_MIN);
             forces::pack(&self.particles, &mut self.bodies, par);
         }
-        let par = rayon::current_num_threads() > 1 && self.neighbors.len() >= PARALLEL_PAIRS;
+        let par = self.enough_blocks() && self.neighbors.len() >= PARALLEL_PAIRS;
         let inp = forces::Inputs {
             bodies: &self.bodies,
             table: &self.table,

@@ -11,11 +11,17 @@
 //!
 //! One team per calling thread (a thread-local), with one helper fewer than the threads of
 //! the rayon pool the caller runs in: the caller takes share 0.
+//!
+//! Spinning pays only while every thread has a core of its own. When the process's teams
+//! hold more threads than it has cores (tests side by side, several runs from one Python
+//! process), a spinning thread takes the core that the thread it waits for needs: two
+//! 300-particle runs side by side, each on two threads, ran 2x slower than one after the
+//! other. Then helpers sleep between passes at once and waiting callers yield their core.
 
 use std::cell::{RefCell, UnsafeCell};
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, Condvar, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 /// How long a helper waits for the next pass awake before it sleeps: longer than the gaps
@@ -26,6 +32,17 @@ const SPIN: Duration = Duration::from_micros(500);
 /// How long the caller spins for the helpers to finish before it yields its core between
 /// checks (for machines with fewer free cores than threads).
 const CALLER_SPIN: Duration = Duration::from_micros(100);
+
+/// Threads of the live teams of this process, their callers included.
+static TEAM_THREADS: AtomicUsize = AtomicUsize::new(0);
+
+/// Whether the live teams hold more threads than the process has cores (see the module
+/// documentation).
+fn crowded() -> bool {
+    static CORES: OnceLock<usize> = OnceLock::new();
+    let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    TEAM_THREADS.load(Ordering::Relaxed) > cores
+}
 
 /// A share of work: called once per thread with the thread's index (0 = the caller).
 type Job<'a> = &'a (dyn Fn(usize) + Sync);
@@ -79,6 +96,7 @@ pub(crate) fn run(threads: usize, job: Job<'_>) -> bool {
 
 impl Team {
     fn new(helpers: usize) -> Team {
+        TEAM_THREADS.fetch_add(helpers + 1, Ordering::Relaxed);
         let shared = Arc::new(Shared {
             generation: AtomicU64::new(0),
             job: UnsafeCell::new(None),
@@ -116,9 +134,9 @@ impl Team {
             s.wake.notify_all();
         }
         let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
-        let start = Instant::now();
+        let (start, spin) = (Instant::now(), if crowded() { Duration::ZERO } else { CALLER_SPIN });
         while s.remaining.load(Ordering::Acquire) != 0 {
-            if start.elapsed() < CALLER_SPIN {
+            if start.elapsed() < spin {
                 std::hint::spin_loop();
             } else {
                 std::thread::yield_now();
@@ -144,9 +162,11 @@ impl Drop for Team {
             let _guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
             s.wake.notify_all();
         }
+        let helpers = self.helpers.len();
         for h in self.helpers.drain(..) {
             let _ = h.join();
         }
+        TEAM_THREADS.fetch_sub(helpers + 1, Ordering::Relaxed);
     }
 }
 
@@ -155,6 +175,7 @@ fn helper(s: &Shared, index: usize) {
     let mut seen = 0;
     loop {
         let mut since = Instant::now();
+        let spin = if crowded() { Duration::ZERO } else { SPIN };
         let mut polls = 0u32;
         loop {
             if s.generation.load(Ordering::Acquire) != seen {
@@ -164,7 +185,7 @@ fn helper(s: &Shared, index: usize) {
                 return;
             }
             polls = polls.wrapping_add(1);
-            if polls.is_multiple_of(256) && since.elapsed() > SPIN {
+            if polls.is_multiple_of(256) && since.elapsed() >= spin {
                 let guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
                 s.sleepers.fetch_add(1, Ordering::SeqCst);
                 if s.generation.load(Ordering::SeqCst) == seen && !s.exit.load(Ordering::SeqCst) {
