@@ -254,6 +254,24 @@ mod tests {
     }
 
     #[test]
+    fn a_team_with_more_threads_than_cores_sleeps_between_jobs_and_still_runs_every_share() {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) + 1;
+        // On a thread of its own, so its team is dropped (and uncounted) when it ends.
+        std::thread::spawn(move || {
+            for _ in 0..200 {
+                let hits: Vec<AtomicUsize> = (0..threads).map(|_| AtomicUsize::new(0)).collect();
+                assert!(run(threads, &|k| {
+                    hits[k].fetch_add(1, Ordering::Relaxed);
+                }));
+                assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1));
+                assert!(crowded(), "a team of {threads} threads is more than the cores");
+            }
+        })
+        .join()
+        .unwrap();
+    }
+
+    #[test]
     fn a_job_that_asks_for_the_team_again_is_refused() {
         let inner = AtomicBool::new(true);
         assert!(run(2, &|k| {
