@@ -3,7 +3,9 @@
 //! `cargo run --release --example dense_steps -- [steps] [law] [state]` prints
 //! particle-steps/s; law: hertz (default), jkr, linear, frictionless; state: dense_gp1
 //! (default) or dilute_ff; DEM_THREADS (default 1) sets the threads, DEM_NO_SORT keeps the
-//! file's particle order. Used by `benches/compare/peers.sh` and as a profiler target.
+//! file's particle order, DEM_SUB_BOX=f keeps the particles of the lower fraction f of the
+//! box along x and y (fewer particles of the same state: whether a step's cost is its
+//! caches'). Used by `benches/compare/peers.sh` and as a profiler target.
 
 use dem_core::contact::{ContactLaw, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw};
 use dem_core::effects::{Gravity, NoGrowth};
@@ -14,6 +16,10 @@ fn run<L: ContactLaw>(steps: u64, surface_energy: f64, state: &str) {
     let p = Packing::anchor(state).unwrap_or_else(|| panic!("../shared/anchors/data/{state}.data not found"));
     // Stored along a space-filling curve, as LAMMPS sorts its atoms (atom_modify sort).
     let p = if std::env::var_os("DEM_NO_SORT").is_none() { p.sorted() } else { p };
+    let p = match std::env::var("DEM_SUB_BOX").ok().and_then(|f| f.parse().ok()) {
+        Some(f) => p.sub_box(f),
+        None => p,
+    };
     let n = p.len();
     let mut sim = p.simulation::<L>(surface_energy);
     settle(&mut sim, 200);
