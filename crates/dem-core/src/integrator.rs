@@ -8,6 +8,8 @@
 
 use crate::effects::BodyForce;
 use crate::forces::{BLOCK, Body};
+#[cfg(target_arch = "x86_64")]
+use crate::kick_lanes::{Lanes, kick_drift_pack4};
 use crate::math::Vec3;
 use crate::neighbor::{Moved, displacement};
 use crate::particles::{Particles, Sphere};
@@ -122,7 +124,28 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                     (&[][..], &[][..])
                 };
                 let mut worst = Moved::default();
-                for l in 0..n {
+                let mut start = 0;
+                #[cfg(target_arch = "x86_64")]
+                if ROTATE && !GROW && checked && crate::isa::avx2() {
+                    let lanes = Lanes {
+                        pos: &mut pos[..],
+                        vel: &mut vel[..],
+                        omega: &mut omega[..],
+                        bodies: &mut bodies[..],
+                        force,
+                        torque,
+                        radius,
+                        mass,
+                        inv_mass,
+                        inv_inertia,
+                        material,
+                        ref_pos,
+                        ref_radius,
+                    };
+                    // SAFETY: `avx2()` checked that this processor has AVX2.
+                    (start, worst) = unsafe { kick_drift_pack4(lanes, h, dt, B::ON.then_some(g)) };
+                }
+                for l in start..n {
                     let mut a = force[l] * inv_mass[l];
                     if B::ON {
                         a += g;

@@ -16,6 +16,7 @@ pub mod forces;
 pub mod integrator;
 pub mod io;
 pub mod isa;
+mod kick_lanes;
 pub mod material;
 pub mod math;
 pub mod neighbor;

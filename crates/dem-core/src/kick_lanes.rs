@@ -1,0 +1,276 @@
+//! The fused kick-drift-pack pass (`crate::integrator::kick_drift_pack`) four particles at a
+//! time in AVX2 registers, for its common form (rotation, fixed sizes, displacements checked).
+//!
+//! The particles' vectors are stored as consecutive triples, so four particles' x, y, z are
+//! three registers: [x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3]. Every operation of the pass is
+//! componentwise except the scaling by each particle's 1/m and h/I, whose factors are spread
+//! over the same pattern by three permutes; so the pass is a dozen register operations for
+//! four particles where the one-particle loop spends two (a pair and a scalar) per vector
+//! operation per particle. The same operations in the same order: the same bits
+//! (`tests/isa.rs`).
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+use crate::forces::Body;
+use crate::math::Vec3;
+use crate::neighbor::Moved;
+
+/// What one call moves: the arrays of a run of particles, cut to one length.
+pub(crate) struct Lanes<'a> {
+    pub pos: &'a mut [Vec3],
+    pub vel: &'a mut [Vec3],
+    pub omega: &'a mut [Vec3],
+    pub bodies: &'a mut [Body],
+    pub force: &'a [Vec3],
+    pub torque: &'a [Vec3],
+    pub radius: &'a [f64],
+    pub mass: &'a [f64],
+    pub inv_mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+    pub material: &'a [u16],
+    pub ref_pos: &'a [Vec3],
+    pub ref_radius: &'a [f64],
+}
+
+/// Runs the pass over the first multiple of four particles of `s`, with half step `h`, step
+/// `dt` and body acceleration `g` (None: no body force, so none is added); returns how many
+/// it moved and their largest displacements. The caller moves the rest one at a time.
+///
+/// # Safety
+/// The processor must have AVX2 (`crate::isa::avx2`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub(crate) unsafe fn kick_drift_pack4(s: Lanes, h: f64, dt: f64, g: Option<Vec3>) -> (usize, Moved) {
+    let n = s.pos.len();
+    assert!(
+        [s.vel.len(), s.omega.len(), s.bodies.len(), s.force.len(), s.torque.len(), s.ref_pos.len()]
+            .iter()
+            .all(|&m| m == n)
+            && [s.radius.len(), s.mass.len(), s.inv_mass.len(), s.inv_inertia.len(), s.ref_radius.len()]
+                .iter()
+                .all(|&m| m == n)
+            && s.material.len() == n,
+        "one entry per particle in every array"
+    );
+    let quads = n / 4;
+    // SAFETY (all loads and stores below): quad q covers particles 4q..4q + 4 < n + 1, i.e.
+    // doubles 12q..12q + 12 of the triple arrays and 4q..4q + 4 of the scalar ones, within
+    // the lengths checked above; Vec3 is three contiguous f64 and Body is repr(C).
+    let (x, v, w) = (s.pos.as_mut_ptr() as *mut f64, s.vel.as_mut_ptr() as *mut f64, s.omega.as_mut_ptr() as *mut f64);
+    let (f, t, xr) =
+        (s.force.as_ptr() as *const f64, s.torque.as_ptr() as *const f64, s.ref_pos.as_ptr() as *const f64);
+    let bodies = s.bodies.as_mut_ptr() as *mut f64;
+    let (hv, dtv, zero) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_setzero_pd());
+    // g spread over the three registers' component pattern.
+    let gp = g.map(|g| {
+        [_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y), _mm256_setr_pd(g.z, g.x, g.y, g.z)]
+    });
+    let (mut worst_d, mut worst_g) = (zero, zero);
+    for q in 0..quads {
+        let (k, p) = (12 * q, 4 * q);
+        unsafe {
+            let im = spread(_mm256_loadu_pd(s.inv_mass.as_ptr().add(p)));
+            // omega += (h / I) t: h / I first, as the one-particle code multiplies.
+            let hii = spread(_mm256_mul_pd(hv, _mm256_loadu_pd(s.inv_inertia.as_ptr().add(p))));
+            let mut xs = [zero; 3];
+            let mut vps = [zero; 3];
+            let mut wps = [zero; 3];
+            for c in 0..3 {
+                let o = k + 4 * c;
+                let mut a = _mm256_mul_pd(_mm256_loadu_pd(f.add(o)), im[c]);
+                if let Some(gp) = &gp {
+                    a = _mm256_add_pd(a, gp[c]);
+                }
+                let ha = _mm256_mul_pd(hv, a);
+                let vn = _mm256_add_pd(_mm256_loadu_pd(v.add(o)), ha);
+                _mm256_storeu_pd(v.add(o), vn);
+                vps[c] = _mm256_add_pd(vn, ha);
+                let xn = _mm256_add_pd(_mm256_loadu_pd(x.add(o)), _mm256_mul_pd(dtv, vn));
+                _mm256_storeu_pd(x.add(o), xn);
+                xs[c] = xn;
+                let dw = _mm256_mul_pd(hii[c], _mm256_loadu_pd(t.add(o)));
+                let wn = _mm256_add_pd(_mm256_loadu_pd(w.add(o)), dw);
+                _mm256_storeu_pd(w.add(o), wn);
+                wps[c] = _mm256_add_pd(wn, dw);
+            }
+            let r = _mm256_loadu_pd(s.radius.as_ptr().add(p));
+            let m = _mm256_loadu_pd(s.mass.as_ptr().add(p));
+            let xq = quads_of(xs, r);
+            let vq = quads_of(vps, m);
+            let wq = quads_of(wps, zero);
+            for j in 0..4 {
+                // A body is 12 doubles: [pos radius] [vel mass] [omega material+padding].
+                let b = bodies.add(12 * (p + j));
+                _mm256_store_pd(b, xq[j]);
+                _mm256_store_pd(b.add(4), vq[j]);
+                _mm256_store_pd(b.add(8), wq[j]);
+                *(b.add(11) as *mut u16) = *s.material.get_unchecked(p + j);
+            }
+            // |x - x_ref|^2 as (dx^2 + dy^2) + dz^2, per particle: the three squared
+            // registers transposed to one register per component.
+            let mut d2 = [zero; 3];
+            for c in 0..3 {
+                let o = k + 4 * c;
+                let d = _mm256_sub_pd(xs[c], _mm256_loadu_pd(xr.add(o)));
+                d2[c] = _mm256_mul_pd(d, d);
+            }
+            let [dx, dy, dz] = components(d2);
+            let dist2 = _mm256_add_pd(_mm256_add_pd(dx, dy), dz);
+            let growth = _mm256_max_pd(_mm256_sub_pd(r, _mm256_loadu_pd(s.ref_radius.as_ptr().add(p))), zero);
+            // Moved::max: b > a ? b : a, so a NaN already held stays.
+            worst_d = _mm256_max_pd(dist2, worst_d);
+            worst_g = _mm256_max_pd(growth, worst_g);
+        }
+    }
+    let (mut dl, mut gl) = ([0.0; 4], [0.0; 4]);
+    unsafe {
+        _mm256_storeu_pd(dl.as_mut_ptr(), worst_d);
+        _mm256_storeu_pd(gl.as_mut_ptr(), worst_g);
+    }
+    let worst = (0..4).fold(Moved::default(), |acc, j| acc.max(Moved { dist2: dl[j], growth: gl[j] }));
+    (4 * quads, worst)
+}
+
+/// Four particles' factors [a0 a1 a2 a3] spread over the triple pattern:
+/// [a0 a0 a0 a1] [a1 a1 a2 a2] [a2 a3 a3 a3].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn spread(a: __m256d) -> [__m256d; 3] {
+    [
+        _mm256_permute4x64_pd::<0b01_00_00_00>(a),
+        _mm256_permute4x64_pd::<0b10_10_01_01>(a),
+        _mm256_permute4x64_pd::<0b11_11_11_10>(a),
+    ]
+}
+
+/// Four particles' triples as one register each, [x y z e] with e the particle's lane of
+/// `extra`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn quads_of(r: [__m256d; 3], extra: __m256d) -> [__m256d; 4] {
+    let [r0, r1, r2] = r;
+    // [x0 y0 z0 x1] -> particle 0 is lanes 0-2 of r0.
+    let p0 = r0;
+    // [x1 | y1 z1] from r0's lane 3 and r1's lanes 0-1: [z0 x1 y1 z1] = r0.hi, r1.lo, then shifted.
+    let p1 = _mm256_permute4x64_pd::<0b11_11_10_01>(_mm256_permute2f128_pd::<0x21>(r0, r1));
+    // [x2 y2 | z2] = r1's lanes 2-3, r2's lane 0: [x2 y2 z2 x3] = r1.hi, r2.lo.
+    let p2 = _mm256_permute2f128_pd::<0x21>(r1, r2);
+    // [x3 y3 z3] = r2's lanes 1-3.
+    let p3 = _mm256_permute4x64_pd::<0b11_11_10_01>(r2);
+    let e = [
+        _mm256_permute4x64_pd::<0b00_00_00_00>(extra),
+        _mm256_permute4x64_pd::<0b01_01_01_01>(extra),
+        _mm256_permute4x64_pd::<0b10_10_10_10>(extra),
+        _mm256_permute4x64_pd::<0b11_11_11_11>(extra),
+    ];
+    [
+        _mm256_blend_pd::<0b1000>(p0, e[0]),
+        _mm256_blend_pd::<0b1000>(p1, e[1]),
+        _mm256_blend_pd::<0b1000>(p2, e[2]),
+        _mm256_blend_pd::<0b1000>(p3, e[3]),
+    ]
+}
+
+/// The triple pattern of four particles transposed: [x0 x1 x2 x3] [y0 ..] [z0 ..].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn components(r: [__m256d; 3]) -> [__m256d; 3] {
+    let [r0, r1, r2] = r;
+    // r0 = [x0 y0 z0 x1], r1 = [y1 z1 x2 y2], r2 = [z2 x3 y3 z3].
+    // x: x0 = r0[0], x1 = r0[3], x2 = r1[2], x3 = r2[1].
+    // y: y0 = r0[1], y1 = r1[0], y2 = r1[3], y3 = r2[2].
+    // z: z0 = r0[2], z1 = r1[1], z2 = r2[0], z3 = r2[3].
+    let a = _mm256_blend_pd::<0b0100>(r0, r1); // [x0 y0 x2 x1]
+    let a = _mm256_blend_pd::<0b0010>(a, r2); // [x0 x3 x2 x1]
+    let x = _mm256_permute4x64_pd::<0b01_10_11_00>(a); // [x0 x1 x2 x3]
+    let b = _mm256_blend_pd::<0b1000>(r0, r1); // [x0 y0 z0 y2]
+    let b = _mm256_blend_pd::<0b0001>(b, r1); // [y1 y0 z0 y2]
+    let b = _mm256_blend_pd::<0b0100>(b, r2); // [y1 y0 y3 y2]
+    let y = _mm256_permute4x64_pd::<0b10_11_00_01>(b); // [y0 y1 y2 y3]
+    let c = _mm256_blend_pd::<0b0010>(r0, r1); // [x0 z1 z0 x1]
+    let c = _mm256_blend_pd::<0b1001>(c, r2); // [z2 z1 z0 z3]
+    let z = _mm256_permute4x64_pd::<0b11_00_01_10>(c); // [z0 z1 z2 z3]
+    [x, y, z]
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+
+    /// A body's fields as bits: 11 doubles (pos, radius, vel, mass, omega) and the material.
+    fn bits(b: &Body) -> ([u64; 11], u16) {
+        let p = b as *const Body as *const f64;
+        // SAFETY: Body is repr(C): eleven f64 fields, then the u16 at byte 88.
+        unsafe { (std::array::from_fn(|i| (*p.add(i)).to_bits()), *(p.add(11) as *const u16)) }
+    }
+
+    /// The pass four at a time against the one-particle arithmetic it replaces, on 37
+    /// particles of scattered values (so the last is left to the caller): every output bit
+    /// for bit, the displacement maxima equal.
+    #[test]
+    fn four_at_a_time_is_the_one_particle_pass_bit_for_bit() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 here: nothing to compare");
+            return;
+        }
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let n = 37;
+        let mut vec3 = |scale: f64| (0..n).map(|_| Vec3::new(next(), next(), next()) * scale).collect::<Vec<_>>();
+        let (pos0, vel0, omega0) = (vec3(1e-3), vec3(1e-2), vec3(10.0));
+        let (force, torque, ref_pos) = (vec3(1e-6), vec3(1e-11), vec3(1e-3));
+        let mut scalar = |scale: f64| (0..n).map(|_| scale * (1.5 + next())).collect::<Vec<_>>();
+        let (radius, mass, inv_mass, inv_inertia) = (scalar(1e-5), scalar(1e-11), scalar(1e11), scalar(1e20));
+        let ref_radius = scalar(1e-5);
+        let material: Vec<u16> = (0..n as u16).collect();
+        let (h, dt, g) = (0.5e-8, 1e-8, Vec3::new(0.1, -0.2, -9.81));
+        for gravity in [Some(g), None] {
+            let (mut pos, mut vel, mut omega) = (pos0.clone(), vel0.clone(), omega0.clone());
+            let mut bodies = vec![Body::default(); n];
+            let lanes = Lanes {
+                pos: &mut pos,
+                vel: &mut vel,
+                omega: &mut omega,
+                bodies: &mut bodies,
+                force: &force,
+                torque: &torque,
+                radius: &radius,
+                mass: &mass,
+                inv_mass: &inv_mass,
+                inv_inertia: &inv_inertia,
+                material: &material,
+                ref_pos: &ref_pos,
+                ref_radius: &ref_radius,
+            };
+            // SAFETY: AVX2 and FMA checked above.
+            let (done, worst) = unsafe { kick_drift_pack4(lanes, h, dt, gravity) };
+            assert_eq!(done, 36);
+            let mut expected = Moved::default();
+            for l in 0..done {
+                let mut a = force[l] * inv_mass[l];
+                if let Some(g) = gravity {
+                    a += g;
+                }
+                let v = vel0[l] + h * a;
+                let x = pos0[l] + dt * v;
+                let dw = (h * inv_inertia[l]) * torque[l];
+                let w = omega0[l] + dw;
+                assert_eq!((pos[l], vel[l], omega[l]), (x, v, w), "particle {l}");
+                let body = Body::new(x, radius[l], v + h * a, mass[l], w + dw, material[l]);
+                assert_eq!(bits(&bodies[l]), bits(&body), "body {l}");
+                expected = expected.max(crate::neighbor::displacement(&x, &ref_pos[l], radius[l], ref_radius[l]));
+            }
+            assert_eq!(worst, expected);
+            assert_eq!((pos[36], vel[36], omega[36]), (pos0[36], vel0[36], omega0[36]), "the last is the caller's");
+        }
+    }
+}
