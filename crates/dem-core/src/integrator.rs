@@ -126,7 +126,7 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                 let mut worst = Moved::default();
                 let mut start = 0;
                 #[cfg(target_arch = "x86_64")]
-                if ROTATE && !GROW && checked && crate::isa::avx2() {
+                if ROTATE && checked && crate::isa::avx2() {
                     let lanes = Lanes {
                         pos: &mut pos[..],
                         vel: &mut vel[..],
@@ -134,16 +134,17 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                         bodies: &mut bodies[..],
                         force,
                         torque,
-                        radius,
-                        mass,
-                        inv_mass,
-                        inv_inertia,
+                        radius: &mut radius[..],
+                        mass: &mut mass[..],
+                        inv_mass: &mut inv_mass[..],
+                        inv_inertia: &mut inv_inertia[..],
                         material,
                         ref_pos,
                         ref_radius,
+                        growth: (factor, target, density),
                     };
                     // SAFETY: `avx2()` checked that this processor has AVX2.
-                    (start, worst) = unsafe { kick_drift_pack4(lanes, h, dt, B::ON.then_some(g)) };
+                    (start, worst) = unsafe { kick_drift_pack4::<GROW>(lanes, h, dt, B::ON.then_some(g)) };
                 }
                 for l in start..n {
                     let mut a = force[l] * inv_mass[l];

@@ -1,5 +1,6 @@
 //! The fused kick-drift-pack pass (`crate::integrator::kick_drift_pack`) four particles at a
-//! time in AVX2 registers, for its common form (rotation, fixed sizes, displacements checked).
+//! time in AVX2 registers, for its common forms: with rotation and the displacements
+//! checked, sizes fixed or grown by one factor (the paper's growth).
 //!
 //! The particles' vectors are stored as consecutive triples, so four particles' x, y, z are
 //! three registers: [x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3]. Every operation of the pass is
@@ -24,25 +25,31 @@ pub(crate) struct Lanes<'a> {
     pub bodies: &'a mut [Body],
     pub force: &'a [Vec3],
     pub torque: &'a [Vec3],
-    pub radius: &'a [f64],
-    pub mass: &'a [f64],
-    pub inv_mass: &'a [f64],
-    pub inv_inertia: &'a [f64],
+    pub radius: &'a mut [f64],
+    pub mass: &'a mut [f64],
+    pub inv_mass: &'a mut [f64],
+    pub inv_inertia: &'a mut [f64],
     pub material: &'a [u16],
     pub ref_pos: &'a [Vec3],
     pub ref_radius: &'a [f64],
+    /// With growth: the factor, each particle's target radius and density (else empty).
+    pub growth: (f64, &'a [f64], &'a [f64]),
 }
 
 /// Runs the pass over the first multiple of four particles of `s`, with half step `h`, step
-/// `dt` and body acceleration `g` (None: no body force, so none is added); returns how many
-/// it moved and their largest displacements. The caller moves the rest one at a time.
+/// `dt` and body acceleration `g` (None: no body force, so none is added), and when `GROW`
+/// sets each radius to its target times the factor after the kick (as `Sphere::new`, with
+/// mass and inverses); returns how many it moved and their largest displacements. The
+/// caller moves the rest one at a time.
 ///
 /// # Safety
 /// The processor must have AVX2 (`crate::isa::avx2`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn kick_drift_pack4(s: Lanes, h: f64, dt: f64, g: Option<Vec3>) -> (usize, Moved) {
+pub(crate) unsafe fn kick_drift_pack4<const GROW: bool>(s: Lanes, h: f64, dt: f64, g: Option<Vec3>) -> (usize, Moved) {
     let n = s.pos.len();
+    let (factor, target, density) = s.growth;
+    assert!(!GROW || (target.len() == n && density.len() == n), "a target and a density per particle");
     assert!(
         [s.vel.len(), s.omega.len(), s.bodies.len(), s.force.len(), s.torque.len(), s.ref_pos.len()]
             .iter()
@@ -94,8 +101,22 @@ pub(crate) unsafe fn kick_drift_pack4(s: Lanes, h: f64, dt: f64, g: Option<Vec3>
                 _mm256_storeu_pd(w.add(o), wn);
                 wps[c] = _mm256_add_pd(wn, dw);
             }
-            let r = _mm256_loadu_pd(s.radius.as_ptr().add(p));
-            let m = _mm256_loadu_pd(s.mass.as_ptr().add(p));
+            let (r, m) = if GROW {
+                // Sphere::new, operation for operation.
+                let r = _mm256_mul_pd(_mm256_loadu_pd(target.as_ptr().add(p)), _mm256_set1_pd(factor));
+                let d = _mm256_mul_pd(_mm256_loadu_pd(density.as_ptr().add(p)), _mm256_set1_pd(4.0));
+                let d = _mm256_mul_pd(_mm256_div_pd(d, _mm256_set1_pd(3.0)), _mm256_set1_pd(std::f64::consts::PI));
+                let m = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(d, r), r), r);
+                let one = _mm256_set1_pd(1.0);
+                let inertia = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.4), m), r), r);
+                _mm256_storeu_pd(s.radius.as_mut_ptr().add(p), r);
+                _mm256_storeu_pd(s.mass.as_mut_ptr().add(p), m);
+                _mm256_storeu_pd(s.inv_mass.as_mut_ptr().add(p), _mm256_div_pd(one, m));
+                _mm256_storeu_pd(s.inv_inertia.as_mut_ptr().add(p), _mm256_div_pd(one, inertia));
+                (r, m)
+            } else {
+                (_mm256_loadu_pd(s.radius.as_ptr().add(p)), _mm256_loadu_pd(s.mass.as_ptr().add(p)))
+            };
             let xq = quads_of(xs, r);
             let vq = quads_of(vps, m);
             let wq = quads_of(wps, zero);
@@ -209,8 +230,8 @@ mod tests {
     }
 
     /// The pass four at a time against the one-particle arithmetic it replaces, on 37
-    /// particles of scattered values (so the last is left to the caller): every output bit
-    /// for bit, the displacement maxima equal.
+    /// particles of scattered values (so the last is left to the caller), with and without
+    /// gravity and growth: every output bit for bit, the displacement maxima equal.
     #[test]
     fn four_at_a_time_is_the_one_particle_pass_bit_for_bit() {
         if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
@@ -230,11 +251,12 @@ mod tests {
         let (force, torque, ref_pos) = (vec3(1e-6), vec3(1e-11), vec3(1e-3));
         let mut scalar = |scale: f64| (0..n).map(|_| scale * (1.5 + next())).collect::<Vec<_>>();
         let (radius, mass, inv_mass, inv_inertia) = (scalar(1e-5), scalar(1e-11), scalar(1e11), scalar(1e20));
-        let ref_radius = scalar(1e-5);
+        let (ref_radius, target, density) = (scalar(1e-5), scalar(1.2e-5), scalar(2500.0));
         let material: Vec<u16> = (0..n as u16).collect();
         let (h, dt, g) = (0.5e-8, 1e-8, Vec3::new(0.1, -0.2, -9.81));
-        for gravity in [Some(g), None] {
+        for (gravity, grow) in [(Some(g), false), (None, false), (Some(g), true), (None, true)] {
             let (mut pos, mut vel, mut omega) = (pos0.clone(), vel0.clone(), omega0.clone());
+            let (mut r, mut m, mut im, mut ii) = (radius.clone(), mass.clone(), inv_mass.clone(), inv_inertia.clone());
             let mut bodies = vec![Body::default(); n];
             let lanes = Lanes {
                 pos: &mut pos,
@@ -243,16 +265,23 @@ mod tests {
                 bodies: &mut bodies,
                 force: &force,
                 torque: &torque,
-                radius: &radius,
-                mass: &mass,
-                inv_mass: &inv_mass,
-                inv_inertia: &inv_inertia,
+                radius: &mut r,
+                mass: &mut m,
+                inv_mass: &mut im,
+                inv_inertia: &mut ii,
                 material: &material,
                 ref_pos: &ref_pos,
                 ref_radius: &ref_radius,
+                growth: if grow { (0.7, &target, &density) } else { (1.0, &[], &[]) },
             };
             // SAFETY: AVX2 and FMA checked above.
-            let (done, worst) = unsafe { kick_drift_pack4(lanes, h, dt, gravity) };
+            let (done, worst) = unsafe {
+                if grow {
+                    kick_drift_pack4::<true>(lanes, h, dt, gravity)
+                } else {
+                    kick_drift_pack4::<false>(lanes, h, dt, gravity)
+                }
+            };
             assert_eq!(done, 36);
             let mut expected = Moved::default();
             for l in 0..done {
@@ -265,9 +294,20 @@ mod tests {
                 let dw = (h * inv_inertia[l]) * torque[l];
                 let w = omega0[l] + dw;
                 assert_eq!((pos[l], vel[l], omega[l]), (x, v, w), "particle {l}");
-                let body = Body::new(x, radius[l], v + h * a, mass[l], w + dw, material[l]);
+                let (radius, mass) = if grow {
+                    let s = crate::particles::Sphere::new(density[l], target[l] * 0.7);
+                    let sizes = (r[l].to_bits(), m[l].to_bits(), im[l].to_bits(), ii[l].to_bits());
+                    let expected = (target[l] * 0.7, s.mass, s.inv_mass, s.inv_inertia);
+                    let expected =
+                        (expected.0.to_bits(), expected.1.to_bits(), expected.2.to_bits(), expected.3.to_bits());
+                    assert_eq!(sizes, expected, "sizes of {l}");
+                    (target[l] * 0.7, s.mass)
+                } else {
+                    (radius[l], mass[l])
+                };
+                let body = Body::new(x, radius, v + h * a, mass, w + dw, material[l]);
                 assert_eq!(bits(&bodies[l]), bits(&body), "body {l}");
-                expected = expected.max(crate::neighbor::displacement(&x, &ref_pos[l], radius[l], ref_radius[l]));
+                expected = expected.max(crate::neighbor::displacement(&x, &ref_pos[l], radius, ref_radius[l]));
             }
             assert_eq!(worst, expected);
             assert_eq!((pos[36], vel[36], omega[36]), (pos0[36], vel0[36], omega0[36]), "the last is the caller's");
