@@ -254,45 +254,84 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
                 let (bodies, col_start) = (&inp.bodies[a..a + n], &cross_col_start[a..a + n + 1]);
                 let mut kick =
                     p.kick.map(|(v, o)| (&mut v[..n], &mut o[..n], &inv_mass[a..a + n], &inv_inertia[a..a + n]));
-                for l in 0..n {
-                    let (mut f, mut t) = (force[l], torque[l]);
-                    for &c in &cross_col[col_start[l] as usize..col_start[l + 1] as usize] {
-                        let o = &cross[c as usize];
-                        f += o.force;
+                // With AVX2 the kick runs apart, four particles at a time, after each block's
+                // gather (whose forces are then still in L1): `crate::kick_lanes`.
+                #[cfg(target_arch = "x86_64")]
+                let lanes = L::ROTATES && kick.is_some() && crate::isa::avx2();
+                #[cfg(not(target_arch = "x86_64"))]
+                let lanes = false;
+                let mut begin = 0;
+                while begin < n {
+                    let end = (begin + BLOCK).min(n);
+                    for l in begin..end {
+                        let (mut f, mut t) = (force[l], torque[l]);
+                        for &c in &cross_col[col_start[l] as usize..col_start[l + 1] as usize] {
+                            let o = &cross[c as usize];
+                            f += o.force;
+                            if L::ROTATES {
+                                t += o.torque;
+                            }
+                        }
+                        let b = &bodies[l];
+                        plate_force[l] = 0.0;
+                        if near_wall(b, &inner) {
+                            let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
+                            (f, t) = (f + fw, t + tw);
+                            plate_force[l] = plate;
+                            wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
+                        } else if wall_engaged[l] {
+                            wall_history[l] = Default::default();
+                            wall_engaged[l] = false;
+                        }
+                        force[l] = f;
                         if L::ROTATES {
-                            t += o.torque;
+                            torque[l] = t;
+                        }
+                        if !lanes && let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
+                            kick_one::<B, L>(&mut vel[l], &mut omega[l], f, t, inv_mass[l], inv_inertia[l], h, g);
                         }
                     }
-                    let b = &bodies[l];
-                    plate_force[l] = 0.0;
-                    if near_wall(b, &inner) {
-                        let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
-                        (f, t) = (f + fw, t + tw);
-                        plate_force[l] = plate;
-                        wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
-                    } else if wall_engaged[l] {
-                        wall_history[l] = Default::default();
-                        wall_engaged[l] = false;
-                    }
-                    force[l] = f;
-                    if L::ROTATES {
-                        torque[l] = t;
-                    }
-                    if let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
-                        let mut acc = f * inv_mass[l];
-                        if B::ON {
-                            acc += g;
-                        }
-                        vel[l] += h * acc;
-                        if L::ROTATES {
-                            omega[l] += (h * inv_inertia[l]) * t;
+                    #[cfg(target_arch = "x86_64")]
+                    if lanes && let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
+                        let r = begin..end;
+                        let (vel, omega, f, t) =
+                            (&mut vel[r.clone()], &mut omega[r.clone()], &force[r.clone()], &torque[r.clone()]);
+                        let (im, ii) = (&inv_mass[r.clone()], &inv_inertia[r]);
+                        // SAFETY: `lanes` holds only where `avx2()` found AVX2.
+                        let done = unsafe { crate::kick_lanes::kick4(vel, omega, f, t, im, ii, h, B::ON.then_some(g)) };
+                        for l in done..vel.len() {
+                            kick_one::<B, L>(&mut vel[l], &mut omega[l], f[l], t[l], im[l], ii[l], h, g);
                         }
                     }
+                    begin = end;
                 }
             },
         )
     };
     for_blocks(part, blocks, &|p: Part<L::History>, mid| p.split(mid), &run, &|(), ()| (), cuts, parallel);
+}
+
+/// The second half kick of one particle with its total force `f` and torque `t`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn kick_one<B: BodyForce, L: ContactLaw>(
+    vel: &mut Vec3,
+    omega: &mut Vec3,
+    f: Vec3,
+    t: Vec3,
+    inv_mass: f64,
+    inv_inertia: f64,
+    h: f64,
+    g: Vec3,
+) {
+    let mut acc = f * inv_mass;
+    if B::ON {
+        acc += g;
+    }
+    *vel += h * acc;
+    if L::ROTATES {
+        *omega += (h * inv_inertia) * t;
+    }
 }
 
 /// A run of whole blocks of pass 2's outputs (and of the velocities, when it kicks).

@@ -153,6 +153,58 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool>(s: Lanes, h: f64, dt: f6
     (4 * quads, worst)
 }
 
+/// The second half kick of pass 2 (`crate::forces`) over the first multiple of four
+/// particles: v += h (f / m + g) (no g when None), omega += (h / I) t, as the one-particle
+/// code computes them. Returns how many it kicked; the caller kicks the rest.
+///
+/// # Safety
+/// The processor must have AVX2 (`crate::isa::avx2`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn kick4(
+    vel: &mut [Vec3],
+    omega: &mut [Vec3],
+    force: &[Vec3],
+    torque: &[Vec3],
+    inv_mass: &[f64],
+    inv_inertia: &[f64],
+    h: f64,
+    g: Option<Vec3>,
+) -> usize {
+    let n = vel.len();
+    assert!(
+        omega.len() == n && force.len() == n && torque.len() == n && inv_mass.len() == n && inv_inertia.len() == n,
+        "one entry per particle in every array"
+    );
+    let (v, w) = (vel.as_mut_ptr() as *mut f64, omega.as_mut_ptr() as *mut f64);
+    let (f, t) = (force.as_ptr() as *const f64, torque.as_ptr() as *const f64);
+    let hv = _mm256_set1_pd(h);
+    let gp = g.map(|g| {
+        [_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y), _mm256_setr_pd(g.z, g.x, g.y, g.z)]
+    });
+    let quads = n / 4;
+    for q in 0..quads {
+        let (k, p) = (12 * q, 4 * q);
+        // SAFETY: as in `kick_drift_pack4`, within the lengths checked above.
+        unsafe {
+            let im = spread(_mm256_loadu_pd(inv_mass.as_ptr().add(p)));
+            let hii = spread(_mm256_mul_pd(hv, _mm256_loadu_pd(inv_inertia.as_ptr().add(p))));
+            for c in 0..3 {
+                let o = k + 4 * c;
+                let mut a = _mm256_mul_pd(_mm256_loadu_pd(f.add(o)), im[c]);
+                if let Some(gp) = &gp {
+                    a = _mm256_add_pd(a, gp[c]);
+                }
+                _mm256_storeu_pd(v.add(o), _mm256_add_pd(_mm256_loadu_pd(v.add(o)), _mm256_mul_pd(hv, a)));
+                let dw = _mm256_mul_pd(hii[c], _mm256_loadu_pd(t.add(o)));
+                _mm256_storeu_pd(w.add(o), _mm256_add_pd(_mm256_loadu_pd(w.add(o)), dw));
+            }
+        }
+    }
+    4 * quads
+}
+
 /// Four particles' factors [a0 a1 a2 a3] spread over the triple pattern:
 /// [a0 a0 a0 a1] [a1 a1 a2 a2] [a2 a3 a3 a3].
 #[cfg(target_arch = "x86_64")]
@@ -231,7 +283,8 @@ mod tests {
 
     /// The pass four at a time against the one-particle arithmetic it replaces, on 37
     /// particles of scattered values (so the last is left to the caller), with and without
-    /// gravity and growth: every output bit for bit, the displacement maxima equal.
+    /// gravity and growth: every output bit for bit, the displacement maxima equal; and the
+    /// second half kick likewise.
     #[test]
     fn four_at_a_time_is_the_one_particle_pass_bit_for_bit() {
         if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
@@ -311,6 +364,23 @@ mod tests {
             }
             assert_eq!(worst, expected);
             assert_eq!((pos[36], vel[36], omega[36]), (pos0[36], vel0[36], omega0[36]), "the last is the caller's");
+            // The second half kick, same particles.
+            let (mut vel, mut omega) = (vel0.clone(), omega0.clone());
+            // SAFETY: AVX2 and FMA checked above.
+            let done = unsafe { kick4(&mut vel, &mut omega, &force, &torque, &inv_mass, &inv_inertia, h, gravity) };
+            assert_eq!(done, 36);
+            for l in 0..done {
+                let mut a = force[l] * inv_mass[l];
+                if let Some(g) = gravity {
+                    a += g;
+                }
+                let (v, w) = (vel0[l] + h * a, omega0[l] + (h * inv_inertia[l]) * torque[l]);
+                assert_eq!(
+                    (vel[l].map(f64::to_bits), omega[l].map(f64::to_bits)),
+                    (v.map(f64::to_bits), w.map(f64::to_bits))
+                );
+            }
+            assert_eq!((vel[36], omega[36]), (vel0[36], omega0[36]), "the last is the caller's");
         }
     }
 }
