@@ -2,7 +2,7 @@
 //! it takes: the anchors' dense packing cut to ~1000 particles and tiled up to 1 000 000
 //! (Hertz-Mindlin, paper material, dt 1e-8, skin 2.5e-6 m, no gravity so the tiles stay at
 //! rest, 20 untimed steps first), then
-//! GP1 growth from the anchors' seeds.
+//! GP1 growth from the anchors' seeds (1 and 2 threads).
 //!   cargo run --release --example scaling -- [max_particles [min_particles]]   (default 1000000, 0)
 //! Prints one row per size: particles, listed pairs, share of cross-block pairs, steps
 //! timed (all three runs) and neighbour rebuilds among them,
@@ -96,15 +96,17 @@ fn main() {
         );
     }
     // Growth: GP1 from the seeds at the paper's time constant, first 2000 steps.
-    if let Some((mut sim, mut law)) = growth::<HertzLaw>(8e-3) {
+    for threads in [1, 2] {
+        let Some((mut sim, mut law)) = growth::<HertzLaw>(8e-3) else { break };
         let g = Gravity::earth();
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let t = Instant::now();
         pool.install(|| (0..2000).for_each(|_| sim.step(&g, &mut law)));
         let r = 2000.0 * sim.particles.len() as f64 / t.elapsed().as_secs_f64();
         println!(
-            "growth (gp1 seeds, 1 thread, first 2000 steps): {r:.3e} particle-steps/s, {} listed pairs",
-            sim.neighbors().len()
+            "growth (gp1 seeds, {threads} thread(s), first 2000 steps): {r:.3e} particle-steps/s, {} listed pairs, {} builds",
+            sim.neighbors().len(),
+            sim.neighbors().builds()
         );
     }
 }

@@ -278,7 +278,10 @@ impl<L: ContactLaw> Simulation<L> {
             let par = self.parallel(STEALING_MIN);
             forces::pack(&self.particles, &mut self.bodies, par);
         }
-        let par = self.enough_blocks() && self.neighbors.len() >= PARALLEL_PAIRS;
+        // Also split when the streaming passes are, with few pairs (seeds growing): pass 2
+        // streams over every particle, and on one thread it read the half that the other
+        // thread's kick-drift had just written (GP1 seeds: 2.3x slower on two threads).
+        let par = self.enough_blocks() && (self.neighbors.len() >= PARALLEL_PAIRS || self.parallel(PARALLEL_MIN));
         let inp = forces::Inputs {
             bodies: &self.bodies,
             table: &self.table,

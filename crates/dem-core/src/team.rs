@@ -12,11 +12,13 @@
 //! One team per calling thread (a thread-local), with one helper fewer than the threads of
 //! the rayon pool the caller runs in: the caller takes share 0.
 //!
-//! Spinning pays only while every thread has a core of its own. When the process's teams
-//! hold more threads than it has cores (tests side by side, several runs from one Python
-//! process), a spinning thread takes the core that the thread it waits for needs: two
-//! 300-particle runs side by side, each on two threads, ran 2x slower than one after the
-//! other. Then helpers sleep between passes at once and waiting callers yield their core.
+//! Spinning pays only while every thread has a core of its own. When the teams in use (run
+//! within the last [`IDLE`]) hold more threads than the process has cores (tests side by
+//! side, several runs from one Python process), a spinning thread takes the core that the
+//! thread it waits for needs: two 300-particle runs side by side, each on two threads, ran
+//! 2x slower than one after the other. Then helpers sleep between passes at once and waiting
+//! callers yield their core. A team left idle stops counting, so a pool whose job lands on
+//! another of its threads (each its own team) does not count as crowded for long.
 
 use std::cell::{RefCell, UnsafeCell};
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
@@ -33,15 +35,18 @@ const SPIN: Duration = Duration::from_micros(500);
 /// checks (for machines with fewer free cores than threads).
 const CALLER_SPIN: Duration = Duration::from_micros(100);
 
-/// Threads of the live teams of this process, their callers included.
-static TEAM_THREADS: AtomicUsize = AtomicUsize::new(0);
+/// A team not run for this long stops counting among the teams in use (its helpers asleep).
+const IDLE: Duration = Duration::from_millis(20);
 
-/// Whether the live teams hold more threads than the process has cores (see the module
+/// Threads of the teams in use, their callers included.
+static ACTIVE_THREADS: AtomicUsize = AtomicUsize::new(0);
+
+/// Whether the teams in use hold more threads than the process has cores (see the module
 /// documentation).
 fn crowded() -> bool {
     static CORES: OnceLock<usize> = OnceLock::new();
     let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    TEAM_THREADS.load(Ordering::Relaxed) > cores
+    ACTIVE_THREADS.load(Ordering::Relaxed) > cores
 }
 
 /// A share of work: called once per thread with the thread's index (0 = the caller).
@@ -59,6 +64,9 @@ struct Shared {
     exit: AtomicBool,
     /// Helpers asleep or about to sleep on `wake` (counted under `lock`).
     sleepers: AtomicUsize,
+    /// Whether this team counts in [`ACTIVE_THREADS`], with its `size` threads.
+    active: AtomicBool,
+    size: usize,
     lock: Mutex<()>,
     wake: Condvar,
 }
@@ -96,7 +104,6 @@ pub(crate) fn run(threads: usize, job: Job<'_>) -> bool {
 
 impl Team {
     fn new(helpers: usize) -> Team {
-        TEAM_THREADS.fetch_add(helpers + 1, Ordering::Relaxed);
         let shared = Arc::new(Shared {
             generation: AtomicU64::new(0),
             job: UnsafeCell::new(None),
@@ -104,6 +111,8 @@ impl Team {
             panicked: AtomicBool::new(false),
             exit: AtomicBool::new(false),
             sleepers: AtomicUsize::new(0),
+            active: AtomicBool::new(false),
+            size: helpers + 1,
             lock: Mutex::new(()),
             wake: Condvar::new(),
         });
@@ -121,6 +130,9 @@ impl Team {
 
     fn run(&self, job: Job<'_>) {
         let s = &*self.shared;
+        if !s.active.swap(true, Ordering::Relaxed) {
+            ACTIVE_THREADS.fetch_add(s.size, Ordering::Relaxed);
+        }
         // SAFETY: no helper reads `job` now (all finished the previous one), and this call
         // does not return before every helper has finished this one, so the borrow the
         // 'static reference stands for outlives every use of it.
@@ -162,11 +174,12 @@ impl Drop for Team {
             let _guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
             s.wake.notify_all();
         }
-        let helpers = self.helpers.len();
         for h in self.helpers.drain(..) {
             let _ = h.join();
         }
-        TEAM_THREADS.fetch_sub(helpers + 1, Ordering::Relaxed);
+        if s.active.swap(false, Ordering::Relaxed) {
+            ACTIVE_THREADS.fetch_sub(s.size, Ordering::Relaxed);
+        }
     }
 }
 
@@ -188,8 +201,20 @@ fn helper(s: &Shared, index: usize) {
             if polls.is_multiple_of(256) && since.elapsed() >= spin {
                 let guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
                 s.sleepers.fetch_add(1, Ordering::SeqCst);
-                if s.generation.load(Ordering::SeqCst) == seen && !s.exit.load(Ordering::SeqCst) {
-                    drop(s.wake.wait(guard).unwrap_or_else(|e| e.into_inner()));
+                let waiting =
+                    |s: &Shared| s.generation.load(Ordering::SeqCst) == seen && !s.exit.load(Ordering::SeqCst);
+                if waiting(s) {
+                    let (guard, slept) = s.wake.wait_timeout(guard, IDLE).unwrap_or_else(|e| e.into_inner());
+                    if slept.timed_out() && waiting(s) {
+                        // No pass for IDLE: the team stops counting among those in use.
+                        if s.active.swap(false, Ordering::Relaxed) {
+                            ACTIVE_THREADS.fetch_sub(s.size, Ordering::Relaxed);
+                        }
+                        // Still under the lock, so a caller's wake-up cannot slip in between.
+                        if waiting(s) {
+                            drop(s.wake.wait(guard).unwrap_or_else(|e| e.into_inner()));
+                        }
+                    }
                 }
                 s.sleepers.fetch_sub(1, Ordering::SeqCst);
                 since = Instant::now();
@@ -254,7 +279,7 @@ mod tests {
     }
 
     #[test]
-    fn a_team_with_more_threads_than_cores_sleeps_between_jobs_and_still_runs_every_share() {
+    fn a_team_with_more_threads_than_cores_sleeps_between_jobs_runs_every_share_and_idle_stops_counting() {
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) + 1;
         // On a thread of its own, so its team is dropped (and uncounted) when it ends.
         std::thread::spawn(move || {
@@ -266,6 +291,13 @@ mod tests {
                 assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1));
                 assert!(crowded(), "a team of {threads} threads is more than the cores");
             }
+            // Left idle, it stops counting among the teams in use.
+            let active = || TEAM.with(|t| t.borrow().as_ref().map(|t| t.shared.active.load(Ordering::Relaxed)));
+            let t0 = Instant::now();
+            while active() == Some(true) && t0.elapsed() < Duration::from_secs(2) {
+                std::thread::sleep(IDLE);
+            }
+            assert_eq!(active(), Some(false), "an idle team stops counting");
         })
         .join()
         .unwrap();
