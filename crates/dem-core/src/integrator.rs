@@ -105,7 +105,9 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
     assert!(!GROW || target.len() == p.len(), "one target radius per particle");
     let g = body.acceleration();
     let run = |s: Stream, first: usize| -> Moved {
-        // Compiled for AVX2 too (`crate::isa`): a dilute step +5%, a dense one +1%.
+        // Compiled for AVX2 too (`crate::isa`: a dilute step +5%), where the common forms
+        // then run four particles at a time (`crate::kick_lanes`: +10% more), the rest and
+        // the last few particles one at a time.
         crate::isa::wide(
             #[inline(always)]
             move || {
