@@ -263,7 +263,31 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
                 let mut begin = 0;
                 while begin < n {
                     let end = (begin + BLOCK).min(n);
+                    // Particles up to here need no gather and no wall (a quiet four, below).
+                    let mut quiet_until = begin;
+                    // Looked for only where cross shares are few (a dense block has about one
+                    // a particle, and no quiet four worth the check).
+                    let look = lanes && 4 * (col_start[end] - col_start[begin]) as usize <= end - begin;
                     for l in begin..end {
+                        // Four particles at a time: no cross shares (the slots' starts are
+                        // ascending, so the fourth's end equals the first's start), none
+                        // engaged with or near a wall. Their forces stay as pass 1 left them,
+                        // for the kick after the block; most particles of a loose bed.
+                        #[cfg(target_arch = "x86_64")]
+                        if look
+                            && (l - begin) % 4 == 0
+                            && l + 4 <= end
+                            && col_start[l] == col_start[l + 4]
+                            && !wall_engaged[l..l + 4].iter().any(|&e| e)
+                            // SAFETY: `lanes` holds only where `avx2()` found AVX2.
+                            && unsafe { crate::kick_lanes::none_near_wall4(&bodies[l..l + 4], &inner) }
+                        {
+                            quiet_until = l + 4;
+                        }
+                        if l < quiet_until {
+                            plate_force[l] = 0.0;
+                            continue;
+                        }
                         let (mut f, mut t) = (force[l], torque[l]);
                         for &c in &cross_col[col_start[l] as usize..col_start[l + 1] as usize] {
                             let o = &cross[c as usize];
@@ -591,7 +615,7 @@ fn zero(v: &mut [Vec3]) {
 /// by the reach. Most particles are near no wall, and this is all they cost; six
 /// comparisons, not short-circuited (a branch per axis cost more than the comparisons).
 #[inline(always)]
-fn near_wall(b: &Body, inner: &Aabb) -> bool {
+pub(crate) fn near_wall(b: &Body, inner: &Aabb) -> bool {
     let (x, r) = (&b.pos, b.radius);
     (x.x - r <= inner.lo.x)
         | (x.y - r <= inner.lo.y)

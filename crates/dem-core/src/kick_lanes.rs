@@ -205,6 +205,37 @@ pub(crate) unsafe fn kick4(
     4 * quads
 }
 
+/// Whether none of the four bodies `b[..4]` is near a wall of the reach-free box `inner`: the
+/// comparisons of `forces::near_wall`, four particles at a time (their centres and radii, the
+/// first 32 bytes of each body, transposed to one register per component).
+///
+/// # Safety
+/// The processor must have AVX2 (`crate::isa::avx2`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(crate) unsafe fn none_near_wall4(b: &[Body], inner: &crate::math::Aabb) -> bool {
+    assert!(b.len() >= 4, "four bodies");
+    let p = b.as_ptr() as *const f64;
+    // SAFETY: four bodies, each 12 doubles from a 32-byte boundary (Body is repr(C, align(32))).
+    let (q0, q1, q2, q3) =
+        unsafe { (_mm256_load_pd(p), _mm256_load_pd(p.add(12)), _mm256_load_pd(p.add(24)), _mm256_load_pd(p.add(36))) };
+    let (t0, t1) = (_mm256_unpacklo_pd(q0, q1), _mm256_unpackhi_pd(q0, q1)); // [x0 x1 z0 z1] [y0 y1 r0 r1]
+    let (t2, t3) = (_mm256_unpacklo_pd(q2, q3), _mm256_unpackhi_pd(q2, q3)); // [x2 x3 z2 z3] [y2 y3 r2 r3]
+    let (x, z) = (_mm256_permute2f128_pd::<0x20>(t0, t2), _mm256_permute2f128_pd::<0x31>(t0, t2));
+    let (y, r) = (_mm256_permute2f128_pd::<0x20>(t1, t3), _mm256_permute2f128_pd::<0x31>(t1, t3));
+    let near = |c: __m256d, lo: f64, hi: f64| {
+        let below = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_sub_pd(c, r), _mm256_set1_pd(lo));
+        let above = _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_add_pd(c, r), _mm256_set1_pd(hi));
+        _mm256_or_pd(below, above)
+    };
+    let any = _mm256_or_pd(
+        _mm256_or_pd(near(x, inner.lo.x, inner.hi.x), near(y, inner.lo.y, inner.hi.y)),
+        near(z, inner.lo.z, inner.hi.z),
+    );
+    _mm256_movemask_pd(any) == 0
+}
+
 /// Four particles' factors [a0 a1 a2 a3] spread over the triple pattern:
 /// [a0 a0 a0 a1] [a1 a1 a2 a2] [a2 a3 a3 a3].
 #[cfg(target_arch = "x86_64")]
@@ -382,5 +413,41 @@ mod tests {
             }
             assert_eq!((vel[36], omega[36]), (vel0[36], omega0[36]), "the last is the caller's");
         }
+    }
+
+    /// The four-at-a-time wall check against `forces::near_wall` on bodies scattered over a
+    /// box and its margins, in every window of four (each body in every lane), with two walls
+    /// inactive (infinite bounds).
+    #[test]
+    fn four_bodies_near_no_wall_exactly_when_none_is_near_one() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 here: nothing to compare");
+            return;
+        }
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let inner = crate::math::Aabb::new(Vec3::new(0.1, 0.1, f64::NEG_INFINITY), Vec3::new(0.9, 0.9, 0.9));
+        // Mostly inside, some near each wall: centres over [-0.05, 1.05], radii up to 0.12.
+        let bodies: Vec<Body> = (0..400)
+            .map(|_| {
+                let x = Vec3::new(next(), next(), next()) * 1.1 - Vec3::repeat(0.05);
+                let x = if next() < 0.7 { Vec3::repeat(0.5) + (x - Vec3::repeat(0.5)) * 0.6 } else { x };
+                Body::new(x, 0.12 * next(), Vec3::zeros(), 1.0, Vec3::zeros(), 0)
+            })
+            .collect();
+        let (mut quiet, mut busy) = (0, 0);
+        for k in 0..bodies.len() - 3 {
+            let four = &bodies[k..k + 4];
+            let expected = !four.iter().any(|b| crate::forces::near_wall(b, &inner));
+            // SAFETY: AVX2 and FMA checked above.
+            assert_eq!(unsafe { none_near_wall4(four, &inner) }, expected, "bodies {k}..{}", k + 4);
+            if expected { quiet += 1 } else { busy += 1 }
+        }
+        assert!(quiet > 50 && busy > 50, "both answers exercised ({quiet} quiet, {busy} busy)");
     }
 }
