@@ -312,23 +312,36 @@ mod tests {
         unsafe { (std::array::from_fn(|i| (*p.add(i)).to_bits()), *(p.add(11) as *const u16)) }
     }
 
+    /// Whether these tests can run here; says why not when they cannot.
+    fn avx2_here() -> bool {
+        let here = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        if !here {
+            eprintln!("no AVX2 here: nothing to compare");
+        }
+        here
+    }
+
+    /// Uniform numbers in [0, 1) from `seed` (xorshift): scattered, and the same every run.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// The pass four at a time against the one-particle arithmetic it replaces, on 37
     /// particles of scattered values (so the last is left to the caller), with and without
     /// gravity and growth: every output bit for bit, the displacement maxima equal; and the
     /// second half kick likewise.
     #[test]
     fn four_at_a_time_is_the_one_particle_pass_bit_for_bit() {
-        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
-            eprintln!("no AVX2 here: nothing to compare");
+        if !avx2_here() {
             return;
         }
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut u = uniform(0x2545_f491_4f6c_dd1d);
+        let mut next = move || u() - 0.5;
         let n = 37;
         let mut vec3 = |scale: f64| (0..n).map(|_| Vec3::new(next(), next(), next()) * scale).collect::<Vec<_>>();
         let (pos0, vel0, omega0) = (vec3(1e-3), vec3(1e-2), vec3(10.0));
@@ -420,17 +433,10 @@ mod tests {
     /// inactive (infinite bounds).
     #[test]
     fn four_bodies_near_no_wall_exactly_when_none_is_near_one() {
-        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
-            eprintln!("no AVX2 here: nothing to compare");
+        if !avx2_here() {
             return;
         }
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         let inner = crate::math::Aabb::new(Vec3::new(0.1, 0.1, f64::NEG_INFINITY), Vec3::new(0.9, 0.9, 0.9));
         // Mostly inside, some near each wall: centres over [-0.05, 1.05], radii up to 0.12.
         let bodies: Vec<Body> = (0..400)
