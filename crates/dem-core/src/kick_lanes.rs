@@ -69,27 +69,18 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool>(s: Lanes, h: f64, dt: f6
         (s.force.as_ptr() as *const f64, s.torque.as_ptr() as *const f64, s.ref_pos.as_ptr() as *const f64);
     let bodies = s.bodies.as_mut_ptr() as *mut f64;
     let (hv, dtv, zero) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_setzero_pd());
-    // g spread over the three registers' component pattern.
-    let gp = g.map(|g| {
-        [_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y), _mm256_setr_pd(g.z, g.x, g.y, g.z)]
-    });
+    let gp = g.map(|g| pattern(g));
     let (mut worst_d, mut worst_g) = (zero, zero);
     for q in 0..quads {
         let (k, p) = (12 * q, 4 * q);
         unsafe {
-            let im = spread(_mm256_loadu_pd(s.inv_mass.as_ptr().add(p)));
-            // omega += (h / I) t: h / I first, as the one-particle code multiplies.
-            let hii = spread(_mm256_mul_pd(hv, _mm256_loadu_pd(s.inv_inertia.as_ptr().add(p))));
+            let (im, hii) = kick_factors(s.inv_mass, s.inv_inertia, p, hv);
             let mut xs = [zero; 3];
             let mut vps = [zero; 3];
             let mut wps = [zero; 3];
             for c in 0..3 {
                 let o = k + 4 * c;
-                let mut a = _mm256_mul_pd(_mm256_loadu_pd(f.add(o)), im[c]);
-                if let Some(gp) = &gp {
-                    a = _mm256_add_pd(a, gp[c]);
-                }
-                let ha = _mm256_mul_pd(hv, a);
+                let ha = _mm256_mul_pd(hv, acceleration(_mm256_loadu_pd(f.add(o)), im[c], gp.map(|g| g[c])));
                 let vn = _mm256_add_pd(_mm256_loadu_pd(v.add(o)), ha);
                 _mm256_storeu_pd(v.add(o), vn);
                 vps[c] = _mm256_add_pd(vn, ha);
@@ -180,23 +171,17 @@ pub(crate) unsafe fn kick4(
     let (v, w) = (vel.as_mut_ptr() as *mut f64, omega.as_mut_ptr() as *mut f64);
     let (f, t) = (force.as_ptr() as *const f64, torque.as_ptr() as *const f64);
     let hv = _mm256_set1_pd(h);
-    let gp = g.map(|g| {
-        [_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y), _mm256_setr_pd(g.z, g.x, g.y, g.z)]
-    });
+    let gp = g.map(|g| pattern(g));
     let quads = n / 4;
     for q in 0..quads {
         let (k, p) = (12 * q, 4 * q);
         // SAFETY: as in `kick_drift_pack4`, within the lengths checked above.
         unsafe {
-            let im = spread(_mm256_loadu_pd(inv_mass.as_ptr().add(p)));
-            let hii = spread(_mm256_mul_pd(hv, _mm256_loadu_pd(inv_inertia.as_ptr().add(p))));
+            let (im, hii) = kick_factors(inv_mass, inv_inertia, p, hv);
             for c in 0..3 {
                 let o = k + 4 * c;
-                let mut a = _mm256_mul_pd(_mm256_loadu_pd(f.add(o)), im[c]);
-                if let Some(gp) = &gp {
-                    a = _mm256_add_pd(a, gp[c]);
-                }
-                _mm256_storeu_pd(v.add(o), _mm256_add_pd(_mm256_loadu_pd(v.add(o)), _mm256_mul_pd(hv, a)));
+                let ha = _mm256_mul_pd(hv, acceleration(_mm256_loadu_pd(f.add(o)), im[c], gp.map(|g| g[c])));
+                _mm256_storeu_pd(v.add(o), _mm256_add_pd(_mm256_loadu_pd(v.add(o)), ha));
                 let dw = _mm256_mul_pd(hii[c], _mm256_loadu_pd(t.add(o)));
                 _mm256_storeu_pd(w.add(o), _mm256_add_pd(_mm256_loadu_pd(w.add(o)), dw));
             }
@@ -234,6 +219,43 @@ pub(crate) unsafe fn none_near_wall4(b: &[Body], inner: &crate::math::Aabb) -> b
         near(z, inner.lo.z, inner.hi.z),
     );
     _mm256_movemask_pd(any) == 0
+}
+
+/// `g` spread over the three registers' component pattern.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn pattern(g: Vec3) -> [__m256d; 3] {
+    [_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y), _mm256_setr_pd(g.z, g.x, g.y, g.z)]
+}
+
+/// The kick's factors of particles `p..p + 4` spread over the triple pattern: 1/m, and h/I
+/// (h times 1/I first, as the one-particle code multiplies).
+///
+/// # Safety
+/// `p + 4` must not exceed the slices' lengths (not checked here: the callers check them).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn kick_factors(inv_mass: &[f64], inv_inertia: &[f64], p: usize, hv: __m256d) -> ([__m256d; 3], [__m256d; 3]) {
+    // SAFETY: p + 4 <= the lengths (the caller's guarantee).
+    unsafe {
+        let im = spread(_mm256_loadu_pd(inv_mass.as_ptr().add(p)));
+        (im, spread(_mm256_mul_pd(hv, _mm256_loadu_pd(inv_inertia.as_ptr().add(p)))))
+    }
+}
+
+/// One component register's acceleration f / m, plus g's register of that pattern when
+/// there is a body force.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn acceleration(f: __m256d, im: __m256d, g: Option<__m256d>) -> __m256d {
+    let a = _mm256_mul_pd(f, im);
+    match g {
+        Some(g) => _mm256_add_pd(a, g),
+        None => a,
+    }
 }
 
 /// Four particles' factors [a0 a1 a2 a3] spread over the triple pattern:

@@ -281,7 +281,7 @@ impl<L: ContactLaw> Simulation<L> {
         // Also split when the streaming passes are, with few pairs (seeds growing): pass 2
         // streams over every particle, and on one thread it read the half that the other
         // thread's kick-drift had just written (GP1 seeds: 2.3x slower on two threads).
-        let par = self.enough_blocks() && (self.neighbors.len() >= PARALLEL_PAIRS || self.parallel(PARALLEL_MIN));
+        let par = self.parallel(PARALLEL_MIN) || (self.enough_blocks() && self.neighbors.len() >= PARALLEL_PAIRS);
         let inp = forces::Inputs {
             bodies: &self.bodies,
             table: &self.table,

@@ -75,6 +75,19 @@ struct Shared {
 // generation is bumped, after `remaining` reached zero), and read by helpers in between.
 unsafe impl Sync for Shared {}
 
+impl Shared {
+    /// Counts this team among those in use, or stops counting it (once each way).
+    fn set_in_use(&self, in_use: bool) {
+        if self.active.swap(in_use, Ordering::Relaxed) != in_use {
+            if in_use {
+                ACTIVE_THREADS.fetch_add(self.size, Ordering::Relaxed);
+            } else {
+                ACTIVE_THREADS.fetch_sub(self.size, Ordering::Relaxed);
+            }
+        }
+    }
+}
+
 /// The helpers of one calling thread.
 pub(crate) struct Team {
     shared: Arc<Shared>,
@@ -130,9 +143,7 @@ impl Team {
 
     fn run(&self, job: Job<'_>) {
         let s = &*self.shared;
-        if !s.active.swap(true, Ordering::Relaxed) {
-            ACTIVE_THREADS.fetch_add(s.size, Ordering::Relaxed);
-        }
+        s.set_in_use(true);
         // SAFETY: no helper reads `job` now (all finished the previous one), and this call
         // does not return before every helper has finished this one, so the borrow the
         // 'static reference stands for outlives every use of it.
@@ -177,9 +188,7 @@ impl Drop for Team {
         for h in self.helpers.drain(..) {
             let _ = h.join();
         }
-        if s.active.swap(false, Ordering::Relaxed) {
-            ACTIVE_THREADS.fetch_sub(s.size, Ordering::Relaxed);
-        }
+        s.set_in_use(false);
     }
 }
 
@@ -207,9 +216,7 @@ fn helper(s: &Shared, index: usize) {
                     let (guard, slept) = s.wake.wait_timeout(guard, IDLE).unwrap_or_else(|e| e.into_inner());
                     if slept.timed_out() && waiting(s) {
                         // No pass for IDLE: the team stops counting among those in use.
-                        if s.active.swap(false, Ordering::Relaxed) {
-                            ACTIVE_THREADS.fetch_sub(s.size, Ordering::Relaxed);
-                        }
+                        s.set_in_use(false);
                         // Still under the lock, so a caller's wake-up cannot slip in between.
                         if waiting(s) {
                             drop(s.wake.wait(guard).unwrap_or_else(|e| e.into_inner()));
