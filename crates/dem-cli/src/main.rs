@@ -6,6 +6,7 @@
 mod accuracy;
 mod analyze;
 mod check;
+mod fingerprint;
 mod progress;
 mod run;
 mod study;
@@ -65,6 +66,28 @@ enum Command {
         /// RDF bins.
         #[arg(long, default_value_t = 300)]
         rdf_bins: usize,
+    },
+    /// Fingerprint packings (result files or LAMMPS dumps) and compare them with references:
+    /// each metric within or beyond the references' seed-to-seed spread.
+    Fingerprint {
+        /// Packings: result files (.h5, their final state), LAMMPS dumps, or folders of them.
+        #[arg(required = true)]
+        packings: Vec<PathBuf>,
+        /// Reference packings (files or folders; at least two). Without: print the fingerprints.
+        #[arg(long = "reference", short = 'r', value_name = "FILE|DIR")]
+        references: Vec<PathBuf>,
+        /// Two-sided confidence of the within/beyond bounds.
+        #[arg(long, default_value_t = 0.95)]
+        confidence: f64,
+        /// Material of dumps (which record none): a case file or a result file.
+        #[arg(long, value_name = "CASE.toml|RESULT.h5")]
+        material_from: Option<PathBuf>,
+        /// Largest unbalanced-force ratio (mean net force / mean contact force) of a bed at rest.
+        #[arg(long, default_value_t = 1e-2)]
+        at_rest: f64,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
     },
     /// Studies: `paper` runs the paper's nine cases and compares them.
     Study {
@@ -182,6 +205,9 @@ fn main() -> ExitCode {
         }
         Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, laws, set } } => {
             study::study_paper(cases, &out, jobs, scale == "quick", &laws, &set)
+        }
+        Command::Fingerprint { packings, references, confidence, material_from, at_rest, json } => {
+            fingerprint::fingerprint_command(&fingerprint::Args { packings, references, confidence, material_from, at_rest, json })
         }
         Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {
             analyze::analyze_command(&result, json, cn_cutoff, &grid, rdf_max, rdf_bins)

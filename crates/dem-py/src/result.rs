@@ -27,6 +27,9 @@ fn put_state(d: &Bound<'_, PyDict>, s: &Snapshot) -> PyResult<()> {
     d.set_item("velocities", vec3_array(py, &s.velocities))?;
     d.set_item("angular_velocities", vec3_array(py, &s.angular_velocities))?;
     d.set_item("materials", s.materials.clone().into_pyarray(py))?;
+    if let Some(f) = &s.contact_forces {
+        d.set_item("contact_forces", vec3_array(py, f))?;
+    }
     let b = s.bounds;
     let corners = ndarray::arr2(&[[b.lo.x, b.lo.y, b.lo.z], [b.hi.x, b.hi.y, b.hi.z]]);
     d.set_item("box", corners.into_pyarray(py))?;

@@ -10,27 +10,35 @@
 
 pub mod coordination;
 pub mod cuboid_grid;
+pub mod fingerprint;
 pub mod grid_search;
 pub mod lens;
 pub mod porosity;
 pub mod rdf;
 pub mod report;
+pub mod rest;
 pub mod spatial_coordination;
 pub mod spatial_porosity;
 pub mod sphere_box;
+pub mod verdict;
+pub mod wall_profile;
 
 #[cfg(test)]
 pub(crate) mod test_lattices;
 
 pub use coordination::{CoordinationOptions, CoordinationResult, coordination, coordination_brute_force};
 pub use cuboid_grid::CuboidGrid;
+pub use fingerprint::{Fingerprint, FingerprintInputs, Metric, fingerprint};
 pub use lens::lens_volume;
 pub use porosity::{PorosityResult, porosity};
 pub use rdf::{RdfOptions, RdfPeak, RdfResult, rdf};
 pub use report::{AnalysisOptions, AnalysisReport, analyze};
+pub use rest::{RestOptions, RestState, rest_state};
 pub use spatial_coordination::{SpatialCoordination, spatial_coordination};
 pub use spatial_porosity::{SpatialPorosity, spatial_porosity};
 pub use sphere_box::{sphere_box_volume, sphere_orthant_volume};
+pub use verdict::{Comparison, Row, compare, self_check};
+pub use wall_profile::{WallProfile, wall_profile};
 
 use crate::math::{Aabb, Vec3};
 use thiserror::Error;
@@ -97,6 +105,14 @@ pub enum AnalysisError {
         min: usize,
         /// The value given.
         value: usize,
+    },
+    /// An option that is wrong for another reason than its sign or size.
+    #[error("`{arg}`: {reason}")]
+    Invalid {
+        /// Argument name.
+        arg: &'static str,
+        /// What is wrong with it.
+        reason: String,
     },
     /// A count (grid cells) is above what can be allocated sensibly.
     #[error("`{arg}` must be at most {max}, got {value}")]

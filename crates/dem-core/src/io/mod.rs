@@ -1,5 +1,6 @@
-//! Input and output of the engine: initial states (CSV, LAMMPS/LIGGGHTS data files) and the
-//! HDF5 result file of a run (with its XDMF sidecar for ParaView).
+//! Input and output of the engine: initial states (CSV, LAMMPS/LIGGGHTS data files), the
+//! HDF5 result file of a run (with its XDMF sidecar for ParaView), and final packings from
+//! either a result file or a peer's dump (for comparisons).
 //!
 //! Guarantees shared by every reader and writer here:
 //! - bad input never panics: it returns an [`IoError`] whose `Display` names the file, the
@@ -8,10 +9,14 @@
 //!   written and read back is bit-for-bit the same.
 
 pub mod initial_state;
+pub mod lammps_dump;
+pub mod packing_file;
 pub mod recorder;
 pub mod result_file;
 
 pub use initial_state::{InitialState, read_csv, read_lammps_data, write_csv, write_lammps_data};
+pub use lammps_dump::{DumpFrame, is_lammps_dump, read_lammps_dump};
+pub use packing_file::{PackingFile, read_packing};
 pub use recorder::{CheckpointFile, Recorder, checkpoint_path, snapshot_of, write_analysis};
 pub use result_file::{ResultFile, ResultWriter, RunInfo, Snapshot, StageRecord, TimeSeries};
 

@@ -63,6 +63,7 @@ pub fn snapshot_of(sim: &dyn SimView, stage: &str) -> Snapshot {
         velocities: p.vel.clone(),
         angular_velocities: p.omega.clone(),
         materials: p.material.clone(),
+        contact_forces: Some(p.force.clone()),
         bounds: sim.walls().bounds,
     }
 }

@@ -7,8 +7,8 @@
 //! - `/stages`: 1-D datasets `name`, `steps`, `sim_time`, `wall_seconds`, `end_reason`;
 //! - `/timeseries`: 1-D f64 datasets named after the fields of [`TimeSeries`];
 //! - `/snapshots/NNNNNN` (000000, 000001...) and `/final`: datasets `positions` (N,3),
-//!   `radii` (N), `velocities` (N,3), `angular_velocities` (N,3), `materials` (N, u16) and
-//!   attributes `step` (u64), `time` (f64), `stage` (string), `bounds` ((2,3): lo, hi);
+//!   `radii` (N), `velocities` (N,3), `angular_velocities` (N,3), `materials` (N, u16),
+//!   `contact_forces` (N,3; absent in files written before 2026-12-17) and attributes `step` (u64), `time` (f64), `stage` (string), `bounds` ((2,3): lo, hi);
 //! - `/analysis`: attribute `json` (string) and f64 datasets of any shape.
 //!
 //! Guarantees:
@@ -126,6 +126,9 @@ pub struct Snapshot {
     pub angular_velocities: Vec<Vec3>,
     /// Material index of each particle.
     pub materials: Vec<u16>,
+    /// Contact force on each particle (particles and walls, body forces excluded), N;
+    /// `None` when the file predates it.
+    pub contact_forces: Option<Vec<Vec3>>,
     /// The box at that step (the plate may have moved).
     pub bounds: Aabb,
 }
@@ -322,6 +325,12 @@ impl ResultWriter {
         self.put_vec3(&g, "velocities", &s.velocities)?;
         self.put_vec3(&g, "angular_velocities", &s.angular_velocities)?;
         self.put_1d(&g, "materials", &s.materials)?;
+        if let Some(f) = &s.contact_forces {
+            if f.len() != n {
+                return Err(IoError::invalid(&self.work_path, format!("/{group_path}: {n} positions but {} contact_forces", f.len())));
+            }
+            self.put_vec3(&g, "contact_forces", f)?;
+        }
         self.put_scalar(&g, "step", s.step)?;
         self.put_scalar(&g, "time", s.time)?;
         self.put_str(&g, "stage", &s.stage)?;
@@ -744,6 +753,11 @@ impl ResultFile {
             velocities: self.read_vec3(&g, "velocities", n)?,
             angular_velocities: self.read_vec3(&g, "angular_velocities", n)?,
             materials: self.read_1d(&g, "materials", Some(n))?,
+            contact_forces: if g.link_exists("contact_forces") {
+                Some(self.read_vec3(&g, "contact_forces", n)?)
+            } else {
+                None
+            },
             radii,
             bounds: Aabb::new(Vec3::new(b[0], b[1], b[2]), Vec3::new(b[3], b[4], b[5])),
         })
@@ -831,6 +845,7 @@ mod tests {
             velocities: (0..n).map(|i| Vec3::new(0.0, -(i as f64), f)).collect(),
             angular_velocities: (0..n).map(|i| Vec3::new(i as f64, 1e300, -0.0)).collect(),
             materials: (0..n).map(|i| (i % 3) as u16).collect(),
+            contact_forces: (k % 2 == 0).then(|| (0..n).map(|i| Vec3::new(1e-9 * i as f64, -f, 0.5)).collect()),
             bounds: Aabb::from_size(3.75e-4, 3.75e-4, 4.746e-4 - 1e-6 * f),
         }
     }
