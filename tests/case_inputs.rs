@@ -107,7 +107,8 @@ fn protocol_state_round_trips_through_serde() {
     use dem_core::contact::HertzLaw;
     use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
     use dem_core::particles::Particles;
-    use dem_core::protocol::{FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, Quiescence};
+    use dem_core::protocol::{FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, GrowthSchedule, Quiescence};
+    use dem_core::step_policy::{ContactStep, StepPolicy};
     use dem_core::simulation::{Settings, Simulation};
     use dem_core::walls::BoxWalls;
     use dem_core::{Aabb, Vec3};
@@ -133,26 +134,41 @@ fn protocol_state_round_trips_through_serde() {
             relax_until_quiescent: true,
             t_end: 0.1,
             gravity: None,
+            step_policy: StepPolicy::Fixed,
         },
         &sim,
     )
     .unwrap();
     let back: FreeFall = serde_json::from_str(&serde_json::to_string(&ff).unwrap()).unwrap();
     assert_eq!(back, ff);
-    let gp = GrowInPlace::new(
-        GrowInPlaceParams {
-            xi: 0.01,
-            time_constant: 1e-3,
-            gravity_during_growth: false,
-            quiescence: Quiescence::default(),
-            t_end: 0.1,
-            gravity: None,
-            adaptive_step: true,
-        },
-        vec![1e-5],
-        &sim,
-    )
-    .unwrap();
+    let params = GrowInPlaceParams {
+        xi: 0.01,
+        schedule: GrowthSchedule::Exponential { time_constant: 1e-3 },
+        step_policy: StepPolicy::Fixed,
+        gravity_during_growth: false,
+        quiescence: Quiescence::default(),
+        t_end: 0.1,
+        gravity: None,
+        adaptive_step: true,
+    };
+    let gp = GrowInPlace::new(params, vec![1e-5], &sim).unwrap();
+    let back: GrowInPlace = serde_json::from_str(&serde_json::to_string(&gp).unwrap()).unwrap();
+    assert_eq!(back, gp);
+    // The staged schedule and the contact step round-trip too (the growth law is an untagged
+    // enum: each variant must read back as itself).
+    let staged = GrowInPlaceParams {
+        schedule: GrowthSchedule::Staged { rates: [100.0, 10.0, 30.0], thresholds: [0.5, 4.0], control_interval: 25 },
+        step_policy: StepPolicy::Contacts(ContactStep {
+            max_step: 4e-8,
+            stability: 0.4,
+            steps_per_collision: 10.0,
+            interval: 25,
+            min_step: 4e-11,
+        }),
+        adaptive_step: false,
+        ..params
+    };
+    let gp = GrowInPlace::new(staged, vec![1e-5], &sim).unwrap();
     let back: GrowInPlace = serde_json::from_str(&serde_json::to_string(&gp).unwrap()).unwrap();
     assert_eq!(back, gp);
 }

@@ -138,3 +138,152 @@ impl Growth for ExponentialGrowth {
         Some((f, &self.target))
     }
 }
+
+/// A growth whose rate the state sets: the size ratio f = r / r_target grows linearly at
+/// the rate of the bed's stage, dilute, forming or jammed, judged by the touching contacts
+/// per particle Z (stage 1 from `thresholds[0]`, stage 2 from `thresholds[1]`; the stage
+/// never goes back). The protocol reports Z through [`StagedGrowth::control`] at steps fixed
+/// by the state, so the growth is the same whatever the chunking of the run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StagedGrowth {
+    /// Final radius of each particle, m.
+    pub target: Vec<f64>,
+    /// df/dt in the dilute, forming and jammed stages, 1/s.
+    pub rates: [f64; 3],
+    /// Z from which the bed is forming, and jammed.
+    pub thresholds: [f64; 2],
+    /// Current stage (0 dilute, 1 forming, 2 jammed).
+    pub stage: usize,
+    /// Size ratio at `t0`.
+    pub f0: f64,
+    /// Time of the last rate change, s.
+    pub t0: f64,
+    finished: bool,
+}
+
+impl StagedGrowth {
+    /// Growth towards `target` from `xi` times it, starting at `t_start` in the dilute stage.
+    pub fn new(target: Vec<f64>, xi: f64, rates: [f64; 3], thresholds: [f64; 2], t_start: f64) -> Self {
+        StagedGrowth { target, rates, thresholds, stage: 0, f0: xi, t0: t_start, finished: false }
+    }
+
+    /// Size ratio at time `t`.
+    #[inline]
+    pub fn factor(&self, t: f64) -> f64 {
+        (self.f0 + self.rates[self.stage] * (t - self.t0).max(0.0)).min(1.0)
+    }
+
+    /// Takes the bed's touching contacts per particle `z` at time `t`: enters the stages it
+    /// has reached.
+    pub fn control(&mut self, t: f64, z: f64) {
+        let f = self.factor(t);
+        let mut stage = self.stage;
+        while stage < 2 && z >= self.thresholds[stage] {
+            stage += 1;
+        }
+        if stage != self.stage {
+            self.f0 = f;
+            self.t0 = t;
+            self.stage = stage;
+        }
+    }
+
+    /// Current df/dt, 1/s.
+    pub fn rate(&self) -> f64 {
+        self.rates[self.stage]
+    }
+}
+
+impl Growth for StagedGrowth {
+    const ON: bool = true;
+    fn apply(&mut self, time: f64, particles: &mut Particles) {
+        if let Some((f, target)) = self.uniform(time) {
+            for (i, &rt) in target.iter().enumerate() {
+                particles.set_radius(i, rt * f);
+            }
+        }
+    }
+    fn done(&self) -> bool {
+        self.finished
+    }
+    fn uniform(&mut self, time: f64) -> Option<(f64, &[f64])> {
+        if self.finished {
+            return None;
+        }
+        let f = self.factor(time);
+        self.finished = f >= 1.0;
+        Some((f, &self.target))
+    }
+}
+
+/// The growth schedule of a GP run: the paper's eq 12, or the staged rates. The step asks
+/// it once per step for the size factor (a match outside the particle loops).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum GrowthLaw {
+    /// Eq 12.
+    Exponential(ExponentialGrowth),
+    /// Rates set by the bed's stage.
+    Staged(StagedGrowth),
+}
+
+impl GrowthLaw {
+    /// Size ratio at time `t`.
+    pub fn factor(&self, t: f64) -> f64 {
+        match self {
+            GrowthLaw::Exponential(g) => g.factor(t),
+            GrowthLaw::Staged(g) => g.factor(t),
+        }
+    }
+
+    /// Time at which every particle is full-size if the rate holds, s.
+    pub fn completion_time(&self) -> f64 {
+        match self {
+            GrowthLaw::Exponential(g) => g.completion_time(),
+            GrowthLaw::Staged(g) => g.t0 + (1.0 - g.f0) / g.rate(),
+        }
+    }
+
+    /// Time over which the size changes by its order: T for eq 12, 1 / rate when staged, s.
+    pub fn time_scale(&self) -> f64 {
+        match self {
+            GrowthLaw::Exponential(g) => g.time_constant,
+            GrowthLaw::Staged(g) => 1.0 / g.rate(),
+        }
+    }
+
+    /// Largest rate of radius change at time `t`, m/s.
+    pub fn speed(&self, t: f64) -> f64 {
+        let (rate, target) = match self {
+            GrowthLaw::Exponential(g) => {
+                let s = (t - g.t_start).max(0.0) / g.time_constant;
+                ((-s).exp() / g.time_constant, &g.target)
+            }
+            GrowthLaw::Staged(g) => (g.rate(), &g.target),
+        };
+        rate * target.iter().copied().fold(0.0, f64::max)
+    }
+}
+
+impl Growth for GrowthLaw {
+    const ON: bool = true;
+    fn apply(&mut self, time: f64, particles: &mut Particles) {
+        match self {
+            GrowthLaw::Exponential(g) => g.apply(time, particles),
+            GrowthLaw::Staged(g) => g.apply(time, particles),
+        }
+    }
+    fn done(&self) -> bool {
+        match self {
+            GrowthLaw::Exponential(g) => g.done(),
+            GrowthLaw::Staged(g) => g.done(),
+        }
+    }
+    #[inline]
+    fn uniform(&mut self, time: f64) -> Option<(f64, &[f64])> {
+        match self {
+            GrowthLaw::Exponential(g) => g.uniform(time),
+            GrowthLaw::Staged(g) => g.uniform(time),
+        }
+    }
+}

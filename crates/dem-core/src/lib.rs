@@ -23,6 +23,7 @@ pub mod neighbor;
 pub mod particles;
 pub mod protocol;
 pub mod simulation;
+pub mod step_policy;
 mod team;
 mod threads;
 pub mod timestep;

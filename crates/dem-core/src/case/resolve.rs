@@ -3,12 +3,13 @@
 //! `dem check` prints.
 
 use super::LoadedCase;
-use super::schema::{Case, LawKind, ProtocolSpec, SizeDistribution};
+use super::schema::{Case, LawKind, ProtocolSpec, SizeDistribution, StepPolicyKind};
 use crate::effects::Gravity;
 use crate::error::{DemError, Result, require_positive};
 use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, effective_modulus};
 use crate::math::{Aabb, Vec3};
-use crate::protocol::{FreeFallParams, GrowInPlaceParams, MAX_RSA_FILL};
+use crate::protocol::{FreeFallParams, GrowInPlaceParams, GrowthSchedule, MAX_RSA_FILL};
+use crate::step_policy::{ContactStep, StepPolicy};
 use crate::timestep::{hertz_contact_duration, linear_contact_duration, rayleigh_time_step};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
@@ -48,8 +49,10 @@ pub struct Resolved {
     pub radii: Vec<f64>,
     /// Positions (and velocities) from a file; None: generated at random.
     pub given: Option<GivenState>,
-    /// Time step, s.
+    /// Time step, s (under the contact policy, the largest).
     pub dt: f64,
+    /// How the step is chosen.
+    pub step_policy: StepPolicy,
     /// Rayleigh step of the smallest final particle, s.
     pub rayleigh_dt: f64,
     /// Neighbour skin, m.
@@ -234,6 +237,35 @@ impl Resolved {
                 ),
             ));
         }
+        let step_policy = match t.policy {
+            StepPolicyKind::Fixed => {
+                for (name, given) in [
+                    ("stability", t.stability.is_some()),
+                    ("steps_per_collision", t.steps_per_collision.is_some()),
+                    ("update_interval", t.update_interval.is_some()),
+                    ("min_step", t.min_step.is_some()),
+                ] {
+                    if given {
+                        return Err(DemError::invalid(
+                            format!("time.{name}"),
+                            "is a setting of the contact step policy: set time.policy = \"contacts\" or remove it",
+                        ));
+                    }
+                }
+                StepPolicy::Fixed
+            }
+            StepPolicyKind::Contacts => {
+                let c = ContactStep {
+                    max_step: dt,
+                    stability: t.stability.unwrap_or(0.4),
+                    steps_per_collision: t.steps_per_collision.unwrap_or(20.0),
+                    interval: t.update_interval.unwrap_or(25),
+                    min_step: t.min_step.unwrap_or(1e-3 * dt),
+                };
+                c.validate()?;
+                StepPolicy::Contacts(c)
+            }
+        };
         let skin = match case.neighbor.skin {
             Some(s) => {
                 require_positive("neighbor.skin", s)?;
@@ -247,10 +279,10 @@ impl Resolved {
         // Protocol.
         let protocol = case.protocol;
         let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
-        if let Some(p) = protocol.free_fall_params(gravity, r_max) {
+        if let Some(p) = protocol.free_fall_params(gravity, r_max, step_policy) {
             p.validate()?;
         }
-        if let Some(p) = protocol.grow_in_place_params(gravity) {
+        if let Some(p) = protocol.grow_in_place_params(gravity, step_policy)? {
             p.validate()?;
         }
         match protocol {
@@ -306,6 +338,7 @@ impl Resolved {
             radii,
             given,
             dt,
+            step_policy,
             rayleigh_dt,
             skin,
             protocol,
@@ -558,7 +591,7 @@ impl ProtocolSpec {
     /// The FF protocol's parameters under `gravity` (None for another protocol); an unset
     /// plate gap is a tenth of the largest radius `r_max`. Resolution validates exactly what
     /// the run then uses.
-    pub(crate) fn free_fall_params(&self, gravity: Option<Gravity>, r_max: f64) -> Option<FreeFallParams> {
+    pub(crate) fn free_fall_params(&self, gravity: Option<Gravity>, r_max: f64, step_policy: StepPolicy) -> Option<FreeFallParams> {
         match *self {
             ProtocolSpec::FreeFall {
                 t_end,
@@ -576,31 +609,60 @@ impl ProtocolSpec {
                 relax_until_quiescent,
                 t_end,
                 gravity,
+                step_policy,
             }),
             _ => None,
         }
     }
 
-    /// The GP protocol's parameters under `gravity` (None for another protocol).
-    pub(crate) fn grow_in_place_params(&self, gravity: Option<Gravity>) -> Option<GrowInPlaceParams> {
-        match *self {
-            ProtocolSpec::GrowInPlace {
-                t_end,
-                xi,
-                growth_time_constant,
-                gravity_during_growth,
-                adaptive_step,
-                quiescence,
-            } => Some(GrowInPlaceParams {
-                xi,
-                time_constant: growth_time_constant,
-                gravity_during_growth,
-                quiescence,
-                t_end,
-                gravity,
-                adaptive_step,
-            }),
-            _ => None,
-        }
+    /// The GP protocol's parameters under `gravity` (None for another protocol); an error
+    /// when the schedule is given twice or not at all.
+    pub(crate) fn grow_in_place_params(
+        &self,
+        gravity: Option<Gravity>,
+        step_policy: StepPolicy,
+    ) -> Result<Option<GrowInPlaceParams>> {
+        let ProtocolSpec::GrowInPlace {
+            t_end,
+            xi,
+            growth_time_constant,
+            staged_growth,
+            gravity_during_growth,
+            adaptive_step,
+            quiescence,
+        } = *self
+        else {
+            return Ok(None);
+        };
+        let schedule = match (growth_time_constant, staged_growth) {
+            (Some(time_constant), None) => GrowthSchedule::Exponential { time_constant },
+            (None, Some(s)) => GrowthSchedule::Staged {
+                rates: [s.dilute_rate, s.forming_rate, s.jammed_rate],
+                thresholds: [s.forming_from, s.jammed_from],
+                control_interval: s.control_interval,
+            },
+            (Some(_), Some(_)) => {
+                return Err(DemError::invalid(
+                    "protocol",
+                    "give growth_time_constant (eq 12) or staged_growth, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(DemError::invalid(
+                    "protocol.growth_time_constant",
+                    "is missing (eq 12's T, s; or give staged_growth)",
+                ));
+            }
+        };
+        Ok(Some(GrowInPlaceParams {
+            xi,
+            schedule,
+            step_policy,
+            gravity_during_growth,
+            quiescence,
+            t_end,
+            gravity,
+            adaptive_step,
+        }))
     }
 }

@@ -202,7 +202,9 @@ impl Default for EffectsSpec {
     }
 }
 
-/// The time step: `step` or `rayleigh_fraction`, exactly one.
+/// The time step: `step` or `rayleigh_fraction`, exactly one; under `policy = "contacts"`
+/// that is the largest step, and the contacts set the step below it (see
+/// [`crate::step_policy`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
@@ -215,6 +217,64 @@ pub struct TimeSpec {
     /// Allow a step beyond the Rayleigh step (otherwise refused).
     #[serde(default)]
     pub allow_beyond_critical: bool,
+    /// `fixed` (the step throughout) or `contacts` (the step the contacts call for).
+    #[serde(default)]
+    pub policy: StepPolicyKind,
+    /// Contacts policy: omega dt of the stiffest contact (default 0.4).
+    #[serde(default)]
+    pub stability: Option<f64>,
+    /// Contacts policy: fewest steps a collision spans (default 20).
+    #[serde(default)]
+    pub steps_per_collision: Option<f64>,
+    /// Contacts policy: steps between updates of the step (default 25).
+    #[serde(default)]
+    pub update_interval: Option<u64>,
+    /// Contacts policy: smallest step accepted, s (default 1e-3 of the largest).
+    #[serde(default)]
+    pub min_step: Option<f64>,
+}
+
+/// How the time step is chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepPolicyKind {
+    /// The given step throughout (GP's `adaptive_step` may scale it while growing).
+    #[default]
+    Fixed,
+    /// The step the contacts call for, at most the given one.
+    Contacts,
+}
+
+/// GP's staged growth: the size ratio grows linearly at the rate of the bed's stage, judged
+/// by its touching contacts per particle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StagedGrowthSpec {
+    /// d(r / r_final)/dt while the bed is dilute, 1/s.
+    pub dilute_rate: f64,
+    /// ... while contacts form, 1/s.
+    pub forming_rate: f64,
+    /// ... once it is jammed, 1/s.
+    pub jammed_rate: f64,
+    /// Touching contacts per particle from which the bed is forming (default 0.5).
+    #[serde(default = "default_forming_from")]
+    pub forming_from: f64,
+    /// Touching contacts per particle from which it is jammed (default 4).
+    #[serde(default = "default_jammed_from")]
+    pub jammed_from: f64,
+    /// Steps between two looks at the bed (default 25).
+    #[serde(default = "default_control_interval")]
+    pub control_interval: u64,
+}
+
+fn default_forming_from() -> f64 {
+    0.5
+}
+fn default_jammed_from() -> f64 {
+    4.0
+}
+fn default_control_interval() -> u64 {
+    25
 }
 
 /// Neighbour search.
@@ -275,8 +335,12 @@ pub enum ProtocolSpec {
         #[serde(default = "default_xi")]
         xi: f64,
         /// Growth time constant T of eq 12, s (the paper's snapshots fit 8 ms; its text
-        /// reads xi tau = 1 ms).
-        growth_time_constant: f64,
+        /// reads xi tau = 1 ms). Not with `staged_growth`.
+        #[serde(default)]
+        growth_time_constant: Option<f64>,
+        /// The staged schedule instead of eq 12.
+        #[serde(default)]
+        staged_growth: Option<StagedGrowthSpec>,
         /// Gravity during growth (GP1) or only after it (GP2).
         #[serde(default = "yes")]
         gravity_during_growth: bool,

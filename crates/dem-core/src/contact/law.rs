@@ -29,6 +29,9 @@ pub trait ContactLaw: Copy + Send + Sync + Default + 'static {
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64;
     /// Damping factors (eta_n, eta_t) for restitution `e` under `mapping`.
     fn damping_factors(e: f64, mapping: DampingMapping) -> (f64, f64);
+    /// Normal stiffness S (N/m) of a fresh contact at `overlap` > 0 (what the time-step
+    /// policy sizes the step by; JKR: its neck's, 2 E* a).
+    fn stiffness(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64) -> f64;
 }
 
 /// Composition of a normal part `N`, a damping part `D` and a tangential part `T`.
@@ -124,6 +127,11 @@ where
             e += T::energy(p, &ne, &h.1);
         }
         e
+    }
+
+    fn stiffness(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64) -> f64 {
+        let g = ContactGeometry::new(overlap, Vec3::x(), r_eff, m_eff, Vec3::zeros());
+        N::eval(p, &g, 0.0, &mut Default::default()).map_or(0.0, |e| e.stiffness)
     }
 
     fn damping_factors(e: f64, mapping: DampingMapping) -> (f64, f64) {

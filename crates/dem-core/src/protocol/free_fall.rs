@@ -17,6 +17,7 @@ use crate::contact::ContactLaw;
 use crate::effects::{Gravity, NoGrowth};
 use crate::error::{DemError, Result, require_positive};
 use crate::simulation::Simulation;
+use crate::step_policy::StepPolicy;
 use crate::walls::PlateMotion;
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +38,8 @@ pub struct FreeFallParams {
     pub t_end: f64,
     /// Gravity (None: off).
     pub gravity: Option<Gravity>,
+    /// How the time step is chosen.
+    pub step_policy: StepPolicy,
 }
 
 impl FreeFallParams {
@@ -56,6 +59,9 @@ impl FreeFallParams {
         }
         require_positive("protocol.plate_gap", self.plate_gap)?;
         require_positive("protocol.t_end", self.t_end)?;
+        if let StepPolicy::Contacts(c) = self.step_policy {
+            c.validate()?;
+        }
         self.quiescence.validate("protocol.quiescence")
     }
 }
@@ -107,6 +113,7 @@ impl Protocol for FreeFall {
         let t0 = std::time::Instant::now();
         let g = self.params.gravity;
         let stage = self.clock.stage;
+        let max_steps = max_steps.min(super::update_step(sim, &self.params.step_policy, g, 0.0)?);
         let mut n = steps_until(sim, self.clock.next_check.min(self.params.t_end), max_steps);
         if stage == Stage::Compress {
             // End the chunk on the step the plate stops, so Relax starts on a step fixed by

@@ -5,24 +5,52 @@
 //! - Seed -> Grow: particles placed at xi times their final radius in the final box
 //!   (done before the simulation starts).
 //! - Grow -> Settle: every radius has reached its target (eq 12 reaches it at
-//!   t0 + T ln(1/xi)). With `adaptive_step` the time step is the case's times the current
-//!   size ratio during growth, and the case's again from Settle on.
+//!   t0 + T ln(1/xi); the staged schedule when its linear rates get there). With
+//!   `adaptive_step` the time step is the case's times the current size ratio during
+//!   growth, and the case's again from Settle on; with the contact step policy
+//!   ([`crate::step_policy`]) it is set from the contacts in every stage.
+//!
+//! The staged schedule ([`StagedGrowth`]) is told the bed's touching contacts per particle
+//! every `control_interval` steps (on step counts that are multiples of it).
 //! - Settle -> Done: quiescent (see [`Quiescence`]), or t_end.
 
 use super::{Protocol, Quiescence, Stage, StageClock, StageRecord, steps, steps_until};
 use crate::contact::ContactLaw;
-use crate::effects::{ExponentialGrowth, Gravity, Growth, NoGrowth};
+use crate::effects::{ExponentialGrowth, Gravity, Growth, GrowthLaw, NoGrowth, StagedGrowth};
 use crate::error::{DemError, Result, require_positive};
 use crate::simulation::Simulation;
+use crate::step_policy::StepPolicy;
 use serde::{Deserialize, Serialize};
+
+/// How the particles grow.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Schedule {
+    /// The paper's eq 12 with time constant T, s.
+    Exponential {
+        /// T, s.
+        time_constant: f64,
+    },
+    /// Linear in the size ratio at the rate of the bed's stage (see [`StagedGrowth`]).
+    Staged {
+        /// df/dt while dilute, forming and jammed, 1/s.
+        rates: [f64; 3],
+        /// Touching contacts per particle from which the bed is forming, and jammed.
+        thresholds: [f64; 2],
+        /// Steps between two looks at the bed.
+        control_interval: u64,
+    },
+}
 
 /// Parameters of GP.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GrowInPlaceParams {
     /// Initial over final radius (paper: 0.01).
     pub xi: f64,
-    /// Growth time constant T, s.
-    pub time_constant: f64,
+    /// The growth schedule.
+    pub schedule: Schedule,
+    /// How the time step is chosen.
+    pub step_policy: StepPolicy,
     /// Gravity during growth (GP1: true; GP2: false).
     pub gravity_during_growth: bool,
     /// Quiescence criterion of Settle.
@@ -45,7 +73,32 @@ impl GrowInPlaceParams {
         if !(self.xi > 0.0 && self.xi <= 1.0) {
             return Err(DemError::invalid("protocol.xi", format!("must lie in (0, 1], got {}", self.xi)));
         }
-        require_positive("protocol.growth_time_constant", self.time_constant)?;
+        match self.schedule {
+            Schedule::Exponential { time_constant } => require_positive("protocol.growth_time_constant", time_constant)?,
+            Schedule::Staged { rates, thresholds, control_interval } => {
+                for (r, name) in rates.iter().zip(["dilute_rate", "forming_rate", "jammed_rate"]) {
+                    require_positive(&format!("protocol.schedule.{name}"), *r)?;
+                }
+                if !(thresholds[0] >= 0.0 && thresholds[1] >= thresholds[0] && thresholds[1].is_finite()) {
+                    return Err(DemError::invalid(
+                        "protocol.schedule",
+                        format!("forming_from ({}) must be >= 0 and at most jammed_from ({})", thresholds[0], thresholds[1]),
+                    ));
+                }
+                if control_interval == 0 {
+                    return Err(DemError::invalid("protocol.schedule.control_interval", "must be at least 1 step"));
+                }
+            }
+        }
+        if let StepPolicy::Contacts(c) = self.step_policy {
+            c.validate()?;
+            if self.adaptive_step {
+                return Err(DemError::invalid(
+                    "protocol.adaptive_step",
+                    "must be false with time.policy = \"contacts\" (the contacts set the step)",
+                ));
+            }
+        }
         require_positive("protocol.t_end", self.t_end)?;
         self.quiescence.validate("protocol.quiescence")
     }
@@ -59,11 +112,14 @@ pub struct GrowInPlace {
     /// Current stage and its clock.
     pub clock: StageClock,
     /// The growth law (targets and progress).
-    pub growth: ExponentialGrowth,
+    pub growth: GrowthLaw,
     /// The case's time step (that of the full-size particles), s.
     pub base_dt: f64,
     /// Step at which the adaptive time step is next updated.
     pub next_dt_update: u64,
+    /// Step at which the staged schedule next looks at the bed.
+    #[serde(default)]
+    pub next_control: u64,
 }
 
 impl GrowInPlace {
@@ -74,13 +130,21 @@ impl GrowInPlace {
         if target.len() != sim.particles.len() {
             return Err(DemError::invalid("particles", "one target radius per particle is needed"));
         }
-        let growth = ExponentialGrowth::new(target, params.xi, params.time_constant, sim.time);
+        let growth = match params.schedule {
+            Schedule::Exponential { time_constant } => {
+                GrowthLaw::Exponential(ExponentialGrowth::new(target, params.xi, time_constant, sim.time))
+            }
+            Schedule::Staged { rates, thresholds, .. } => {
+                GrowthLaw::Staged(StagedGrowth::new(target, params.xi, rates, thresholds, sim.time))
+            }
+        };
         Ok(GrowInPlace {
             params,
             clock: StageClock::begin(Stage::Grow, sim, params.quiescence.check_interval),
             growth,
             base_dt: sim.dt,
             next_dt_update: sim.steps,
+            next_control: sim.steps,
         })
     }
 }
@@ -102,6 +166,17 @@ impl Protocol for GrowInPlace {
             Stage::Grow => {
                 let g = if self.params.gravity_during_growth { self.params.gravity } else { None };
                 let mut max = max_steps;
+                if let (GrowthLaw::Staged(st), Schedule::Staged { control_interval, .. }) =
+                    (&mut self.growth, self.params.schedule)
+                {
+                    if sim.steps >= self.next_control {
+                        let z = 2.0 * sim.contact_count() as f64 / sim.particles.len().max(1) as f64;
+                        st.control(sim.time, z);
+                        self.next_control = next_multiple(sim.steps, control_interval);
+                    }
+                    max = max.min(self.next_control - sim.steps);
+                }
+                max = max.min(super::update_step(sim, &self.params.step_policy, g, self.growth.speed(sim.time))?);
                 if self.params.adaptive_step {
                     // dt follows the size, updated every `dt_period` steps (the size changes
                     // by ~1% of T in a period). Updates fall on steps fixed by this state
@@ -110,7 +185,7 @@ impl Protocol for GrowInPlace {
                     if sim.steps >= self.next_dt_update {
                         let f = self.growth.factor(sim.time);
                         sim.dt = self.base_dt * f.max(self.params.xi);
-                        let period = ((0.01 * self.params.time_constant / sim.dt) as u64).clamp(1, 2000);
+                        let period = ((0.01 * self.growth.time_scale() / sim.dt) as u64).clamp(1, 2000);
                         self.next_dt_update = sim.steps + period;
                     }
                     max = max.min(self.next_dt_update - sim.steps);
@@ -118,7 +193,7 @@ impl Protocol for GrowInPlace {
                 let n = steps_until(sim, self.growth.completion_time().min(t_end), max);
                 steps(sim, n, g, &mut self.growth);
                 self.clock.wall_seconds += t0.elapsed().as_secs_f64();
-                if self.growth.done() {
+                if self.growth.done() && self.params.adaptive_step {
                     sim.dt = self.base_dt;
                 }
                 self.growth.done().then(|| {
@@ -126,7 +201,8 @@ impl Protocol for GrowInPlace {
                 })
             }
             Stage::Settle => {
-                let n = steps_until(sim, self.clock.next_check.min(t_end), max_steps);
+                let max = max_steps.min(super::update_step(sim, &self.params.step_policy, self.params.gravity, 0.0)?);
+                let n = steps_until(sim, self.clock.next_check.min(t_end), max);
                 steps(sim, n, self.params.gravity, &mut NoGrowth);
                 self.clock.wall_seconds += t0.elapsed().as_secs_f64();
                 let q = self.params.quiescence;
@@ -145,4 +221,9 @@ impl Protocol for GrowInPlace {
         }
         Ok(rec)
     }
+}
+
+/// The first multiple of `k` above `steps`.
+fn next_multiple(steps: u64, k: u64) -> u64 {
+    (steps / k + 1) * k
 }

@@ -17,7 +17,7 @@ mod quiescence;
 mod runner;
 
 pub use free_fall::{FreeFall, FreeFallParams};
-pub use grow_in_place::{GrowInPlace, GrowInPlaceParams};
+pub use grow_in_place::{GrowInPlace, GrowInPlaceParams, Schedule as GrowthSchedule};
 pub use placement::{MAX_RSA_FILL, place_random};
 pub use quiescence::{Quiescence, QuietTracker};
 pub use runner::{Observer, RunState, RunnerClock, Schedule, SimView, run};
@@ -26,6 +26,8 @@ use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Gravity, Growth, NoGravity};
 use crate::error::Result;
 use crate::simulation::Simulation;
+use crate::math::Vec3;
+use crate::step_policy::{StepPolicy, contact_step};
 use serde::{Deserialize, Serialize};
 
 /// A stage of a protocol.
@@ -154,6 +156,23 @@ fn steps_with<L: ContactLaw, B: BodyForce, G: Growth>(sim: &mut Simulation<L>, n
     for _ in 0..n {
         sim.step(b, growth);
     }
+}
+
+/// With the contact step policy, sets `sim.dt` from the contacts on step counts that are
+/// multiples of its interval, and returns the steps to the next update (`u64::MAX` under a
+/// fixed policy). `gravity`: the body force of the coming steps; `growth_speed`: the
+/// largest rate of radius change, m/s.
+fn update_step<L: ContactLaw>(
+    sim: &mut Simulation<L>,
+    policy: &StepPolicy,
+    gravity: Option<Gravity>,
+    growth_speed: f64,
+) -> Result<u64> {
+    let StepPolicy::Contacts(c) = policy else { return Ok(u64::MAX) };
+    if sim.steps % c.interval == 0 {
+        sim.dt = contact_step(sim, c, gravity.map_or(Vec3::zeros(), |g| g.0), growth_speed)?;
+    }
+    Ok(c.interval - sim.steps % c.interval)
 }
 
 /// Steps until simulated time `t` (at least one), capped at `max`.
