@@ -108,7 +108,8 @@ impl Packing {
     }
 
     /// A simulation of the packing with law `L`, the paper's material (with
-    /// `surface_energy` for JKR), dt 1e-8 and skin 2.5e-6 m, closed box, at rest.
+    /// `surface_energy` for JKR), dt 1e-8 and skin 2.5e-6 m (`DEM_SKIN` sets another, m),
+    /// closed box, at rest.
     pub fn simulation<L: ContactLaw>(&self, surface_energy: f64) -> Simulation<L> {
         self.simulation_growing_to(surface_energy, self.radii.iter().copied().fold(0.0, f64::max))
     }
@@ -122,7 +123,8 @@ impl Packing {
             L::damping_factors(e, DampingMapping::Paper)
         })
         .expect("valid material");
-        let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius };
+        let skin = std::env::var("DEM_SKIN").ok().and_then(|s| s.parse().ok()).unwrap_or(2.5e-6);
+        let settings = Settings { dt: 1e-8, skin, max_radius };
         Simulation::new(particles, BoxWalls::closed(self.bounds), table, settings).expect("valid simulation")
     }
 }

@@ -146,6 +146,7 @@ fn protocol_state_round_trips_through_serde() {
         schedule: GrowthSchedule::Exponential { time_constant: 1e-3 },
         step_policy: StepPolicy::Fixed,
         gravity_during_growth: false,
+        growth_gravity_scale: 1.0,
         quiescence: Quiescence::default(),
         t_end: 0.1,
         gravity: None,

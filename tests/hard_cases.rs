@@ -621,3 +621,46 @@ mod energy {
         assert!(e1 < e0, "dissipation is positive");
     }
 }
+
+// ---------------------------------------------------------------- the contact step policy
+
+/// The hard GP cases with the contact step policy instead of their own rule: the largest step
+/// is 0.9 of the final size's Rayleigh step (4x the cases' 0.235), the contacts set the rest.
+const CONTACT_POLICY: [&str; 3] = ["time.policy=contacts", "time.rayleigh_fraction=0.9", "protocol.adaptive_step=false"];
+
+#[test]
+fn jkr_growth_from_xi_001_is_stable_under_the_contact_policy() {
+    // The case that blows up at the fixed step (above) runs to its end.
+    let (_, out, inv) = run_ok(&load("fixed_step_jkr", &CONTACT_POLICY, None), 0.05, EnergyScale::FinalMgh(1.0));
+    assert_eq!(out.stages[1].end_reason, "full size", "{:?}", out.stages);
+    assert!(inv.series.iter().any(|s| s.2 > 0), "the seeds must have bonded");
+}
+
+#[test]
+fn hard_growth_cases_hold_under_the_contact_policy() {
+    for (name, overlap, scale) in [
+        ("stiff_gp", 0.05, EnergyScale::FinalMgh(1.0)),
+        ("tiny_gp", 0.05, EnergyScale::FinalMgh(1.0)),
+        ("fixed_step_hertz", 0.05, EnergyScale::FinalMgh(1.0)),
+        ("jkr_agglomerate", 0.10, EnergyScale::FinalMgh(100.0)),
+    ] {
+        let (_, out, _) = run_ok(&load(name, &CONTACT_POLICY, None), overlap, scale);
+        assert_eq!(out.stages[1].end_reason, "full size", "{name}: {:?}", out.stages);
+    }
+    // Very fast growth: the pack expands at H / T, no particle may outrun it.
+    let lc = load("fast_growth", &CONTACT_POLICY, None);
+    let res = Resolved::new(&lc, &Readers::none()).unwrap();
+    let mass: f64 = res.radii.iter().map(|r| res.material.density * 4.0 / 3.0 * PI * r.powi(3)).sum();
+    let v_growth = res.bounds.size().z / 1e-4;
+    let (_, _, inv) = run_ok(&lc, 0.05, EnergyScale::Absolute(0.5 * mass * v_growth * v_growth));
+    assert!(inv.worst_speed < v_growth, "{} m/s", inv.worst_speed);
+}
+
+#[test]
+fn stiff_and_tiny_settling_hold_under_the_contact_policy() {
+    // (Bouncing beds: whether a sample catches a contact is chance, so only the invariants.)
+    for name in ["stiff_ff", "tiny_ff"] {
+        let (_, out, _) = run_ok(&load(name, &CONTACT_POLICY[..2], None), 0.01, EnergyScale::InitialPe(1.0));
+        assert!(out.stages.len() >= 2, "{name}");
+    }
+}

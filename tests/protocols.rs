@@ -137,3 +137,80 @@ fn same_case_same_state_for_any_thread_count() {
         assert_eq!(r.final_state, runs[0].final_state, "bit-identical final state");
     }
 }
+
+#[test]
+fn same_state_for_any_thread_count_under_the_contact_step_and_staged_growth() {
+    // The contact step is a function of the state: it must not depend on the threads either.
+    let set = [
+        "protocol.t_end=0.002",
+        "particles.count=2400",
+        "container.size=[0.3e-3, 0.3e-3, 0.4e-3]",
+        "time.policy=contacts",
+        "time.rayleigh_fraction=0.9",
+        "protocol.adaptive_step=false",
+        "protocol.xi=0.5",
+        "protocol.staged_growth={ dilute_rate = 500.0, forming_rate = 100.0, jammed_rate = 200.0 }",
+    ];
+    let runs: Vec<(RunOutcome, Resolved)> = [1usize, 2]
+        .iter()
+        .map(|&t| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+            pool.install(|| {
+                let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quick/hertz_gp1.toml");
+                let mut text = std::fs::read_to_string(path).unwrap();
+                text = text.replace("growth_time_constant = 2e-3", "");
+                let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+                let lc = dem_core::case::load_case_str(&text, &set, "hertz_gp1 staged", ".".into()).unwrap();
+                let res = Resolved::new(&lc, &Readers::none()).unwrap();
+                let out = run_resolved(&res, &lc.case.output, &mut Centroid::default()).unwrap();
+                (out, res)
+            })
+        })
+        .collect();
+    let (out, res) = &runs[0];
+    assert!(out.steps > 2_000);
+    assert_eq!(out.stages[1].end_reason, "full size", "{:?}", out.stages);
+    assert_eq!(out.final_state.radii, res.radii);
+    assert_eq!(runs[1].0.final_state, out.final_state, "bit-identical final state");
+}
+
+/// Records the velocity of particle 0 when the growth ends.
+#[derive(Default)]
+struct EndOfGrowth(Option<dem_core::Vec3>);
+
+impl Observer for EndOfGrowth {
+    fn stage_done(&mut self, sim: &dyn SimView, record: &dem_core::protocol::StageRecord) -> Result<()> {
+        if record.name == "grow" {
+            self.0 = Some(sim.particles().vel[0]);
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn growth_gravity_scale_multiplies_gravity_while_growing_only() {
+    // One particle alone in a tall box falls freely: at the end of the growth (t_g = T ln 100)
+    // its speed is 4 g t_g exactly (velocity Verlet is exact under a constant force).
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quick/hertz_gp1.toml");
+    let set: Vec<String> = ["particles.count=1", "container.size=[1e-3, 1e-3, 0.1]", "protocol.growth_time_constant=2e-4", "protocol.growth_gravity_scale=4.0", "protocol.t_end=0.0012", "protocol.adaptive_step=false"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let lc = load_case_file(&path, &set).unwrap();
+    let res = Resolved::new(&lc, &Readers::none()).unwrap();
+    let mut obs = EndOfGrowth::default();
+    let out = run_resolved(&res, &lc.case.output, &mut obs).unwrap();
+    let t_grow = out.stages[1].sim_time;
+    let v = obs.0.expect("the growth ended");
+    assert!((v.z / (-4.0 * 9.81 * t_grow) - 1.0).abs() < 1e-9, "{} vs {}", v.z, -4.0 * 9.81 * t_grow);
+    // Then the case's gravity: over the settle the speed grows by g, not 4 g, per second.
+    let t_end = out.time;
+    let dv = out.final_state.velocities[0].z - v.z;
+    assert!((dv / (-9.81 * (t_end - t_grow)) - 1.0).abs() < 1e-6, "{dv}");
+    // And GP2 refuses the scale: there is no gravity to scale while growing.
+    let mut bad = set.clone();
+    bad.push("protocol.gravity_during_growth=false".into());
+    let lc = load_case_file(&path, &bad).unwrap();
+    let e = Resolved::new(&lc, &Readers::none()).unwrap_err().to_string();
+    assert!(e.contains("protocol.growth_gravity_scale"), "{e}");
+}

@@ -30,6 +30,10 @@ pub fn check(path: &Path, json: bool, set: &[String]) -> Result<(), CliError> {
         "contact duration  {:.4e} s at {} m/s ({:.1} steps per contact)",
         r.contact_duration, r.contact_duration_velocity, r.steps_per_contact
     );
+    println!("step policy       {}", r.step_policy);
+    if let Some(g) = &r.growth {
+        println!("growth            {g}");
+    }
     println!("skin              {:.4e} m", r.skin);
     println!("steps to t_end    {} (t_end {} s; stages may end earlier at rest)", r.expected_steps, r.t_end);
     Ok(())

@@ -6,6 +6,7 @@
 mod accuracy;
 mod analyze;
 mod check;
+mod export;
 mod fingerprint;
 mod progress;
 mod run;
@@ -88,6 +89,19 @@ enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+    },
+    /// Write a state of a result file (the final one, or snapshot N) as a LAMMPS data file
+    /// (.data) or a CSV (.csv), e.g. a GP run's seeds for a peer engine; or (.h5) the result
+    /// without its snapshots, e.g. to keep as a reference packing.
+    Export {
+        /// The result file.
+        result: PathBuf,
+        /// Snapshot number (0: the first, at the start of the run); default the final state.
+        #[arg(long)]
+        snapshot: Option<usize>,
+        /// Output file: .data, .csv or .h5.
+        #[arg(short, long)]
+        output: PathBuf,
     },
     /// Studies: `paper` runs the paper's nine cases and compares them.
     Study {
@@ -209,6 +223,7 @@ fn main() -> ExitCode {
         Command::Fingerprint { packings, references, confidence, material_from, at_rest, json } => {
             fingerprint::fingerprint_command(&fingerprint::Args { packings, references, confidence, material_from, at_rest, json })
         }
+        Command::Export { result, snapshot, output } => export::export_command(&result, snapshot, &output),
         Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {
             analyze::analyze_command(&result, json, cn_cutoff, &grid, rdf_max, rdf_bins)
         }

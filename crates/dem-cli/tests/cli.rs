@@ -454,3 +454,84 @@ fn law_and_protocol_knobs_run_gp_in_the_reference_box() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("free-fall"));
 }
+
+#[test]
+fn fingerprint_compares_with_references_and_export_hands_a_state_to_a_peer() {
+    let d = tmp("fingerprint");
+    // Four quick GP2 packings of different seeds: three references and one to judge.
+    for seed in 1..=4 {
+        let h5 = d.join(format!("s{seed}.h5"));
+        let out = dem(&[
+            "run",
+            "cases/quick/hertz_gp2.toml",
+            "-o",
+            h5.to_str().unwrap(),
+            "--quiet",
+            "--set",
+            &format!("seed={seed}"),
+            "--set",
+            "output.snapshot_interval=1.0",
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let refs = d.join("refs");
+    std::fs::create_dir_all(&refs).unwrap();
+    for seed in 1..=3 {
+        std::fs::rename(d.join(format!("s{seed}.h5")), refs.join(format!("s{seed}.h5"))).unwrap();
+    }
+    let s4 = d.join("s4.h5");
+    let out = dem(&["fingerprint", s4.to_str().unwrap(), "--reference", refs.to_str().unwrap(), "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = v["comparison"]["rows"].as_array().unwrap();
+    assert!(rows.len() >= 15, "{} metrics", rows.len());
+    assert_eq!(v["references"].as_array().unwrap().len(), 3);
+    assert_eq!(v["reference_self_check"].as_array().unwrap().len(), 3);
+    // The packing compared with itself (three times) is within on every metric, at a spread of 0.
+    let same = dem(&["fingerprint", s4.to_str().unwrap(), "-r", s4.to_str().unwrap(), "-r", s4.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&same.stdout);
+    assert!(text.contains("verdict: the same packing"), "{text}");
+    let rest = v["packings"][0]["fingerprint"]["rest"]["unbalanced_force_ratio"].as_f64();
+    assert!(rest.is_some_and(|u| u.is_finite() && u >= 0.0), "forces are stored with the final state");
+    // A dump has no material: without --material-from it is refused with the reason.
+    let data = d.join("seeds.data");
+    let out = dem(&["export", s4.to_str().unwrap(), "--snapshot", "0", "-o", data.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let seeds = dem_core::io::read_lammps_data(&data).unwrap();
+    assert_eq!(seeds.len(), 300);
+    assert!(seeds.radii.iter().all(|&r| (r - 0.01 * 12.5e-6).abs() < 1e-18), "the seeds' radii");
+    let dump = d.join("final.dump");
+    let f = dem_core::io::read_packing(&s4).unwrap();
+    let mut text = format!("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n", f.radii.len());
+    for k in 0..3 {
+        text += &format!("{:e} {:e}\n", f.bounds.lo[k], f.bounds.hi[k]);
+    }
+    text += "ITEM: ATOMS id radius x y z\n";
+    for (i, (x, r)) in f.positions.iter().zip(&f.radii).enumerate() {
+        text += &format!("{} {r:e} {:e} {:e} {:e}\n", i + 1, x.x, x.y, x.z);
+    }
+    std::fs::write(&dump, text).unwrap();
+    let out = dem(&["fingerprint", dump.to_str().unwrap(), "-r", refs.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--material-from"));
+    let out = dem(&["fingerprint", dump.to_str().unwrap(), "-r", refs.to_str().unwrap(), "--material-from", "cases/quick/hertz_gp2.toml", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let w: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The dump is the same packing as s4: its metrics are the result file's.
+    let (a, b) = (&w["comparison"]["rows"], &v["comparison"]["rows"]);
+    for k in 0..rows.len() {
+        let (x, y) = (a[k]["candidate_mean"].as_f64().unwrap(), b[k]["candidate_mean"].as_f64().unwrap());
+        assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{}: {x} vs {y}", a[k]["key"]);
+    }
+    // Bad inputs: one reference (no spread), a confidence of 1, a folder with no packings.
+    let out = dem(&["fingerprint", s4.to_str().unwrap(), "-r", s4.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("references"));
+    let out = dem(&["fingerprint", s4.to_str().unwrap(), "-r", refs.to_str().unwrap(), "--confidence", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = dem(&["fingerprint", s4.to_str().unwrap(), "-r", empty.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no .h5 result or .dump file"));
+}

@@ -287,3 +287,47 @@ impl Growth for GrowthLaw {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn staged_growth_changes_rate_at_its_thresholds_without_a_jump() {
+        let mut g = StagedGrowth::new(vec![2.0, 1.0], 0.5, [100.0, 10.0, 40.0], [0.5, 4.0], 0.0);
+        assert_eq!(g.factor(1e-3), 0.6);
+        g.control(1e-3, 0.4); // still dilute
+        assert_eq!((g.stage, g.rate()), (0, 100.0));
+        g.control(2e-3, 0.6); // forming: the factor goes on from where it was
+        assert_eq!(g.stage, 1);
+        assert!((g.factor(2e-3) - 0.7).abs() < 1e-15);
+        assert!((g.factor(3e-3) - 0.71).abs() < 1e-15);
+        g.control(3e-3, 0.2); // never back
+        assert_eq!(g.stage, 1);
+        g.control(3e-3, 9.0); // past both thresholds at once: jammed
+        assert_eq!(g.stage, 2);
+        let law = GrowthLaw::Staged(g.clone());
+        assert!((law.completion_time() - (3e-3 + 0.29 / 40.0)).abs() < 1e-15);
+        assert_eq!(law.speed(3e-3), 40.0 * 2.0);
+        let mut g = g;
+        let (f, t) = g.uniform(1.0).unwrap();
+        assert_eq!((f, t), (1.0, &[2.0, 1.0][..]));
+        assert!(g.done());
+        assert!(g.uniform(1.1).is_none());
+    }
+
+    #[test]
+    fn the_untagged_growth_law_reads_back_as_itself() {
+        for law in [
+            GrowthLaw::Exponential(ExponentialGrowth::new(vec![1.0], 0.01, 8e-3, 0.0)),
+            GrowthLaw::Staged(StagedGrowth::new(vec![1.0], 0.3, [1.0, 2.0, 3.0], [0.5, 4.0], 1e-3)),
+        ] {
+            let back: GrowthLaw = serde_json::from_str(&serde_json::to_string(&law).unwrap()).unwrap();
+            assert_eq!(back, law);
+        }
+        // Eq 12's speed: r_target e^(-t/T) / T.
+        let e = GrowthLaw::Exponential(ExponentialGrowth::new(vec![1.0, 3.0], 0.01, 2.0, 0.0));
+        assert!((e.speed(2.0) - 3.0 * (-1.0f64).exp() / 2.0).abs() < 1e-15);
+        assert_eq!(e.time_scale(), 2.0);
+    }
+}

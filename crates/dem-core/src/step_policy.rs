@@ -5,14 +5,16 @@
 //! - `max_step`;
 //! - for each touching (or soon touching) contact, `stability / omega` with
 //!   omega = sqrt(S / m*), S the law's normal stiffness at the overlap the contact may
-//!   reach before the next update: its overlap plus what the relative speed (raised by what
-//!   gravity can add to it) and the growth add before the next update (`interval` steps of at most twice the current step: the step at most doubles
-//!   from one update to the next, so the estimate holds whatever the new step). Velocity Verlet is stable for
-//!   omega dt < 2; a particle held by several contacts vibrates up to ~2.5 times faster than
-//!   one contact, hence a default of 0.4;
+//!   reach before the next update: its overlap plus what its approach adds over `interval`
+//!   steps of at most twice the current step (the step at most doubles from one update to
+//!   the next), but no more than the contact's energy reaches (its elastic energy plus the
+//!   kinetic energy of the approach). The approach speed is the relative speed, raised by
+//!   what gravity can add to it before the next update and by the growth closing the gap.
+//!   Velocity Verlet is stable for omega dt < 2; a particle held by several contacts
+//!   vibrates up to ~2.5 times faster than one contact, hence a default of 0.4;
 //! - for each approaching pair, `4 / (steps_per_collision omega_i)`, omega_i at the overlap
-//!   of a Hertz impact at the pair's relative speed (the contact then lasts 4.03 / omega_i:
-//!   a collision spans at least `steps_per_collision` steps).
+//!   of a Hertz impact at that approach speed (the contact then lasts 4.03 / omega_i: a
+//!   collision spans at least `steps_per_collision` steps).
 //!
 //! So a bed at rest, or seeds drifting apart, are stepped at `max_step`, and the step
 //! shrinks only where a contact is stiff (large overlap, JKR neck, small particles) or a
@@ -84,14 +86,16 @@ impl ContactStep {
 /// gap.
 #[inline]
 fn contact_limit<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams, overlap: f64, reach: f64, v: f64, closing: f64, r_eff: f64, m_eff: f64) -> f64 {
-    let ahead = overlap + (v + closing) * lookahead;
+    // Growth closes a gap like an approach: it adds to the speed of the collision.
+    let v = v + closing;
+    let ahead = overlap + v * lookahead;
     if ahead <= -reach {
         return f64::INFINITY;
     }
-    // The overlap cannot pass what the contact's energy reaches (Hertz: its elastic energy
-    // now plus the kinetic energy of the relative motion), however long the lookahead.
+    // The overlap the contact may reach before the next update, but never beyond what its
+    // energy reaches (Hertz: its elastic energy now plus the kinetic energy of the approach).
     let impact = hertz_max_overlap(p.e_star, r_eff, m_eff, v);
-    let energy = (overlap.max(0.0).powf(2.5) + impact.powf(2.5)).powf(0.4) + closing * lookahead;
+    let energy = (overlap.max(0.0).powf(2.5) + impact.powf(2.5)).powf(0.4);
     let static_overlap = ahead.min(energy).max(1e-12 * r_eff);
     let s = L::stiffness(p, static_overlap, r_eff, m_eff);
     let mut dt = if s > 0.0 { c.stability * (m_eff / s).sqrt() } else { f64::INFINITY };

@@ -436,6 +436,24 @@ impl Resolved {
             container: [0, 1, 2].map(|k| self.bounds.size()[k]),
             solid_fraction_final_box: solid / self.bounds.volume(),
             skin: self.skin,
+            step_policy: match self.step_policy {
+                StepPolicy::Fixed => "fixed".into(),
+                StepPolicy::Contacts(c) => format!(
+                    "contacts: at most the step above, omega dt <= {} per contact, >= {} steps per collision, updated every {} steps",
+                    c.stability, c.steps_per_collision, c.interval
+                ),
+            },
+            growth: match self.protocol {
+                ProtocolSpec::GrowInPlace { growth_time_constant: Some(t), xi, growth_gravity_scale, .. } => {
+                    let g = if growth_gravity_scale != 1.0 { format!(", gravity x {growth_gravity_scale} while growing") } else { String::new() };
+                    Some(format!("eq 12 from xi = {xi}, T = {t:e} s (full size at {:.4e} s){g}", t * (1.0 / xi).ln()))
+                }
+                ProtocolSpec::GrowInPlace { staged_growth: Some(s), xi, .. } => Some(format!(
+                    "staged from xi = {xi}: df/dt {} / {} / {} 1/s while dilute / forming (from {} contacts per particle) / jammed (from {})",
+                    s.dilute_rate, s.forming_rate, s.jammed_rate, s.forming_from, s.jammed_from
+                )),
+                _ => None,
+            },
         }
     }
 }
@@ -585,6 +603,10 @@ pub struct CheckReport {
     pub solid_fraction_final_box: f64,
     /// Neighbour skin, m.
     pub skin: f64,
+    /// How the step is chosen.
+    pub step_policy: String,
+    /// GP: the growth schedule.
+    pub growth: Option<String>,
 }
 
 impl ProtocolSpec {
@@ -628,6 +650,7 @@ impl ProtocolSpec {
             growth_time_constant,
             staged_growth,
             gravity_during_growth,
+            growth_gravity_scale,
             adaptive_step,
             quiescence,
         } = *self
@@ -659,6 +682,7 @@ impl ProtocolSpec {
             schedule,
             step_policy,
             gravity_during_growth,
+            growth_gravity_scale,
             quiescence,
             t_end,
             gravity,

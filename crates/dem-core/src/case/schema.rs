@@ -344,6 +344,12 @@ pub enum ProtocolSpec {
         /// Gravity during growth (GP1) or only after it (GP2).
         #[serde(default = "yes")]
         gravity_during_growth: bool,
+        /// GP1: gravity during growth is this many times the case's. With the growth time
+        /// constant divided by k, k^2 runs the paper's growth in 1/k of its time: hard
+        /// spheres under gravity then move along the same paths, k times faster (the
+        /// Froude number T sqrt(g / d) is the paper's). Default 1.
+        #[serde(default = "one")]
+        growth_gravity_scale: f64,
         /// Scale dt with the particle size during growth (keeps dt / Rayleigh step fixed).
         #[serde(default = "yes")]
         adaptive_step: bool,

@@ -53,6 +53,9 @@ pub struct GrowInPlaceParams {
     pub step_policy: StepPolicy,
     /// Gravity during growth (GP1: true; GP2: false).
     pub gravity_during_growth: bool,
+    /// Factor on gravity during growth (GP1; 1: the case's gravity).
+    #[serde(default = "one")]
+    pub growth_gravity_scale: f64,
     /// Quiescence criterion of Settle.
     pub quiescence: Quiescence,
     /// End of the run, s.
@@ -98,6 +101,13 @@ impl GrowInPlaceParams {
                     "must be false with time.policy = \"contacts\" (the contacts set the step)",
                 ));
             }
+        }
+        require_positive("protocol.growth_gravity_scale", self.growth_gravity_scale)?;
+        if self.growth_gravity_scale != 1.0 && !self.gravity_during_growth {
+            return Err(DemError::invalid(
+                "protocol.growth_gravity_scale",
+                "scales gravity during growth: it needs gravity_during_growth = true (GP1)",
+            ));
         }
         require_positive("protocol.t_end", self.t_end)?;
         self.quiescence.validate("protocol.quiescence")
@@ -164,7 +174,8 @@ impl Protocol for GrowInPlace {
         let t_end = self.params.t_end;
         let rec = match stage {
             Stage::Grow => {
-                let g = if self.params.gravity_during_growth { self.params.gravity } else { None };
+                let scale = self.params.growth_gravity_scale;
+                let g = if self.params.gravity_during_growth { self.params.gravity.map(|g| Gravity(g.0 * scale)) } else { None };
                 let mut max = max_steps;
                 if let (GrowthLaw::Staged(st), Schedule::Staged { control_interval, .. }) =
                     (&mut self.growth, self.params.schedule)
@@ -221,6 +232,10 @@ impl Protocol for GrowInPlace {
         }
         Ok(rec)
     }
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// The first multiple of `k` above `steps`.
