@@ -27,14 +27,14 @@ pub struct Args {
 
 /// A file's fingerprint, with the file and when the state was taken.
 #[derive(Serialize)]
-struct Named {
-    path: String,
-    time: Option<f64>,
-    fingerprint: Fingerprint,
+pub(crate) struct Named {
+    pub(crate) path: String,
+    pub(crate) time: Option<f64>,
+    pub(crate) fingerprint: Fingerprint,
 }
 
 /// Folders stand for the result files and dumps in them (sorted by name).
-fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, CliError> {
+pub(crate) fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, CliError> {
     let mut out = Vec::new();
     for p in paths {
         if p.is_dir() {
@@ -65,7 +65,7 @@ fn material_of(path: &Path) -> Result<Material, CliError> {
         .ok_or_else(|| CliError::input(format!("--material-from {}: the file records no material", path.display())))
 }
 
-fn fingerprint_of(path: &Path, fallback: Option<&Material>) -> Result<Named, CliError> {
+pub(crate) fn fingerprint_of(path: &Path, fallback: Option<&Material>) -> Result<Named, CliError> {
     let pf: PackingFile = read_packing(path).map_err(|e| CliError::input(e.to_string()))?;
     let m = pf.material.as_ref().or(fallback).ok_or_else(|| {
         CliError::input(format!(

@@ -166,6 +166,13 @@ enum StudyCommand {
         /// Override a field of every case (repeatable), e.g. --set particles.count=1000.
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         set: Vec<String>,
+        /// Also run each law's fast GP presets (cases/fast, or cases/quick/fast) in its FF box.
+        #[arg(long)]
+        fast: bool,
+        /// Reference packings, one folder per law and protocol (e.g. references/hertz_gp1),
+        /// for the report's fingerprint columns.
+        #[arg(long, default_value = "references")]
+        references: PathBuf,
     },
 }
 
@@ -217,8 +224,17 @@ fn main() -> ExitCode {
         Command::Study { which: StudyCommand::Accuracy { case, out, knobs, seeds, jobs, set } } => {
             accuracy::study_accuracy(&case, &out, &knobs, seeds, jobs, &set)
         }
-        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, laws, set } } => {
-            study::study_paper(cases, &out, jobs, scale == "quick", &laws, &set)
+        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, laws, set, fast, references } } => {
+            study::study_paper(&study::PaperArgs {
+                cases,
+                out,
+                jobs,
+                quick: scale == "quick",
+                laws,
+                overrides: set,
+                fast,
+                references,
+            })
         }
         Command::Fingerprint { packings, references, confidence, material_from, at_rest, json } => {
             fingerprint::fingerprint_command(&fingerprint::Args { packings, references, confidence, material_from, at_rest, json })

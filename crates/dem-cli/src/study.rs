@@ -6,7 +6,7 @@
 //! of the same settings.
 
 use crate::CliError;
-use dem_core::analysis::{AnalysisOptions, AnalysisReport};
+use dem_core::analysis::{AnalysisOptions, AnalysisReport, Fingerprint, compare, pair_distances};
 use dem_core::case::{LoadedCase, execute, load_case_file, read_checkpoint, resume_checkpoint};
 use dem_core::io::{CheckpointFile, ResultFile, StageRecord, checkpoint_path};
 use dem_core::protocol::Observer;
@@ -31,6 +31,16 @@ fn resumable(cp: &Path, lc: &LoadedCase) -> Result<Option<CheckpointFile>, Strin
 
 const LAWS: [&str; 3] = ["linear", "hertz", "jkr"];
 const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
+/// The fast presets' runs: `<law>_<gp>_fast`, from `<fast dir>/<law>_<gp>.toml`.
+const FAST: [&str; 2] = ["gp1_fast", "gp2_fast"];
+
+/// The case file of run `name`.
+fn case_file(name: &str, dir: &Path, fast_dir: &Path) -> PathBuf {
+    match name.strip_suffix("_fast") {
+        Some(base) => fast_dir.join(format!("{base}.toml")),
+        None => dir.join(format!("{name}.toml")),
+    }
+}
 
 /// The paper's figures (SPEC section 5), for FF; GP runs are compared with their FF.
 #[allow(clippy::approx_constant)] // 6.28 is the paper's coordination number, not tau
@@ -70,19 +80,40 @@ struct Row {
     rel_err_cn: Option<f64>,
     /// GP only: FF wall time over this run's.
     ff_over_gp_time: Option<f64>,
+    /// GP only, with references: fingerprint metrics within the seed spread of its FF run's,
+    /// of how many, and the largest distance over its bound.
+    fingerprint_vs_ff: Option<(usize, usize, f64)>,
+    /// GP only, with references: metrics beyond the paper-settings GP references (one more
+    /// packing's 95% prediction interval), and how many metrics.
+    beyond_references: Option<(usize, usize)>,
     paper_ff_porosity_cells: f64,
     paper_ff_cn: f64,
 }
 
-pub fn study_paper(
-    cases: Option<PathBuf>,
-    out: &Path,
-    jobs: usize,
-    quick: bool,
-    laws: &[String],
-    overrides: &[String],
-) -> Result<(), CliError> {
-    let dir = cases.unwrap_or_else(|| PathBuf::from(if quick { "cases/quick" } else { "cases/paper" }));
+/// What `dem study paper` was asked.
+pub struct PaperArgs {
+    /// Folder of the nine cases (default by scale).
+    pub cases: Option<PathBuf>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Runs at once.
+    pub jobs: usize,
+    /// The quick scale.
+    pub quick: bool,
+    /// Laws to run.
+    pub laws: Vec<String>,
+    /// Overrides of every case.
+    pub overrides: Vec<String>,
+    /// Also run the fast GP presets.
+    pub fast: bool,
+    /// Reference packings, `<dir>/<law>_<gp>/` (for the fingerprint columns).
+    pub references: PathBuf,
+}
+
+pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
+    let (out, jobs, quick, laws, overrides) = (a.out.as_path(), a.jobs, a.quick, &a.laws, &a.overrides);
+    let dir = a.cases.clone().unwrap_or_else(|| PathBuf::from(if quick { "cases/quick" } else { "cases/paper" }));
+    let fast_dir = PathBuf::from(if quick { "cases/quick/fast" } else { "cases/fast" });
     if jobs == 0 {
         return Err(CliError::input("--jobs: must be at least 1"));
     }
@@ -92,10 +123,11 @@ pub fn study_paper(
     if laws.is_empty() {
         return Err(CliError::input("--laws: name at least one of linear, hertz, jkr"));
     }
-    let names: Vec<String> = laws.iter().flat_map(|l| PROTOCOLS.iter().map(move |p| format!("{l}_{p}"))).collect();
+    let protocols: Vec<&str> = PROTOCOLS.iter().chain(if a.fast { &FAST[..] } else { &[] }).copied().collect();
+    let names: Vec<String> = laws.iter().flat_map(|l| protocols.iter().map(move |p| format!("{l}_{p}"))).collect();
     // Check every case before running any.
     for n in &names {
-        load_case_file(&dir.join(format!("{n}.toml")), overrides)?;
+        load_case_file(&case_file(n, &dir, &fast_dir), overrides)?;
     }
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -127,12 +159,13 @@ pub fn study_paper(
                         if let Some((law, p)) = name.split_once('_')
                             && p != "ff"
                         {
+                            // GP in the box its law's FF run ended in.
                             let ff = std::path::absolute(out.join(format!("{law}_ff.h5"))).unwrap_or_default();
                             set.push(format!("container.height_from=\"{}\"", ff.display()));
                         }
                         let mut obs = Stop(stop.clone());
                         let opts = AnalysisOptions::default();
-                        let run = load_case_file(&dir.join(format!("{name}.toml")), &set).and_then(|lc| {
+                        let run = load_case_file(&case_file(name, &dir, &fast_dir), &set).and_then(|lc| {
                             let cp = checkpoint_path(&h5);
                             match resumable(&cp, &lc) {
                                 Ok(Some(old)) => {
@@ -174,7 +207,7 @@ pub fn study_paper(
             .map_err(|e| CliError::failure(format!("{}: no analysis ({e}); run dem analyze on it", h5.display())))?;
         let end = f.final_state().map_err(|e| CliError::failure(e.to_string()))?;
         let box_height = end.map_or(f64::NAN, |s| s.bounds.hi.z - s.bounds.lo.z);
-        let (law, protocol) = n.split_once('_').unwrap();
+        let (law, protocol) = n.split_once('_').expect("names are law_protocol");
         let (pp, pc) = paper_ff(law);
         rows.push(Row {
             case: n.clone(),
@@ -192,6 +225,8 @@ pub fn study_paper(
             rel_err_porosity_cells: None,
             rel_err_cn: None,
             ff_over_gp_time: None,
+            fingerprint_vs_ff: None,
+            beyond_references: None,
             paper_ff_porosity_cells: pp,
             paper_ff_cn: pc,
         });
@@ -202,10 +237,20 @@ pub fn study_paper(
             .find(|r| r.law == law && r.protocol == "ff")
             .map(|r| (r.porosity_cells_mean, r.cn_mean, r.wall_seconds));
         if let Some((fp, fc, ft)) = ff {
+            let ff_print = crate::fingerprint::fingerprint_of(&out.join(format!("{law}_ff.h5")), None)?.fingerprint;
             for r in rows.iter_mut().filter(|r| r.law == law && r.protocol != "ff") {
                 r.rel_err_porosity_cells = Some(r.porosity_cells_mean / fp - 1.0);
                 r.rel_err_cn = Some(r.cn_mean / fc - 1.0);
                 r.ff_over_gp_time = Some(ft / r.wall_seconds);
+                let gp = r.protocol.trim_end_matches("_fast");
+                let Some(refs) = reference_prints(&a.references.join(format!("{law}_{gp}")))? else { continue };
+                let mine = crate::fingerprint::fingerprint_of(&out.join(format!("{}.h5", r.case)), None)?.fingerprint;
+                let err = |e: dem_core::analysis::AnalysisError| CliError::failure(e.to_string());
+                let d = pair_distances(&mine, &ff_print, &refs, 0.95).map_err(err)?;
+                let within = d.iter().filter(|x| x.1 <= 1.0).count();
+                r.fingerprint_vs_ff = Some((within, d.len(), d.iter().map(|x| x.1).fold(0.0, f64::max)));
+                let c = compare(std::slice::from_ref(&mine), &refs, 0.95).map_err(err)?;
+                r.beyond_references = Some((c.beyond().count(), c.rows.len()));
             }
         }
     }
@@ -218,6 +263,22 @@ pub fn study_paper(
     println!("{report}");
     println!("written: {}, {}", out.join("report.md").display(), out.join("summary.json").display());
     Ok(())
+}
+
+/// The fingerprints of the reference packings in `dir`, when there are two or more.
+fn reference_prints(dir: &Path) -> Result<Option<Vec<Fingerprint>>, CliError> {
+    if !dir.is_dir() {
+        return Ok(None);
+    }
+    let files = crate::fingerprint::expand(&[dir.to_path_buf()])?;
+    if files.len() < 2 {
+        return Ok(None);
+    }
+    let prints: Vec<Fingerprint> = files
+        .iter()
+        .map(|f| crate::fingerprint::fingerprint_of(f, None).map(|n| n.fingerprint))
+        .collect::<Result<_, _>>()?;
+    Ok(Some(prints))
 }
 
 /// The paper's Figures 2-5 as PNGs, drawn by the Python module's `dem.plot` when a Python
@@ -266,13 +327,13 @@ fn report(rows: &[Row], dir: &Path, quick: bool) -> String {
     if quick {
         s += "Quick cases (300 particles, E/100): for checking the pipeline, not for comparison with the paper's numbers.\n\n";
     }
-    s += "| run | box height mm | porosity | cells mean | CN | CN std | RDF peaks r (g) | wall s | sim s | cells vs FF | CN vs FF | FF/GP time |\n";
-    s += "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "| run | box height mm | porosity | cells mean | CN | CN std | RDF peaks r (g) | wall s | sim s | cells vs FF | CN vs FF | FF/GP time | fingerprint vs FF | vs GP references |\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for r in rows {
         let peaks: Vec<String> =
             r.rdf_peaks.iter().map(|p| p.map_or("-".into(), |(r, g)| format!("{r:.2} ({g:.1})"))).collect();
         s += &format!(
-            "| {} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {} | {:.1} | {:.4} | {} | {} | {} |\n",
+            "| {} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {} | {:.1} | {:.4} | {} | {} | {} | {} | {} |\n",
             r.case,
             1e3 * r.box_height,
             r.porosity,
@@ -285,8 +346,14 @@ fn report(rows: &[Row], dir: &Path, quick: bool) -> String {
             pct(r.rel_err_porosity_cells),
             pct(r.rel_err_cn),
             r.ff_over_gp_time.map_or("-".into(), |t| format!("{t:.2}")),
+            r.fingerprint_vs_ff.map_or("-".into(), |(w, n, m)| format!("{w}/{n} within (worst {m:.1}x)")),
+            r.beyond_references.map_or("-".into(), |(b, n)| format!("{} of {n} within", n - b)),
         );
     }
+    s += "\nFingerprint vs FF: the GP packing's metrics against its FF run's, each within when the difference is \
+          inside the bound on two packings drawn like the GP references (`references/<law>_<gp>`: 95%, t(n-1) s sqrt 2, \
+          never below the metric's resolution); vs GP references: within one more reference packing's 95% prediction \
+          interval (`dem fingerprint`). `-`: no references for that law and protocol.\n";
     s += "\n## Wall time by stage (s)\n\n| run | stages |\n|---|---|\n";
     for r in rows {
         let st: Vec<String> = r.stages.iter().map(|x| format!("{} {:.1}", x.name, x.wall_seconds)).collect();

@@ -37,7 +37,7 @@ pub use rest::{RestOptions, RestState, rest_state};
 pub use spatial_coordination::{SpatialCoordination, spatial_coordination};
 pub use spatial_porosity::{SpatialPorosity, spatial_porosity};
 pub use sphere_box::{sphere_box_volume, sphere_orthant_volume};
-pub use verdict::{Comparison, Row, compare, self_check};
+pub use verdict::{Comparison, Row, compare, pair_distances, self_check};
 pub use wall_profile::{WallProfile, wall_profile};
 
 use crate::math::{Aabb, Vec3};

@@ -124,6 +124,34 @@ pub fn compare(candidates: &[Fingerprint], references: &[Fingerprint], confidenc
     Ok(Comparison { n_references: n, n_candidates: k, confidence, rows })
 }
 
+/// Whether two single packings `a` and `b` are the same packing, by the seed spread of
+/// `references` (two or more): per metric (in fingerprint order), |a - b| over the 95%-style
+/// bound on the difference of two packings drawn like the references, `t(n - 1) s sqrt(2)`
+/// (never below the metric's resolution); a ratio up to 1 is within. For packings that share
+/// no seed family, e.g. a GP run against its FF run.
+pub fn pair_distances(
+    a: &Fingerprint,
+    b: &Fingerprint,
+    references: &[Fingerprint],
+    confidence: f64,
+) -> Result<Vec<(String, f64)>, AnalysisError> {
+    let c = compare(std::slice::from_ref(a), references, confidence)?;
+    if b.metrics.len() != a.metrics.len() || b.metrics.iter().zip(&a.metrics).any(|(x, y)| x.key != y.key) {
+        return Err(AnalysisError::Invalid { arg: "fingerprints", reason: "they do not hold the same metrics".into() });
+    }
+    let n = references.len();
+    let t = t_quantile(n - 1, confidence);
+    Ok(c.rows
+        .iter()
+        .zip(a.metrics.iter().zip(&b.metrics))
+        .map(|(row, (x, y))| {
+            let bound = (t * row.reference_spread * 2f64.sqrt()).max(x.resolution);
+            let d = (x.value - y.value).abs();
+            (row.key.clone(), if bound > 0.0 { d / bound } else if d == 0.0 { 0.0 } else { f64::INFINITY })
+        })
+        .collect())
+}
+
 /// Each reference compared alone with the others (needs three or more): how often the test
 /// calls a packing made like the references "beyond". Returns, per reference, the keys of the
 /// metrics beyond.
