@@ -329,6 +329,7 @@ fn reduced_quick_study_reports_every_run_and_column() {
         "2",
         "--set",
         "particles.count=60",
+        "--fast",
     ];
     let out = dem(&args);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -345,14 +346,16 @@ fn reduced_quick_study_reports_every_run_and_column() {
         "cells vs FF",
         "CN vs FF",
         "FF/GP time",
+        "fingerprint vs FF",
+        "vs GP references",
     ] {
         assert!(report.contains(col), "no column {col}");
     }
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
     let rows = v.as_array().unwrap();
-    assert_eq!(rows.len(), 9);
+    assert_eq!(rows.len(), 15);
     for law in ["linear", "hertz", "jkr"] {
-        for p in ["ff", "gp1", "gp2"] {
+        for p in ["ff", "gp1", "gp2", "gp1_fast", "gp2_fast"] {
             let name = format!("{law}_{p}");
             assert!(report.contains(&format!("| {name} |")), "no row {name}");
             let r = rows.iter().find(|r| r["case"] == name.as_str()).unwrap();
@@ -371,13 +374,31 @@ fn reduced_quick_study_reports_every_run_and_column() {
     // Resumable: a second call keeps every run.
     let out = dem(&args);
     assert!(out.status.success());
-    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 9);
+    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 15);
     // One law's row alone: its three runs, kept, and only they in the report.
     let out = dem(&[&args[..], &["--laws", "hertz"]].concat());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 3);
+    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 5);
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(report.contains("| hertz_gp2 |") && !report.contains("| linear_ff |"));
+    // With references for hertz_gp1 (two packings: the study's own GP1 runs), its rows get
+    // the fingerprint columns; the others keep a dash.
+    let refs = d.join("refs/hertz_gp1");
+    std::fs::create_dir_all(&refs).unwrap();
+    std::fs::copy(d.join("hertz_gp1.h5"), refs.join("a.h5")).unwrap();
+    std::fs::copy(d.join("hertz_gp1_fast.h5"), refs.join("b.h5")).unwrap();
+    let refs_dir = d.join("refs");
+    let with_refs = [&args[..], &["--laws", "hertz", "--references", refs_dir.to_str().unwrap()]].concat();
+    let out = dem(&with_refs);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let row = |n: &str| v.as_array().unwrap().iter().find(|r| r["case"] == n).unwrap().clone();
+    for n in ["hertz_gp1", "hertz_gp1_fast"] {
+        let f = row(n)["fingerprint_vs_ff"].clone();
+        assert!(f.is_array() && f[1].as_u64().unwrap() >= 15, "{n}: {f}");
+        assert!(row(n)["beyond_references"].is_array(), "{n}");
+    }
+    assert!(row("hertz_gp2")["fingerprint_vs_ff"].is_null());
     let out = dem(&[&args[..], &["--laws", "coulomb"]].concat());
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--laws"));
 }
