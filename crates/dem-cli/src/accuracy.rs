@@ -52,6 +52,15 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             "seed_size" if gp => Knob::numeric("seed_size", &[0.01, 0.05, 0.2], "xi (seed / final radius)"),
             "growth_step" if gp => Knob::categorical("growth_step", &["adaptive", "fixed"], "dt while growing"),
             "seed_size" | "growth_step" => continue,
+            // The paper's growth k times faster: T / k, and for GP1 gravity x k^2 while growing.
+            "time_scale" if gp => Knob::numeric("time_scale", &[1.0, 2.0, 4.0, 8.0, 16.0], "k (T / k, gravity x k^2)"),
+            "time_scale" => continue,
+            "step_policy" => Knob::categorical(
+                "step_policy",
+                &["fixed", "contacts_20", "contacts_10", "contacts_6"],
+                "the case's step, or the contacts' (N steps a collision, at most 0.94 Rayleigh)",
+            ),
+            "rest" => Knob::numeric("rest", &[5e-3, 2e-2, 5e-2], "m/s (largest speed at rest)"),
             "stiffness" => Knob::numeric("stiffness", &[1.0, 0.1, 0.01], "x E (dt follows)"),
             "skin" => Knob::numeric("skin", &[0.5, 0.3, 0.1, 0.05], "x d"),
             "law" => Knob::categorical("law", if adhesive { &ADHESIVE_LAWS[..] } else { &LAWS[..] }, "contact law"),
@@ -63,7 +72,8 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             }
             other => {
                 return Err(CliError::input(format!(
-                    "--knobs: unknown knob {other:?} (dt, growth, seed_size, growth_step, stiffness, skin, law, protocol)"
+                    "--knobs: unknown knob {other:?} (dt, growth, seed_size, growth_step, time_scale, step_policy, rest, \
+                     stiffness, skin, law, protocol)"
                 )));
             }
         });
@@ -99,6 +109,35 @@ fn with_knob(
         "growth" => set(&mut t, "protocol", "growth_time_constant", v.into(), &[]),
         "seed_size" => set(&mut t, "protocol", "xi", v.into(), &[]),
         "growth_step" => set(&mut t, "protocol", "adaptive_step", (label == "adaptive").into(), &[]),
+        "time_scale" => {
+            let p = t.get("protocol").and_then(|p| p.as_table()).cloned().unwrap_or_default();
+            let t0 = p.get("growth_time_constant").and_then(|x| x.as_float()).ok_or_else(|| {
+                CliError::input("--knobs time_scale: the case needs protocol.growth_time_constant (eq 12)")
+            })?;
+            set(&mut t, "protocol", "growth_time_constant", (t0 / v).into(), &[]);
+            if p.get("gravity_during_growth").and_then(|x| x.as_bool()).unwrap_or(true) {
+                let g0 = p.get("growth_gravity_scale").and_then(|x| x.as_float()).unwrap_or(1.0);
+                set(&mut t, "protocol", "growth_gravity_scale", (g0 * v * v).into(), &[]);
+            }
+        }
+        "step_policy" => {
+            if let Some(n) = label.strip_prefix("contacts_") {
+                let n: f64 = n.parse().map_err(|_| CliError::failure(format!("step_policy label {label}")))?;
+                set(&mut t, "time", "policy", "contacts".into(), &[]);
+                set(&mut t, "time", "rayleigh_fraction", 0.94.into(), &["step"]);
+                set(&mut t, "time", "steps_per_collision", n.into(), &[]);
+                if t.get("protocol").and_then(|p| p.get("kind")).and_then(|k| k.as_str()) == Some("grow_in_place") {
+                    set(&mut t, "protocol", "adaptive_step", false.into(), &[]);
+                }
+            }
+        }
+        "rest" => {
+            let mut p = sub(&mut t, "protocol");
+            let mut q = p.remove("quiescence").and_then(|q| q.as_table().cloned()).unwrap_or_default();
+            q.insert("max_speed".into(), v.into());
+            p.insert("quiescence".into(), toml::Value::Table(q));
+            t.insert("protocol".into(), toml::Value::Table(p));
+        }
         "stiffness" => {
             set(&mut t, "material", "youngs_modulus", (e0 * v).into(), &[]);
             // Keep the case's dt as a fraction of the (now larger) Rayleigh step.

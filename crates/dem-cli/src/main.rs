@@ -130,9 +130,11 @@ enum StudyCommand {
         /// Output folder.
         #[arg(long, default_value = "out/accuracy")]
         out: PathBuf,
-        /// Knobs to sweep (comma separated): dt, growth, seed_size and growth_step (GP cases:
-        /// time constant, initial size ratio xi, adaptive or fixed dt while growing), stiffness,
-        /// skin, law, protocol (FF cases: GP1 and GP2 in the box FF of the same seed ended in).
+        /// Knobs to sweep (comma separated): dt, growth, seed_size, growth_step and time_scale
+        /// (GP cases: time constant, initial size ratio xi, adaptive or fixed dt while growing,
+        /// the growth k times faster with gravity x k^2), step_policy (the case's step or the
+        /// contacts'), rest (the largest speed of a bed at rest), stiffness, skin, law, protocol
+        /// (FF cases: GP1 and GP2 in the box FF of the same seed ended in).
         #[arg(long, default_value = "dt,growth,stiffness,skin,law", value_delimiter = ',')]
         knobs: Vec<String>,
         /// Seeds per point (>= 2).
