@@ -1,7 +1,9 @@
 //! Particle-steps per second of a full step (neighbour check, forces, integration), Hertz-
 //! Mindlin with the paper's material, dt 1e-8, skin 2.5e-6 m as in the LAMMPS/LIGGGHTS decks,
 //! on one and two threads:
-//! - `step`: the anchors' dense (`dense_gp1`) and dilute falling (`dilute_ff`) states;
+//! - `step`: the anchors' dense (`dense_gp1`) and dilute falling (`dilute_ff`) states, and the
+//!   middle of a paper-settings GP1 growth (`mid10`, `mid20`, `mid30`: its particles at 10, 20
+//!   and 30 ms, radii frozen; neighbours listed, few to most of them touching);
 //! - `growth`: GP1 growing from the anchors' seeds (`gp1_init`, paper time constant 8 ms);
 //! - `scale`: the dense state cut down to ~900 particles and tiled up to 1 000 000 (without
 //!   gravity, so the tiles do not settle onto each other);
@@ -37,7 +39,9 @@ fn bench_sim(c: &mut Criterion, group: &str, label: &str, make: impl Fn() -> Sim
 }
 
 fn step(c: &mut Criterion) {
-    for (state, label) in [("dense_gp1", "dense"), ("dilute_ff", "dilute")] {
+    for (state, label) in
+        [("dense_gp1", "dense"), ("dilute_ff", "dilute"), ("mid10", "mid10"), ("mid20", "mid20"), ("mid30", "mid30")]
+    {
         let Some(p) = Packing::anchor(state) else {
             eprintln!("skipping {state}: ../shared/anchors/data not found");
             continue;

@@ -24,9 +24,14 @@ struct Impact {
 
 /// Runs one impact; `wall` = against the floor, else two particles approaching at V.
 fn impact<L: ContactLaw>(mat: Material, mapping: DampingMapping, against_wall: bool, phase: f64) -> Impact {
+    impact_at::<L>(mat, mapping, against_wall, phase, DT)
+}
+
+/// The same with time step `dt`.
+fn impact_at<L: ContactLaw>(mat: Material, mapping: DampingMapping, against_wall: bool, phase: f64, dt: f64) -> Impact {
     // Start clear of the contact by 1 to 2 steps of approach: `phase` moves the instant of
     // touch-down across one step, where discretisation errors show.
-    let gap = (1.0 + phase) * V * DT;
+    let gap = (1.0 + phase) * V * dt;
     let (pos, bounds, vel) = if against_wall {
         let b = Aabb::new(Vec3::new(-5.0 * R, -5.0 * R, 0.0), Vec3::new(5.0 * R, 5.0 * R, 10.0 * R));
         (vec![Vec3::new(0.0, 0.0, R + gap)], b, vec![Vec3::new(0.0, 0.0, -V)])
@@ -38,7 +43,7 @@ fn impact<L: ContactLaw>(mat: Material, mapping: DampingMapping, against_wall: b
         )
     };
     let n = pos.len();
-    let mut s = sim::<L>(pos, vec![R; n], bounds, mat, wall(0.0), mapping, DT);
+    let mut s = sim::<L>(pos, vec![R; n], bounds, mat, wall(0.0), mapping, dt);
     s.particles.vel = vel;
     s.refresh();
     let ke0 = s.particles.kinetic_energy();
@@ -54,10 +59,10 @@ fn impact<L: ContactLaw>(mat: Material, mapping: DampingMapping, against_wall: b
         max_ov = max_ov.max(ov);
         // Entry and exit times by linear interpolation of the overlap's sign change.
         if prev <= 0.0 && ov > 0.0 && t_in.is_none() {
-            t_in = Some(s.time - DT * ov / (ov - prev));
+            t_in = Some(s.time - dt * ov / (ov - prev));
         }
         if prev > 0.0 && ov <= 0.0 && t_in.is_some() {
-            t_out = Some(s.time - DT * ov / (ov - prev));
+            t_out = Some(s.time - dt * ov / (ov - prev));
         }
         prev = ov;
         if t_out.is_some() && ov < -1e-8 {
@@ -130,5 +135,31 @@ fn hertz_restitution_exact_mapping_gives_back_e() {
             let got = impact::<HertzLaw>(paper_material(e), DampingMapping::RestitutionExact, against_wall, phase);
             assert!((got.restitution / e - 1.0).abs() < 0.01, "wall={against_wall} phase={phase} e={e}: {got:?}");
         }
+    }
+}
+
+#[test]
+fn hertz_restitution_at_the_contact_policys_steps_per_collision() {
+    // The contact step policy (time.policy = "contacts") resolves a collision with at least
+    // `steps_per_collision` steps (default 20, the fast presets 10). What that costs in
+    // restitution, against SPEC's 0.9505, over touch-down phases.
+    let mat = paper_material(0.95);
+    let es = effective_modulus(mat.youngs_modulus, mat.poisson_ratio, mat.youngs_modulus, mat.poisson_ratio);
+    let m = mat.density * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    // Measured: 40 steps 3.8e-4, 20 steps 1.1e-3, 10 steps 2.7e-3, 6 steps 4.8e-3, always
+    // more dissipative than the resolved impact (6 steps is within the 0.005 the paper's dt
+    // is held to above).
+    for (steps, tol) in [(40.0, 5e-4), (20.0, 1.5e-3), (10.0, 3e-3), (6.0, 5e-3)] {
+        let mut worst = 0.0f64;
+        let mut all = Vec::new();
+        for (against_wall, phase) in cases() {
+            let (r_eff, m_eff) = if against_wall { (R, m) } else { (R / 2.0, m / 2.0) };
+            let dt = hertz_contact_duration(es, r_eff, m_eff, V) / steps;
+            let got = impact_at::<HertzLaw>(mat, DampingMapping::Paper, against_wall, phase, dt);
+            worst = worst.max((got.restitution - 0.9505).abs());
+            all.push(got.restitution);
+        }
+        println!("{steps} steps a collision: restitution within {worst:.2e} of 0.9505: {all:.5?}");
+        assert!(worst < tol, "{steps} steps: {worst}");
     }
 }

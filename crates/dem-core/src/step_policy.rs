@@ -162,7 +162,9 @@ pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity
         }
     }
     if std::env::var_os("DEM_DEBUG_STEP").is_some() {
-        eprintln!("step {} t {:.6e} dt {dt:.3e} worst {worst:?}", sim.steps, sim.time);
+        static T0: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+        let wall = T0.get_or_init(std::time::Instant::now).elapsed().as_secs_f64();
+        eprintln!("step {} t {:.6e} dt {dt:.3e} wall {wall:.3} pairs {} worst {worst:?}", sim.steps, sim.time, sim.neighbors().len());
     }
     if dt < c.min_step {
         let (i, j, overlap) = worst.expect("a contact set the step below the largest");
