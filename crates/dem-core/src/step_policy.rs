@@ -3,7 +3,7 @@
 //! With [`StepPolicy::Contacts`] the step is set every `interval` steps from the listed
 //! pairs and the wall contacts, as the smallest of
 //! - `max_step`;
-//! - for each touching (or soon touching) contact, `stability / omega` with
+//! - for each touching contact (or formed adhesive neck), `stability / omega` with
 //!   omega = sqrt(S / m*), S the law's normal stiffness at the overlap the contact may
 //!   reach before the next update: its overlap plus what its approach adds over `interval`
 //!   steps of at most twice the current step (the step at most doubles from one update to
@@ -92,14 +92,21 @@ fn contact_limit<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams,
     if ahead <= -reach {
         return f64::INFINITY;
     }
-    // The overlap the contact may reach before the next update, but never beyond what its
-    // energy reaches (Hertz: its elastic energy now plus the kinetic energy of the approach).
     let impact = hertz_max_overlap(p.e_star, r_eff, m_eff, v);
-    let energy = (overlap.max(0.0).powf(2.5) + impact.powf(2.5)).powf(0.4);
-    let static_overlap = ahead.min(energy).max(1e-12 * r_eff);
-    let s = L::stiffness(p, static_overlap, r_eff, m_eff);
-    let mut dt = if s > 0.0 { c.stability * (m_eff / s).sqrt() } else { f64::INFINITY };
+    let mut dt = f64::INFINITY;
+    if overlap > -reach {
+        // A contact (touching, or an adhesive neck): its stiffness at the overlap it may
+        // reach before the next update, but never beyond what its energy reaches (Hertz: its
+        // elastic energy now plus the kinetic energy of the approach).
+        let energy = (overlap.max(0.0).powf(2.5) + impact.powf(2.5)).powf(0.4);
+        let d = ahead.min(energy).max(1e-12 * r_eff);
+        let s = L::stiffness(p, d, r_eff, m_eff);
+        if s > 0.0 {
+            dt = c.stability * (m_eff / s).sqrt();
+        }
+    }
     if v > 0.0 {
+        // A collision at this approach speed, now or before the next update.
         let s = L::stiffness(p, impact.max(1e-12 * r_eff), r_eff, m_eff);
         if s > 0.0 {
             dt = dt.min(4.0 / c.steps_per_collision * (m_eff / s).sqrt());
