@@ -141,11 +141,6 @@ pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity
         if d < dt {
             dt = d;
             worst = Some((i, Some(j), overlap));
-            if std::env::var_os("DEM_DEBUG_STEP2").is_some() {
-                let vr = (p.vel[j] - p.vel[i]).norm();
-                let s_imp = L::stiffness(pp, hertz_max_overlap(pp.e_star, r_eff, m_eff, v), r_eff, m_eff);
-                eprintln!("  pair v {vr:.2e} gain {gain:.2e} ov {overlap:.2e} r {ri:.2e} impact-dt {:.2e}", 4.0 / c.steps_per_collision * (m_eff / s_imp).sqrt());
-            }
         }
     }
     let w = &sim.walls;
@@ -167,11 +162,6 @@ pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity
                 worst = Some((i, None, overlap));
             }
         }
-    }
-    if std::env::var_os("DEM_DEBUG_STEP").is_some() {
-        static T0: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-        let wall = T0.get_or_init(std::time::Instant::now).elapsed().as_secs_f64();
-        eprintln!("step {} t {:.6e} dt {dt:.3e} wall {wall:.3} pairs {} worst {worst:?}", sim.steps, sim.time, sim.neighbors().len());
     }
     if dt < c.min_step {
         let (i, j, overlap) = worst.expect("a contact set the step below the largest");

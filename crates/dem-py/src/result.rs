@@ -87,6 +87,7 @@ pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
         ("plate_z", &ts.plate_z),
         ("max_speed", &ts.max_speed),
         ("coordination", &ts.coordination),
+        ("dt", &ts.dt),
     ] {
         t.set_item(name, f64_array(py, v))?;
     }

@@ -5,7 +5,8 @@
 //! - root attributes `format = "dem-result"`, `format_version = 1`;
 //! - `/info`: attributes of [`RunInfo`] (strings, `seed` u64, `threads` u64, `created_unix`);
 //! - `/stages`: 1-D datasets `name`, `steps`, `sim_time`, `wall_seconds`, `end_reason`;
-//! - `/timeseries`: 1-D f64 datasets named after the fields of [`TimeSeries`];
+//! - `/timeseries`: 1-D f64 datasets named after the fields of [`TimeSeries`] (`dt` absent in
+//!   files written before 2026-12-17);
 //! - `/snapshots/NNNNNN` (000000, 000001...) and `/final`: datasets `positions` (N,3),
 //!   `radii` (N), `velocities` (N,3), `angular_velocities` (N,3), `materials` (N, u16),
 //!   `contact_forces` (N,3; absent in files written before 2026-12-17) and attributes `step` (u64), `time` (f64), `stage` (string), `bounds` ((2,3): lo, hi);
@@ -80,11 +81,14 @@ pub struct TimeSeries {
     pub max_speed: Vec<f64>,
     /// Mean coordination number.
     pub coordination: Vec<f64>,
+    /// Time step at the sample (s); NaN in files written before it was recorded.
+    #[serde(default)]
+    pub dt: Vec<f64>,
 }
 
 impl TimeSeries {
     /// The series with their dataset names, in a fixed order.
-    fn columns(&self) -> [(&'static str, &Vec<f64>); 7] {
+    fn columns(&self) -> [(&'static str, &Vec<f64>); 8] {
         [
             ("time", &self.time),
             ("kinetic_energy", &self.kinetic_energy),
@@ -93,6 +97,7 @@ impl TimeSeries {
             ("plate_z", &self.plate_z),
             ("max_speed", &self.max_speed),
             ("coordination", &self.coordination),
+            ("dt", &self.dt),
         ]
     }
 
@@ -699,6 +704,7 @@ impl ResultFile {
             plate_z: self.read_1d(&g, "plate_z", n)?,
             max_speed: self.read_1d(&g, "max_speed", n)?,
             coordination: self.read_1d(&g, "coordination", n)?,
+            dt: if g.link_exists("dt") { self.read_1d(&g, "dt", n)? } else { vec![f64::NAN; time.len()] },
             time,
         })
     }
@@ -880,6 +886,7 @@ mod tests {
             plate_z: vec![f64::NAN; n],
             max_speed: v(0.1),
             coordination: v(1.5),
+            dt: v(1e-8),
         }
     }
 
