@@ -117,5 +117,23 @@ fn rebuild(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step, growth_steps, scale, rebuild);
+criterion_group!(benches, step, growth_steps, scale, rebuild, step_policy);
 criterion_main!(benches);
+
+/// One update of the contact step policy (`time.policy = "contacts"`, every 25 steps by
+/// default) on the dense state and in the middle of a growth, beside a step's cost above.
+fn step_policy(c: &mut Criterion) {
+    use dem_core::step_policy::{ContactStep, contact_step};
+    let policy = ContactStep { max_step: 4e-8, stability: 0.4, steps_per_collision: 10.0, interval: 25, min_step: 4e-11 };
+    let mut g = c.benchmark_group("step_policy");
+    g.sample_size(20);
+    for state in ["dense_gp1", "mid20"] {
+        let Some(p) = Packing::anchor(state) else { continue };
+        let mut s = p.sorted().simulation::<HertzLaw>(0.0);
+        settle(&mut s, 200);
+        g.throughput(Throughput::Elements(s.particles.len() as u64));
+        let grav = Gravity::earth().0;
+        g.bench_function(BenchmarkId::new("update", state), |b| b.iter(|| contact_step(&s, &policy, grav, 0.0).unwrap()));
+    }
+    g.finish();
+}

@@ -25,7 +25,6 @@ use crate::contact::ContactLaw;
 use crate::error::{DemError, Result, require_positive};
 use crate::material::PairParams;
 use crate::simulation::Simulation;
-use crate::timestep::hertz_max_overlap;
 use crate::math::Vec3;
 use crate::walls::FACES;
 use serde::{Deserialize, Serialize};
@@ -81,38 +80,52 @@ impl ContactStep {
     }
 }
 
-/// The step one contact allows (infinite when it cannot touch before the next update);
+/// What one contact asks of the step, as 1 / dt^2 (0 when it cannot touch before the next
+/// update): the square keeps roots and divisions out of the loop over every listed pair.
 /// `v` bounds the relative speed until then, `closing` the rate at which growth closes the
-/// gap.
+/// gap; `inv_m` is 1 / m*.
 #[inline]
-fn contact_limit<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams, overlap: f64, reach: f64, v: f64, closing: f64, r_eff: f64, m_eff: f64) -> f64 {
+#[allow(clippy::too_many_arguments)]
+fn contact_demand<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams, overlap: f64, reach: f64, v: f64, closing: f64, r_eff: f64, inv_m: f64) -> f64 {
     // Growth closes a gap like an approach: it adds to the speed of the collision.
     let v = v + closing;
     let ahead = overlap + v * lookahead;
     if ahead <= -reach {
-        return f64::INFINITY;
+        return 0.0;
     }
-    let impact = hertz_max_overlap(p.e_star, r_eff, m_eff, v);
-    let mut dt = f64::INFINITY;
+    // Overlaps are compared through their 5/2 powers, the Hertz energy's: the impact overlap
+    // is x^(2/5) with x = 15 m* v^2 / (16 E* sqrt R*), and the root is taken only where the
+    // collision criterion may bind.
+    let p25 = |d: f64| d * d * d.sqrt();
+    let x = 15.0 * v * v / (16.0 * inv_m * p.e_star * r_eff.sqrt());
+    let floor = 1e-12 * r_eff;
+    let m_eff = 1.0 / inv_m;
+    let mut demand = 0.0f64;
+    let mut contact = floor;
     if overlap > -reach {
         // A contact (touching, or an adhesive neck): its stiffness at the overlap it may
         // reach before the next update, but never beyond what its energy reaches (Hertz: its
         // elastic energy now plus the kinetic energy of the approach).
-        let energy = (overlap.max(0.0).powf(2.5) + impact.powf(2.5)).powf(0.4);
-        let d = ahead.min(energy).max(1e-12 * r_eff);
-        let s = L::stiffness(p, d, r_eff, m_eff);
-        if s > 0.0 {
-            dt = c.stability * (m_eff / s).sqrt();
-        }
+        let o = overlap.max(0.0);
+        contact = if ahead <= 0.0 || p25(ahead) <= p25(o) + x { ahead } else { (p25(o) + x).powf(0.4) }.max(floor);
+        let s = L::stiffness(p, contact, r_eff, m_eff);
+        demand = s * inv_m / (c.stability * c.stability);
     }
-    if v > 0.0 {
-        // A collision at this approach speed, now or before the next update.
-        let s = L::stiffness(p, impact.max(1e-12 * r_eff), r_eff, m_eff);
-        if s > 0.0 {
-            dt = dt.min(4.0 / c.steps_per_collision * (m_eff / s).sqrt());
-        }
+    // A collision at this approach speed, now or before the next update: it binds only where
+    // its overlap passes the contact's or its factor is below `stability`.
+    let factor = 4.0 / c.steps_per_collision;
+    if v > 0.0 && (x > p25(contact) || factor < c.stability) {
+        let s = L::stiffness(p, x.powf(0.4).max(floor), r_eff, m_eff);
+        demand = demand.max(s * inv_m / (factor * factor));
     }
-    dt
+    demand
+}
+
+/// The step one contact allows (infinite when it cannot touch before the next update).
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+fn contact_limit<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams, overlap: f64, reach: f64, v: f64, closing: f64, r_eff: f64, m_eff: f64) -> f64 {
+    1.0 / contact_demand::<L>(c, lookahead, p, overlap, reach, v, closing, r_eff, 1.0 / m_eff).sqrt()
 }
 
 /// The step the contacts of `sim` call for under body acceleration `gravity`;
@@ -120,8 +133,9 @@ fn contact_limit<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams,
 /// when it falls below `min_step`.
 pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity: Vec3, growth_speed: f64) -> Result<f64> {
     let p = &sim.particles;
-    let mut dt = c.next_max(sim.dt);
-    let lookahead = c.interval as f64 * dt;
+    let dt_max = c.next_max(sim.dt);
+    let lookahead = c.interval as f64 * dt_max;
+    let mut demand = 1.0 / (dt_max * dt_max);
     let mut worst = None;
     // What gravity may add to a relative speed before the next update (uniform gravity adds
     // nothing between particles, but one may rest while the other falls). Contact forces
@@ -135,11 +149,11 @@ pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity
         let v = (p.vel[j] - p.vel[i]).norm() + gain;
         let pp = sim.table.pair(p.material[i], p.material[j]);
         let r_eff = ri * rj / (ri + rj);
-        let m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+        let inv_m = p.inv_mass[i] + p.inv_mass[j];
         let reach = L::reach(pp, r_eff);
-        let d = contact_limit::<L>(c, lookahead, pp, overlap, reach, v, 2.0 * growth_speed, r_eff, m_eff);
-        if d < dt {
-            dt = d;
+        let d = contact_demand::<L>(c, lookahead, pp, overlap, reach, v, 2.0 * growth_speed, r_eff, inv_m);
+        if d > demand {
+            demand = d;
             worst = Some((i, Some(j), overlap));
         }
     }
@@ -149,20 +163,21 @@ pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity
             if !w.active[face] {
                 continue;
             }
-            let (r, m) = (p.radius[i], p.mass[i]);
+            let r = p.radius[i];
             let overlap = r - side * (w.position(face) - p.pos[i][axis]);
             let v = (p.vel[i] - w.velocity(face)).norm() + gain;
             if overlap + (v + growth_speed) * lookahead < -0.1 * r {
                 continue;
             }
             let wp = sim.table.wall(p.material[i], face);
-            let d = contact_limit::<L>(c, lookahead, wp, overlap, L::reach(wp, r), v, growth_speed, r, m);
-            if d < dt {
-                dt = d;
+            let d = contact_demand::<L>(c, lookahead, wp, overlap, L::reach(wp, r), v, growth_speed, r, p.inv_mass[i]);
+            if d > demand {
+                demand = d;
                 worst = Some((i, None, overlap));
             }
         }
     }
+    let dt = 1.0 / demand.sqrt();
     if dt < c.min_step {
         let (i, j, overlap) = worst.expect("a contact set the step below the largest");
         let with = j.map_or("a wall".to_string(), |j| format!("particle {j}"));
