@@ -171,10 +171,16 @@ enum StudyCommand {
         /// Also run each law's fast GP presets (cases/fast, or cases/quick/fast) in its FF box.
         #[arg(long)]
         fast: bool,
+        /// Only these runs of each law (comma separated: ff, gp1, gp2, gp1_fast, gp2_fast; FF is
+        /// always run or kept, the GP boxes take its height), e.g. gp1_fast,gp2_fast for FF
+        /// against the fast presets alone.
+        #[arg(long, value_delimiter = ',')]
+        protocols: Vec<String>,
         /// Reference packings, one folder per law and protocol (e.g. references/hertz_gp1),
-        /// for the report's fingerprint columns.
-        #[arg(long, default_value = "references")]
-        references: PathBuf,
+        /// for the report's fingerprint columns (default: references, or references/quick
+        /// with --scale quick).
+        #[arg(long)]
+        references: Option<PathBuf>,
     },
 }
 
@@ -226,7 +232,7 @@ fn main() -> ExitCode {
         Command::Study { which: StudyCommand::Accuracy { case, out, knobs, seeds, jobs, set } } => {
             accuracy::study_accuracy(&case, &out, &knobs, seeds, jobs, &set)
         }
-        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, laws, set, fast, references } } => {
+        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, laws, set, fast, protocols, references } } => {
             study::study_paper(&study::PaperArgs {
                 cases,
                 out,
@@ -235,7 +241,10 @@ fn main() -> ExitCode {
                 laws,
                 overrides: set,
                 fast,
-                references,
+                protocols,
+                references: references.unwrap_or_else(|| {
+                    PathBuf::from(if scale == "quick" { "references/quick" } else { "references" })
+                }),
             })
         }
         Command::Fingerprint { packings, references, confidence, material_from, at_rest, json } => {

@@ -106,6 +106,9 @@ pub struct PaperArgs {
     pub overrides: Vec<String>,
     /// Also run the fast GP presets.
     pub fast: bool,
+    /// Only these runs of each law (ff, gp1, gp2, gp1_fast, gp2_fast; FF always, the GP
+    /// boxes take its height); empty: all asked.
+    pub protocols: Vec<String>,
     /// Reference packings, `<dir>/<law>_<gp>/` (for the fingerprint columns).
     pub references: PathBuf,
 }
@@ -123,7 +126,22 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
     if laws.is_empty() {
         return Err(CliError::input("--laws: name at least one of linear, hertz, jkr"));
     }
-    let protocols: Vec<&str> = PROTOCOLS.iter().chain(if a.fast { &FAST[..] } else { &[] }).copied().collect();
+    let mut protocols: Vec<&str> = PROTOCOLS.iter().chain(if a.fast { &FAST[..] } else { &[] }).copied().collect();
+    if !a.protocols.is_empty() {
+        for p in &a.protocols {
+            if !PROTOCOLS.contains(&p.as_str()) && !FAST.contains(&p.as_str()) {
+                return Err(CliError::input(format!(
+                    "--protocols: unknown run {p:?} (ff, gp1, gp2, gp1_fast, gp2_fast)"
+                )));
+            }
+        }
+        protocols = PROTOCOLS.iter().chain(&FAST).copied().filter(|p| a.protocols.iter().any(|x| x == p)).collect();
+    }
+    // GP runs take their box from their law's FF run: it is always one of the runs (kept when
+    // its result is there).
+    if !protocols.contains(&"ff") {
+        protocols.insert(0, "ff");
+    }
     let names: Vec<String> = laws.iter().flat_map(|l| protocols.iter().map(move |p| format!("{l}_{p}"))).collect();
     // Check every case before running any.
     for n in &names {
@@ -245,11 +263,15 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
                 let gp = r.protocol.trim_end_matches("_fast");
                 let Some(refs) = reference_prints(&a.references.join(format!("{law}_{gp}")))? else { continue };
                 let mine = crate::fingerprint::fingerprint_of(&out.join(format!("{}.h5", r.case)), None)?.fingerprint;
-                let err = |e: dem_core::analysis::AnalysisError| CliError::failure(e.to_string());
-                let d = pair_distances(&mine, &ff_print, &refs, 0.95).map_err(err)?;
+                // References of another box or particle count hold other metrics: not compared.
+                let (Ok(d), Ok(c)) =
+                    (pair_distances(&mine, &ff_print, &refs, 0.95), compare(std::slice::from_ref(&mine), &refs, 0.95))
+                else {
+                    eprintln!("{}: the references hold other metrics (another box?): not compared", r.case);
+                    continue;
+                };
                 let within = d.iter().filter(|x| x.1 <= 1.0).count();
                 r.fingerprint_vs_ff = Some((within, d.len(), d.iter().map(|x| x.1).fold(0.0, f64::max)));
-                let c = compare(std::slice::from_ref(&mine), &refs, 0.95).map_err(err)?;
                 r.beyond_references = Some((c.beyond().count(), c.rows.len()));
             }
         }
