@@ -573,3 +573,18 @@ fn fingerprint_compares_with_references_and_export_hands_a_state_to_a_peer() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no .h5 result or .dump file"));
 }
+
+#[test]
+fn study_protocols_run_ff_and_the_runs_asked_only() {
+    let d = tmp("study-protocols");
+    let base = ["study", "paper", "--scale", "quick", "--laws", "hertz", "--jobs", "2", "--set", "particles.count=40"];
+    let out = dem(&[&base[..], &["--protocols", "gp2_fast", "--out", d.to_str().unwrap()]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let cases: Vec<&str> = v.as_array().unwrap().iter().map(|r| r["case"].as_str().unwrap()).collect();
+    assert_eq!(cases, ["hertz_ff", "hertz_gp2_fast"], "FF always (the GP box is its final one)");
+    assert!(v[1]["ff_over_gp_time"].as_f64().is_some_and(|t| t > 0.0));
+    let out = dem(&[&base[..], &["--protocols", "gp3", "--out", d.to_str().unwrap()]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--protocols: unknown run \"gp3\""));
+}
