@@ -1,6 +1,6 @@
 //! Verlet (neighbour) list with a skin, as a half list in compressed-row form: the pairs
-//! (i, j), i < j, sorted by i then j, plus the transposed index (for each j, the pairs in
-//! which it is second) so forces can be gathered per particle without atomics.
+//! (i, j), i < j, sorted by i then j. (The force pass keeps its own index of the shares to
+//! gather per particle, for the pairs that cross its blocks only: `crate::forces`.)
 //!
 //! Contact history lives in an array parallel to the pairs; [`NeighborList::remap`] carries
 //! it across a rebuild by merging old and new rows (both sorted), so history survives as
@@ -19,8 +19,6 @@ pub struct NeighborList {
     pub(crate) is: Vec<u32>,
     pub(crate) js: Vec<u32>,
     pub(crate) row_start: Vec<u32>,
-    pub(crate) col_start: Vec<u32>,
-    pub(crate) col_pairs: Vec<u32>,
     ref_pos: Vec<Vec3>,
     ref_radius: Vec<f64>,
     grid: CellGrid,
@@ -92,12 +90,6 @@ impl NeighborList {
     #[inline(always)]
     pub fn row(&self, i: usize) -> std::ops::Range<usize> {
         self.row_start[i] as usize..self.row_start[i + 1] as usize
-    }
-
-    /// Pair indices whose second particle is `j`.
-    #[inline(always)]
-    pub fn col(&self, j: usize) -> &[u32] {
-        &self.col_pairs[self.col_start[j] as usize..self.col_start[j + 1] as usize]
     }
 
     /// Whether the list may miss a contact now: some particle moved plus grew more than
@@ -182,22 +174,6 @@ impl NeighborList {
             let len = (self.row_start[i + 1] - self.row_start[i]) as usize;
             self.is.extend(std::iter::repeat_n(i as u32, len));
         }
-        // Transposed index by counting sort; pairs of a column stay in increasing order.
-        self.col_start.clear();
-        self.col_start.resize(n + 1, 0);
-        for &j in &self.js {
-            self.col_start[j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            self.col_start[k + 1] += self.col_start[k];
-        }
-        self.col_pairs.clear();
-        self.col_pairs.resize(self.js.len(), 0);
-        let mut fill = self.col_start.clone();
-        for (k, &j) in self.js.iter().enumerate() {
-            self.col_pairs[fill[j as usize] as usize] = k as u32;
-            fill[j as usize] += 1;
-        }
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
         self.ref_radius.clear();
@@ -258,9 +234,8 @@ mod tests {
             nl.build(&pos, &rad, &b, 0.002);
             let got: Vec<_> = nl.pairs().collect();
             assert_eq!(got, brute_force_pairs(&pos, &rad, 0.012), "poly={poly}");
-            for k in 0..nl.len() {
-                let j = nl.js[k] as usize;
-                assert!(nl.col(j).contains(&(k as u32)));
+            for i in 0..pos.len() {
+                assert!(nl.row(i).all(|k| nl.is[k] as usize == i), "row {i}");
             }
         }
     }
