@@ -22,6 +22,7 @@ use super::porosity::porosity;
 use super::rdf::{RdfOptions, rdf};
 use super::rest::{RestOptions, RestState, rest_state};
 use super::spatial_porosity::spatial_porosity;
+use super::sphere_box::sphere_volume;
 use super::wall_profile::{WallProfile, wall_profile};
 use super::{AnalysisError, Packing};
 use crate::math::Vec3;
@@ -102,9 +103,7 @@ pub fn fingerprint(p: &Packing, inputs: &FingerprintInputs) -> Result<Fingerprin
     // Two packings of the same particles in the same box differ in porosity only through
     // their overlaps unless by a particle's share of the box: that is its resolution.
     let c = p.container();
-    let one_particle = p.radii().iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum::<f64>()
-        / p.len() as f64
-        / c.volume();
+    let one_particle = p.radii().iter().map(|&r| sphere_volume(r)).sum::<f64>() / p.len() as f64 / c.volume();
     put("porosity", "porosity, global".into(), porosity(p).porosity, one_particle);
     // Shells up to where the interior left is still half the box's smallest width wide.
     let width = (0..3).map(|k| c.size()[k]).fold(f64::INFINITY, f64::min);

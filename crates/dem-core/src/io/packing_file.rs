@@ -4,10 +4,10 @@
 
 use super::lammps_dump::{is_lammps_dump, read_lammps_dump};
 use super::{IoError, IoResult, ResultFile};
+use crate::analysis::sphere_box::sphere_volume;
 use crate::case::Case;
 use crate::material::Material;
 use crate::math::{Aabb, Vec3};
-use std::f64::consts::PI;
 use std::path::Path;
 
 /// A packing as read from a file.
@@ -57,7 +57,7 @@ pub fn read_packing(path: impl AsRef<Path>) -> IoResult<PackingFile> {
     let g = if case.effects.gravity { Vec3::from(case.effects.gravity_acceleration) } else { Vec3::zeros() };
     let rho = case.material.density;
     let net_force = last.contact_forces.as_ref().map(|f| {
-        f.iter().zip(&last.radii).map(|(f, &r)| f + rho * 4.0 / 3.0 * PI * r * r * r * g).collect()
+        f.iter().zip(&last.radii).map(|(f, &r)| f + rho * sphere_volume(r) * g).collect()
     });
     Ok(PackingFile {
         net_force,
