@@ -7,8 +7,10 @@
 #   bash benches/compare/time_to_packing.sh [PRESET...]   (default: hertz_gp1 hertz_gp2)
 # Environment: SEEDS (default "1 2 3"), LMP_STEPS (default 4000000), LMP_CORE / OUR_CORE (0 / 1),
 # OUT (default out/time_to_packing), LMP_SEED (default 101: the seed of the placement LAMMPS
-# grows from, written by our engine in the paper's 0.4745 mm box). Installs the Debian package
-# lammps when lmp is missing and we are root. About an hour: LAMMPS's run is the long pole.
+# grows from, written by our engine in the paper's 0.4745 mm box), PART (both | lammps | ours:
+# run one side only, e.g. LAMMPS while the other core is still busy, then the presets, which
+# also report a LAMMPS run already in OUT). Installs the Debian package lammps when lmp is
+# missing and we are root. About an hour: LAMMPS's run is the long pole.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 presets=("${@:-hertz_gp1 hertz_gp2}")
@@ -25,12 +27,15 @@ cargo build --release -q -p dem-cli
 dem=$PWD/target/release/dem
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
+part=${PART:-both}
 # LAMMPS's seeds: our placement at xi = 0.01 in the paper's box (snapshot 0 of a run stopped at once).
-"$dem" run cases/paper/hertz_gp1.toml -o "$out/seeds.h5" --quiet --threads 1 --set seed=${LMP_SEED:-101} \
+[ "$part" = ours ] || "$dem" run cases/paper/hertz_gp1.toml -o "$out/seeds.h5" --quiet --threads 1 --set seed=${LMP_SEED:-101} \
   --set protocol.t_end=1e-8 --set output.snapshot_interval=1.0 --set protocol.adaptive_step=false >/dev/null
-"$dem" export "$out/seeds.h5" --snapshot 0 -o "$out/seeds.data" >/dev/null
+[ "$part" = ours ] || "$dem" export "$out/seeds.h5" --snapshot 0 -o "$out/seeds.data" >/dev/null
 lmp_pid=
-if command -v lmp >/dev/null; then
+if [ "$part" = ours ]; then
+  :
+elif command -v lmp >/dev/null; then
   deck=$PWD/benches/compare/lammps/gp1_final.in
   ( cd "$anchors/lammps" && /usr/bin/time -f %e -o "$out/lammps.wall" taskset -c $lmp_core lmp -var data "$out/seeds.data" \
       -var nwin $lmp_steps -var dump "$out/lammps_gp1.dump" -in "$deck" -echo none -screen none -log "$out/lammps.log" ) &
@@ -38,6 +43,7 @@ if command -v lmp >/dev/null; then
 else
   echo "lmp not found: the LAMMPS side is skipped"
 fi
+if [ "$part" = lammps ]; then wait $lmp_pid; presets=(); fi
 printf "%-12s %6s %10s %10s %9s\n" preset seed wall_s sim_ms steps > "$out/ours.txt"
 for p in "${presets[@]}"; do
   for s in $seeds; do
@@ -59,7 +65,7 @@ if [ -f "$out/lammps.wall" ]; then
   awk -v l="$lw" 'NR > 1 {printf "  %-12s seed %s: %.1f s = 1/%.1f of LAMMPS to 38.8 ms\n", $1, $2, $3, l/$3}' "$out/ours.txt"
 fi
 for p in "${presets[@]}"; do
-  ref=references/${p%_fast}
+  ref=references/${p%_soft*}
   [ -d "$ref" ] || { echo "no references in $ref"; continue; }
   echo "== $p (three seeds) against $ref"
   "$dem" fingerprint "$out/${p}"_s*.h5 --reference "$ref" | sed -n '/^bounds/,$p'
