@@ -68,7 +68,7 @@ for p in "${presets[@]}"; do
   ref=references/${p%_soft*}
   [ -d "$ref" ] || { echo "no references in $ref"; continue; }
   echo "== $p (three seeds) against $ref"
-  "$dem" fingerprint "$out/${p}"_s*.h5 --reference "$ref" | sed -n '/^bounds/,$p'
+  "$dem" fingerprint "$out/${p}"_s[0-9]*.h5 --reference "$ref" | sed -n '/^bounds/,$p'
 done
 if [ -f "$out/lammps_gp1.dump" ] && [ -d references/hertz_gp1 ]; then
   echo "== LAMMPS's paper-settings GP1 against references/hertz_gp1 (cross-check)"

@@ -205,6 +205,13 @@ pub fn fingerprint_command(a: &Args) -> Result<(), CliError> {
     } else {
         println!("verdict: beyond the references on {} of {} metrics: {}", beyond.len(), c.rows.len(), beyond.join(", "));
     }
+    let family: Vec<&str> = c.beyond_family().map(|r| r.key.as_str()).collect();
+    println!(
+        "family-wise (Holm over the {} metrics, {:.0}%): {}",
+        c.rows.len(),
+        100.0 * c.confidence,
+        if family.is_empty() { "the same packing".to_string() } else { format!("beyond on {}", family.join(", ")) }
+    );
     println!(
         "at rest (unbalanced-force ratio <= {}): {}",
         short(a.at_rest),
@@ -212,7 +219,13 @@ pub fn fingerprint_command(a: &Args) -> Result<(), CliError> {
     );
     for (k, e) in each.iter().enumerate() {
         let b: Vec<&str> = e.beyond().map(|r| r.key.as_str()).collect();
-        println!("  #{} alone: {} beyond{}", k + 1, b.len(), if b.is_empty() { String::new() } else { format!(" ({})", b.join(", ")) });
+        let f = e.beyond_family().count();
+        println!(
+            "  #{} alone: {} beyond{}, {f} family-wise",
+            k + 1,
+            b.len(),
+            if b.is_empty() { String::new() } else { format!(" ({})", b.join(", ")) }
+        );
     }
     if let Some(s) = selfc {
         let counts: Vec<String> = s.iter().map(|b| if b.is_empty() { "0".into() } else { format!("{} ({})", b.len(), b.join(", ")) }).collect();

@@ -263,15 +263,29 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
                 let gp = r.protocol.trim_end_matches("_fast");
                 let Some(refs) = reference_prints(&a.references.join(format!("{law}_{gp}")))? else { continue };
                 let mine = crate::fingerprint::fingerprint_of(&out.join(format!("{}.h5", r.case)), None)?.fingerprint;
-                // References of another box or particle count hold other metrics: not compared.
-                let (Ok(d), Ok(c)) =
-                    (pair_distances(&mine, &ff_print, &refs, 0.95), compare(std::slice::from_ref(&mine), &refs, 0.95))
-                else {
-                    eprintln!("{}: the references hold other metrics (another box?): not compared", r.case);
+                // One particle over N and one particle's volume over the box's are the rattler
+                // and porosity resolutions: whether the references hold as many particles, and
+                // in the same box.
+                let same = |k: &str| {
+                    let (a, b) = (mine.get_resolution(k), refs[0].get_resolution(k));
+                    a.zip(b).is_some_and(|(a, b)| (a / b - 1.0).abs() < 1e-9)
+                };
+                // References of another particle count (a study run with --set particles.count)
+                // have another spread; references with other wall shells hold other metrics.
+                let d = if same("rattlers") { pair_distances(&mine, &ff_print, &refs, 0.95).ok() } else { None };
+                let Some(d) = d else {
+                    eprintln!("{}: the references are of another particle count or hold other metrics: not compared", r.case);
                     continue;
                 };
                 let within = d.iter().filter(|x| x.1 <= 1.0).count();
                 r.fingerprint_vs_ff = Some((within, d.len(), d.iter().map(|x| x.1).fold(0.0, f64::max)));
+                // References in another box (this FF run's height against theirs) would be
+                // beyond on the box alone: their spread serves above, their values do not.
+                if !same("porosity") {
+                    eprintln!("{}: the references are in another box: the packing is not judged against them", r.case);
+                    continue;
+                }
+                let c = compare(std::slice::from_ref(&mine), &refs, 0.95).map_err(|e| CliError::failure(e.to_string()))?;
                 r.beyond_references = Some((c.beyond().count(), c.rows.len()));
             }
         }
@@ -375,7 +389,7 @@ fn report(rows: &[Row], dir: &Path, quick: bool) -> String {
     s += "\nFingerprint vs FF: the GP packing's metrics against its FF run's, each within when the difference is \
           inside the bound on two packings drawn like the GP references (`references/<law>_<gp>`: 95%, t(n-1) s sqrt 2, \
           never below the metric's resolution); vs GP references: within one more reference packing's 95% prediction \
-          interval (`dem fingerprint`). `-`: no references for that law and protocol.\n";
+          interval (`dem fingerprint`). `-`: no references for that law and protocol, or none of that particle count (vs GP references: or box).\n";
     s += "\n## Wall time by stage (s)\n\n| run | stages |\n|---|---|\n";
     for r in rows {
         let st: Vec<String> = r.stages.iter().map(|x| format!("{} {:.1}", x.name, x.wall_seconds)).collect();

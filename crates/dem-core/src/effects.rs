@@ -114,30 +114,35 @@ impl ExponentialGrowth {
     }
 }
 
-impl Growth for ExponentialGrowth {
-    const ON: bool = true;
-    fn apply(&mut self, time: f64, particles: &mut Particles) {
-        if self.finished {
-            return;
+/// Both schedules are one size factor on every target radius: their `Growth` is written
+/// once, over the factor of time each defines.
+macro_rules! uniform_growth {
+    ($t:ty) => {
+        impl Growth for $t {
+            const ON: bool = true;
+            fn apply(&mut self, time: f64, particles: &mut Particles) {
+                if let Some((f, target)) = self.uniform(time) {
+                    for (i, &rt) in target.iter().enumerate() {
+                        particles.set_radius(i, rt * f);
+                    }
+                }
+            }
+            fn done(&self) -> bool {
+                self.finished
+            }
+            fn uniform(&mut self, time: f64) -> Option<(f64, &[f64])> {
+                if self.finished {
+                    return None;
+                }
+                let f = self.factor(time);
+                self.finished = f >= 1.0;
+                Some((f, &self.target))
+            }
         }
-        let f = self.factor(time);
-        for (i, &rt) in self.target.iter().enumerate() {
-            particles.set_radius(i, rt * f);
-        }
-        self.finished = f >= 1.0;
-    }
-    fn done(&self) -> bool {
-        self.finished
-    }
-    fn uniform(&mut self, time: f64) -> Option<(f64, &[f64])> {
-        if self.finished {
-            return None;
-        }
-        let f = self.factor(time);
-        self.finished = f >= 1.0;
-        Some((f, &self.target))
-    }
+    };
 }
+
+uniform_growth!(ExponentialGrowth);
 
 /// A growth whose rate the state sets: the size ratio f = r / r_target grows linearly at
 /// the rate of the bed's stage, dilute, forming or jammed, judged by the touching contacts
@@ -194,27 +199,7 @@ impl StagedGrowth {
     }
 }
 
-impl Growth for StagedGrowth {
-    const ON: bool = true;
-    fn apply(&mut self, time: f64, particles: &mut Particles) {
-        if let Some((f, target)) = self.uniform(time) {
-            for (i, &rt) in target.iter().enumerate() {
-                particles.set_radius(i, rt * f);
-            }
-        }
-    }
-    fn done(&self) -> bool {
-        self.finished
-    }
-    fn uniform(&mut self, time: f64) -> Option<(f64, &[f64])> {
-        if self.finished {
-            return None;
-        }
-        let f = self.factor(time);
-        self.finished = f >= 1.0;
-        Some((f, &self.target))
-    }
-}
+uniform_growth!(StagedGrowth);
 
 /// The growth schedule of a GP run: the paper's eq 12, or the staged rates. The step asks
 /// it once per step for the size factor (a match outside the particle loops).

@@ -60,6 +60,11 @@ impl Fingerprint {
     pub fn get(&self, key: &str) -> Option<f64> {
         self.metrics.iter().find(|m| m.key == key).map(|m| m.value)
     }
+
+    /// The resolution of the metric of key `key`.
+    pub fn get_resolution(&self, key: &str) -> Option<f64> {
+        self.metrics.iter().find(|m| m.key == key).map(|m| m.resolution)
+    }
 }
 
 /// What a fingerprint is computed from besides the packing.

@@ -11,6 +11,11 @@
 //! references still falls beyond on a given metric one time in twenty: over the twenty metrics
 //! of a fingerprint, a "beyond" or two is expected by chance, which [`self_check`] shows by
 //! comparing each reference with the others.
+//!
+//! The family-wise reading asks instead whether the fingerprint as a whole is beyond: each
+//! metric's p-value (the two-sided Student probability of its distance, 1 within the
+//! resolution), then Holm's step-down rule over all the metrics, so that a packing made like
+//! the references is called beyond on any metric at most `1 - confidence` of the time.
 
 use super::AnalysisError;
 use super::fingerprint::Fingerprint;
@@ -38,6 +43,11 @@ pub struct Row {
     pub bound: f64,
     /// `distance <= bound`.
     pub within: bool,
+    /// Two-sided probability of a distance this large between packings made alike (1 within
+    /// the metric's resolution).
+    pub p_value: f64,
+    /// Within by Holm's family-wise rule over all the comparison's metrics.
+    pub within_family: bool,
 }
 
 /// A comparison of candidates with references.
@@ -58,6 +68,25 @@ impl Comparison {
     pub fn beyond(&self) -> impl Iterator<Item = &Row> {
         self.rows.iter().filter(|r| !r.within)
     }
+
+    /// Metrics beyond by the family-wise rule.
+    pub fn beyond_family(&self) -> impl Iterator<Item = &Row> {
+        self.rows.iter().filter(|r| !r.within_family)
+    }
+}
+
+/// Holm's step-down rule at level `alpha`: which of `p` stay accepted ("within").
+fn holm(p: &[f64], alpha: f64) -> Vec<bool> {
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
+    let mut within = vec![true; p.len()];
+    for (rank, &i) in order.iter().enumerate() {
+        if p[i] >= alpha / (p.len() - rank) as f64 {
+            break;
+        }
+        within[i] = false;
+    }
+    within
 }
 
 fn mean_std(v: &[f64]) -> (f64, f64) {
@@ -67,10 +96,26 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, s)
 }
 
+fn students(df: usize) -> StudentsT {
+    StudentsT::new(0.0, 1.0, df as f64).expect("df >= 1 and unit scale are valid")
+}
+
 /// Student's two-sided quantile for `df` degrees of freedom at `confidence`.
 fn t_quantile(df: usize, confidence: f64) -> f64 {
-    let t = StudentsT::new(0.0, 1.0, df as f64).expect("df >= 1 and unit scale are valid");
-    t.inverse_cdf(0.5 + 0.5 * confidence)
+    students(df).inverse_cdf(0.5 + 0.5 * confidence)
+}
+
+/// Two-sided p-value of `distance` for a standard error `se` with `df` degrees of freedom;
+/// 1 when the distance is within `resolution`.
+fn p_value(distance: f64, se: f64, df: usize, resolution: f64) -> f64 {
+    // The same tolerance as `Row::within`: a distance of one RDF bin is one bin.
+    if distance <= resolution * (1.0 + 1e-12) {
+        1.0
+    } else if se > 0.0 {
+        2.0 * (1.0 - students(df).cdf(distance / se))
+    } else {
+        0.0
+    }
 }
 
 /// Compares `candidates` (at least one) with `references` (at least two) at `confidence`
@@ -92,7 +137,7 @@ pub fn compare(candidates: &[Fingerprint], references: &[Fingerprint], confidenc
             return Err(AnalysisError::Invalid { arg: "fingerprints", reason: "they do not hold the same metrics".into() });
         }
     }
-    let rows = shape
+    let mut rows: Vec<Row> = shape
         .iter()
         .enumerate()
         .map(|(i, metric)| {
@@ -100,13 +145,14 @@ pub fn compare(candidates: &[Fingerprint], references: &[Fingerprint], confidenc
             let cands: Vec<f64> = candidates.iter().map(|f| f.metrics[i].value).collect();
             let (m, s) = mean_std(&refs);
             let (mc, sc) = mean_std(&cands);
-            let spread = if k == 1 {
-                t_quantile(n - 1, confidence) * s * (1.0 + 1.0 / n as f64).sqrt()
+            // The standard error of the distance and its degrees of freedom.
+            let (se, df) = if k == 1 {
+                (s * (1.0 + 1.0 / n as f64).sqrt(), n - 1)
             } else {
                 let pooled = (((n - 1) as f64 * s * s + (k - 1) as f64 * sc * sc) / (n + k - 2) as f64).sqrt();
-                t_quantile(n + k - 2, confidence) * pooled * (1.0 / n as f64 + 1.0 / k as f64).sqrt()
+                (pooled * (1.0 / n as f64 + 1.0 / k as f64).sqrt(), n + k - 2)
             };
-            let bound = spread.max(metric.resolution);
+            let bound = (t_quantile(df, confidence) * se).max(metric.resolution);
             let distance = (mc - m).abs();
             Row {
                 key: metric.key.clone(),
@@ -118,9 +164,15 @@ pub fn compare(candidates: &[Fingerprint], references: &[Fingerprint], confidenc
                 distance,
                 bound,
                 within: distance <= bound * (1.0 + 1e-12),
+                p_value: p_value(distance, se, df, metric.resolution),
+                within_family: true,
             }
         })
         .collect();
+    let p: Vec<f64> = rows.iter().map(|r| r.p_value).collect();
+    for (r, w) in rows.iter_mut().zip(holm(&p, 1.0 - confidence)) {
+        r.within_family = w;
+    }
     Ok(Comparison { n_references: n, n_candidates: k, confidence, rows })
 }
 
@@ -187,6 +239,25 @@ mod tests {
             wall_profile_fine: WallProfile { edges: vec![], solid_fraction: vec![] },
             mean_diameter: 1.0,
         }
+    }
+
+    #[test]
+    fn p_values_meet_the_bounds_and_holm_reads_the_family() {
+        let refs = [fp(&[1.0, 5.0]), fp(&[2.0, 5.0]), fp(&[3.0, 5.0])];
+        let b = 4.302652729911275 * (4.0f64 / 3.0).sqrt();
+        // A distance at the 95% bound has p = 0.05; within the resolution, p = 1.
+        let c = compare(&[fp(&[2.0 + b, 5.4])], &refs, 0.95).unwrap();
+        assert!((c.rows[0].p_value - 0.05).abs() < 1e-9, "{}", c.rows[0].p_value);
+        assert_eq!(c.rows[1].p_value, 1.0);
+        // Twenty metrics: p = 0.01 on one is beyond alone, within the family
+        // (0.01 > 0.05 / 20); p = 0.001 on one is beyond either way.
+        assert_eq!(holm(&[0.01; 1].iter().chain(&[1.0; 19]).copied().collect::<Vec<_>>(), 0.05)[0], true);
+        assert_eq!(holm(&[0.001; 1].iter().chain(&[1.0; 19]).copied().collect::<Vec<_>>(), 0.05)[0], false);
+        // Step-down: the smallest against 0.05 / 3, the next 0.05 / 2, the last 0.05; the
+        // first accepted stops it (0.04 < 0.05 stays within after 0.03 > 0.025).
+        assert_eq!(holm(&[0.016, 0.024, 0.049], 0.05), [false, false, false]);
+        assert_eq!(holm(&[0.016, 0.06, 0.001], 0.05), [false, true, false]);
+        assert_eq!(holm(&[0.03, 0.001, 0.04], 0.05), [true, false, true]);
     }
 
     #[test]
