@@ -124,7 +124,8 @@ criterion_main!(benches);
 /// default) on the dense state and in the middle of a growth, beside a step's cost above.
 fn step_policy(c: &mut Criterion) {
     use dem_core::step_policy::{ContactStep, contact_step};
-    let policy = ContactStep { max_step: 4e-8, stability: 0.4, steps_per_collision: 10.0, interval: 25, min_step: 4e-11 };
+    let policy =
+        ContactStep { max_step: 4e-8, stability: 0.4, steps_per_collision: 10.0, interval: 25, min_step: 4e-11 };
     let mut g = c.benchmark_group("step_policy");
     g.sample_size(20);
     for state in ["dense_gp1", "mid20"] {
@@ -133,7 +134,9 @@ fn step_policy(c: &mut Criterion) {
         settle(&mut s, 200);
         g.throughput(Throughput::Elements(s.particles.len() as u64));
         let grav = Gravity::earth().0;
-        g.bench_function(BenchmarkId::new("update", state), |b| b.iter(|| contact_step(&s, &policy, grav, 0.0).unwrap()));
+        g.bench_function(BenchmarkId::new("update", state), |b| {
+            b.iter(|| contact_step(&s, &policy, grav, 0.0).unwrap())
+        });
     }
     g.finish();
 }

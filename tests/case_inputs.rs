@@ -108,8 +108,8 @@ fn protocol_state_round_trips_through_serde() {
     use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
     use dem_core::particles::Particles;
     use dem_core::protocol::{FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, GrowthSchedule, Quiescence};
-    use dem_core::step_policy::{ContactStep, StepPolicy};
     use dem_core::simulation::{Settings, Simulation};
+    use dem_core::step_policy::{ContactStep, StepPolicy};
     use dem_core::walls::BoxWalls;
     use dem_core::{Aabb, Vec3};
     let m = Material::paper();

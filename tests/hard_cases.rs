@@ -626,7 +626,8 @@ mod energy {
 
 /// The hard GP cases with the contact step policy instead of their own rule: the largest step
 /// is 0.9 of the final size's Rayleigh step (4x the cases' 0.235), the contacts set the rest.
-const CONTACT_POLICY: [&str; 3] = ["time.policy=contacts", "time.rayleigh_fraction=0.9", "protocol.adaptive_step=false"];
+const CONTACT_POLICY: [&str; 3] =
+    ["time.policy=contacts", "time.rayleigh_fraction=0.9", "protocol.adaptive_step=false"];
 
 #[test]
 fn jkr_growth_from_xi_001_is_stable_under_the_contact_policy() {

@@ -192,10 +192,17 @@ fn growth_gravity_scale_multiplies_gravity_while_growing_only() {
     // One particle alone in a tall box falls freely: at the end of the growth (t_g = T ln 100)
     // its speed is 4 g t_g exactly (velocity Verlet is exact under a constant force).
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quick/hertz_gp1.toml");
-    let set: Vec<String> = ["particles.count=1", "container.size=[1e-3, 1e-3, 0.1]", "protocol.growth_time_constant=2e-4", "protocol.growth_gravity_scale=4.0", "protocol.t_end=0.0012", "protocol.adaptive_step=false"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let set: Vec<String> = [
+        "particles.count=1",
+        "container.size=[1e-3, 1e-3, 0.1]",
+        "protocol.growth_time_constant=2e-4",
+        "protocol.growth_gravity_scale=4.0",
+        "protocol.t_end=0.0012",
+        "protocol.adaptive_step=false",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     let lc = load_case_file(&path, &set).unwrap();
     let res = Resolved::new(&lc, &Readers::none()).unwrap();
     let mut obs = EndOfGrowth::default();

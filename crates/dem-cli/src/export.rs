@@ -12,12 +12,15 @@ use std::path::Path;
 fn final_only(result: &Path, out: &Path) -> Result<(), CliError> {
     let bad = |e: dem_core::io::IoError| CliError::input(e.to_string());
     let file = ResultFile::open(result).map_err(bad)?;
-    let last = file.final_state().map_err(bad)?.ok_or_else(|| {
-        CliError::input(format!("{}: no final state (the run did not finish)", result.display()))
-    })?;
-    let (info, stages, series) = (file.info().map_err(bad)?, file.stages().map_err(bad)?, file.timeseries().map_err(bad)?);
+    let last = file
+        .final_state()
+        .map_err(bad)?
+        .ok_or_else(|| CliError::input(format!("{}: no final state (the run did not finish)", result.display())))?;
+    let (info, stages, series) =
+        (file.info().map_err(bad)?, file.stages().map_err(bad)?, file.timeseries().map_err(bad)?);
     drop(file);
-    let packing = Packing::new(&last.positions, &last.radii, last.bounds).map_err(|e| CliError::input(e.to_string()))?;
+    let packing =
+        Packing::new(&last.positions, &last.radii, last.bounds).map_err(|e| CliError::input(e.to_string()))?;
     let report = analyze(&packing, &AnalysisOptions::default()).map_err(|e| CliError::input(e.to_string()))?;
     let fail = |e: dem_core::io::IoError| CliError::failure(e.to_string());
     let mut w = ResultWriter::create(out).map_err(fail)?;
@@ -27,7 +30,12 @@ fn final_only(result: &Path, out: &Path) -> Result<(), CliError> {
     w.write_final(&last).map_err(fail)?;
     write_analysis(&mut w, &report).map_err(fail)?;
     w.finish().map_err(fail)?;
-    println!("{}: the final state (t = {:.6e} s) and the run's record written to {}", result.display(), last.time, out.display());
+    println!(
+        "{}: the final state (t = {:.6e} s) and the run's record written to {}",
+        result.display(),
+        last.time,
+        out.display()
+    );
     Ok(())
 }
 
@@ -72,6 +80,12 @@ pub fn export_command(result: &Path, snapshot: Option<usize>, out: &Path) -> Res
         }
     };
     written.map_err(|e| CliError::failure(e.to_string()))?;
-    println!("{}: {n} particles at t = {:.6e} s ({}) written to {}", result.display(), state.time, state.stage, out.display());
+    println!(
+        "{}: {n} particles at t = {:.6e} s ({}) written to {}",
+        result.display(),
+        state.time,
+        state.stage,
+        out.display()
+    );
     Ok(())
 }

@@ -2,7 +2,9 @@
 //! set of references (each metric within or beyond the references' seed-to-seed spread).
 
 use crate::CliError;
-use dem_core::analysis::{Comparison, Fingerprint, FingerprintInputs, Packing, RestOptions, compare, fingerprint, self_check};
+use dem_core::analysis::{
+    Comparison, Fingerprint, FingerprintInputs, Packing, RestOptions, compare, fingerprint, self_check,
+};
 use dem_core::case::load_case_file;
 use dem_core::io::{PackingFile, read_packing};
 use dem_core::material::Material;
@@ -80,7 +82,8 @@ pub(crate) fn fingerprint_of(path: &Path, fallback: Option<&Material>) -> Result
         velocities: pf.velocities.as_deref(),
         rest: RestOptions { youngs_modulus: m.youngs_modulus, poisson_ratio: m.poisson_ratio, rattler_below: 4 },
     };
-    let fingerprint = fingerprint(&packing, &inputs).map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    let fingerprint =
+        fingerprint(&packing, &inputs).map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
     Ok(Named { path: path.display().to_string(), time: pf.time, fingerprint })
 }
 
@@ -149,13 +152,22 @@ pub fn fingerprint_command(a: &Args) -> Result<(), CliError> {
         expand(&a.references)?.iter().map(|p| fingerprint_of(p, fallback.as_ref())).collect::<Result<_, _>>()?;
     let fps = |v: &[Named]| v.iter().map(|n| n.fingerprint.clone()).collect::<Vec<_>>();
     let err = |e: dem_core::analysis::AnalysisError| CliError::input(e.to_string());
-    let comparison = if references.is_empty() { None } else { Some(compare(&fps(&packings), &fps(&references), a.confidence).map_err(err)?) };
+    let comparison = if references.is_empty() {
+        None
+    } else {
+        Some(compare(&fps(&packings), &fps(&references), a.confidence).map_err(err)?)
+    };
     let each: Vec<Comparison> = if references.is_empty() || packings.len() < 2 {
         Vec::new()
     } else {
-        packings.iter().map(|p| compare(std::slice::from_ref(&p.fingerprint), &fps(&references), a.confidence)).collect::<Result<_, _>>().map_err(err)?
+        packings
+            .iter()
+            .map(|p| compare(std::slice::from_ref(&p.fingerprint), &fps(&references), a.confidence))
+            .collect::<Result<_, _>>()
+            .map_err(err)?
     };
-    let selfc = if references.len() >= 3 { Some(self_check(&fps(&references), a.confidence).map_err(err)?) } else { None };
+    let selfc =
+        if references.len() >= 3 { Some(self_check(&fps(&references), a.confidence).map_err(err)?) } else { None };
     if a.json {
         #[derive(Serialize)]
         struct Out<'a> {
@@ -203,7 +215,12 @@ pub fn fingerprint_command(a: &Args) -> Result<(), CliError> {
     if beyond.is_empty() {
         println!("verdict: the same packing ({} of {} metrics within)", c.rows.len(), c.rows.len());
     } else {
-        println!("verdict: beyond the references on {} of {} metrics: {}", beyond.len(), c.rows.len(), beyond.join(", "));
+        println!(
+            "verdict: beyond the references on {} of {} metrics: {}",
+            beyond.len(),
+            c.rows.len(),
+            beyond.join(", ")
+        );
     }
     let family: Vec<&str> = c.beyond_family().map(|r| r.key.as_str()).collect();
     println!(
@@ -228,7 +245,10 @@ pub fn fingerprint_command(a: &Args) -> Result<(), CliError> {
         );
     }
     if let Some(s) = selfc {
-        let counts: Vec<String> = s.iter().map(|b| if b.is_empty() { "0".into() } else { format!("{} ({})", b.len(), b.join(", ")) }).collect();
+        let counts: Vec<String> = s
+            .iter()
+            .map(|b| if b.is_empty() { "0".into() } else { format!("{} ({})", b.len(), b.join(", ")) })
+            .collect();
         println!("self-check, each reference against the others: {} beyond", counts.join("; "));
     }
     Ok(())

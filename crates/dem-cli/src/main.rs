@@ -232,23 +232,29 @@ fn main() -> ExitCode {
         Command::Study { which: StudyCommand::Accuracy { case, out, knobs, seeds, jobs, set } } => {
             accuracy::study_accuracy(&case, &out, &knobs, seeds, jobs, &set)
         }
-        Command::Study { which: StudyCommand::Paper { cases, out, jobs, scale, laws, set, fast, protocols, references } } => {
-            study::study_paper(&study::PaperArgs {
-                cases,
-                out,
-                jobs,
-                quick: scale == "quick",
-                laws,
-                overrides: set,
-                fast,
-                protocols,
-                references: references.unwrap_or_else(|| {
-                    PathBuf::from(if scale == "quick" { "references/quick" } else { "references" })
-                }),
-            })
-        }
+        Command::Study {
+            which: StudyCommand::Paper { cases, out, jobs, scale, laws, set, fast, protocols, references },
+        } => study::study_paper(&study::PaperArgs {
+            cases,
+            out,
+            jobs,
+            quick: scale == "quick",
+            laws,
+            overrides: set,
+            fast,
+            protocols,
+            references: references
+                .unwrap_or_else(|| PathBuf::from(if scale == "quick" { "references/quick" } else { "references" })),
+        }),
         Command::Fingerprint { packings, references, confidence, material_from, at_rest, json } => {
-            fingerprint::fingerprint_command(&fingerprint::Args { packings, references, confidence, material_from, at_rest, json })
+            fingerprint::fingerprint_command(&fingerprint::Args {
+                packings,
+                references,
+                confidence,
+                material_from,
+                at_rest,
+                json,
+            })
         }
         Command::Export { result, snapshot, output } => export::export_command(&result, snapshot, &output),
         Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {

@@ -274,7 +274,10 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
                 // have another spread; references with other wall shells hold other metrics.
                 let d = if same("rattlers") { pair_distances(&mine, &ff_print, &refs, 0.95).ok() } else { None };
                 let Some(d) = d else {
-                    eprintln!("{}: the references are of another particle count or hold other metrics: not compared", r.case);
+                    eprintln!(
+                        "{}: the references are of another particle count or hold other metrics: not compared",
+                        r.case
+                    );
                     continue;
                 };
                 let within = d.iter().filter(|x| x.1 <= 1.0).count();
@@ -285,7 +288,8 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
                     eprintln!("{}: the references are in another box: the packing is not judged against them", r.case);
                     continue;
                 }
-                let c = compare(std::slice::from_ref(&mine), &refs, 0.95).map_err(|e| CliError::failure(e.to_string()))?;
+                let c =
+                    compare(std::slice::from_ref(&mine), &refs, 0.95).map_err(|e| CliError::failure(e.to_string()))?;
                 r.beyond_references = Some((c.beyond().count(), c.rows.len()));
             }
         }

@@ -459,7 +459,9 @@ fn seed_size_and_growth_step_knobs_sweep_a_gp_case() {
 fn time_scale_step_policy_and_rest_knobs_sweep_a_gp_case() {
     let knobs = "time_scale,step_policy,rest";
     let (d, report) = accuracy_sweep("accuracy_fast_knobs", "cases/quick/hertz_gp1.toml", knobs);
-    for needle in ["## time_scale", "## step_policy", "## rest", "Reference 1", "Reference fixed", "| contacts_10 |", "| 16 |"] {
+    for needle in
+        ["## time_scale", "## step_policy", "## rest", "Reference 1", "Reference fixed", "| contacts_10 |", "| 16 |"]
+    {
         assert!(report.contains(needle), "no {needle:?} in the report");
     }
     let rows: serde_json::Value =
@@ -468,7 +470,9 @@ fn time_scale_step_policy_and_rest_knobs_sweep_a_gp_case() {
     assert_eq!(rows.len(), 5 + 4 + 3);
     assert!(rows.iter().all(|r| r["err_cn"].as_f64().is_some_and(f64::is_finite)), "{rows:?}");
     // The growth 16 x faster takes less time than the paper's (same seeds, same particles).
-    let wall = |l: &str| rows.iter().find(|r| r["knob"] == "time_scale" && r["label"] == l).unwrap()["wall_seconds"].as_f64().unwrap();
+    let wall = |l: &str| {
+        rows.iter().find(|r| r["knob"] == "time_scale" && r["label"] == l).unwrap()["wall_seconds"].as_f64().unwrap()
+    };
     assert!(wall("16") < wall("1"), "{} vs {}", wall("16"), wall("1"));
 }
 
@@ -552,7 +556,15 @@ fn fingerprint_compares_with_references_and_export_hands_a_state_to_a_peer() {
     let out = dem(&["fingerprint", dump.to_str().unwrap(), "-r", refs.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--material-from"));
-    let out = dem(&["fingerprint", dump.to_str().unwrap(), "-r", refs.to_str().unwrap(), "--material-from", "cases/quick/hertz_gp2.toml", "--json"]);
+    let out = dem(&[
+        "fingerprint",
+        dump.to_str().unwrap(),
+        "-r",
+        refs.to_str().unwrap(),
+        "--material-from",
+        "cases/quick/hertz_gp2.toml",
+        "--json",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let w: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     // The dump is the same packing as s4: its metrics are the result file's.

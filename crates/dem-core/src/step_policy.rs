@@ -24,8 +24,8 @@
 use crate::contact::ContactLaw;
 use crate::error::{DemError, Result, require_positive};
 use crate::material::PairParams;
-use crate::simulation::Simulation;
 use crate::math::Vec3;
+use crate::simulation::Simulation;
 use crate::walls::FACES;
 use serde::{Deserialize, Serialize};
 
@@ -64,17 +64,26 @@ impl ContactStep {
     pub fn validate(&self) -> Result<()> {
         require_positive("time.step (the largest step)", self.max_step)?;
         if !(self.stability > 0.0 && self.stability < 2.0) {
-            return Err(DemError::invalid("time.stability", format!("must lie in (0, 2): velocity Verlet is unstable beyond omega dt = 2; got {}", self.stability)));
+            return Err(DemError::invalid(
+                "time.stability",
+                format!("must lie in (0, 2): velocity Verlet is unstable beyond omega dt = 2; got {}", self.stability),
+            ));
         }
         if !(self.steps_per_collision >= 4.0 && self.steps_per_collision.is_finite()) {
-            return Err(DemError::invalid("time.steps_per_collision", format!("must be at least 4, got {}", self.steps_per_collision)));
+            return Err(DemError::invalid(
+                "time.steps_per_collision",
+                format!("must be at least 4, got {}", self.steps_per_collision),
+            ));
         }
         if self.interval == 0 {
             return Err(DemError::invalid("time.update_interval", "must be at least 1 step"));
         }
         require_positive("time.min_step", self.min_step)?;
         if self.min_step > self.max_step {
-            return Err(DemError::invalid("time.min_step", format!("{} is above the largest step {}", self.min_step, self.max_step)));
+            return Err(DemError::invalid(
+                "time.min_step",
+                format!("{} is above the largest step {}", self.min_step, self.max_step),
+            ));
         }
         Ok(())
     }
@@ -86,7 +95,17 @@ impl ContactStep {
 /// gap; `inv_m` is 1 / m*.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn contact_demand<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams, overlap: f64, reach: f64, v: f64, closing: f64, r_eff: f64, inv_m: f64) -> f64 {
+fn contact_demand<L: ContactLaw>(
+    c: &ContactStep,
+    lookahead: f64,
+    p: &PairParams,
+    overlap: f64,
+    reach: f64,
+    v: f64,
+    closing: f64,
+    r_eff: f64,
+    inv_m: f64,
+) -> f64 {
     // Growth closes a gap like an approach: it adds to the speed of the collision.
     let v = v + closing;
     let ahead = overlap + v * lookahead;
@@ -124,14 +143,29 @@ fn contact_demand<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams
 /// The step one contact allows (infinite when it cannot touch before the next update).
 #[cfg(test)]
 #[allow(clippy::too_many_arguments)]
-fn contact_limit<L: ContactLaw>(c: &ContactStep, lookahead: f64, p: &PairParams, overlap: f64, reach: f64, v: f64, closing: f64, r_eff: f64, m_eff: f64) -> f64 {
+fn contact_limit<L: ContactLaw>(
+    c: &ContactStep,
+    lookahead: f64,
+    p: &PairParams,
+    overlap: f64,
+    reach: f64,
+    v: f64,
+    closing: f64,
+    r_eff: f64,
+    m_eff: f64,
+) -> f64 {
     1.0 / contact_demand::<L>(c, lookahead, p, overlap, reach, v, closing, r_eff, 1.0 / m_eff).sqrt()
 }
 
 /// The step the contacts of `sim` call for under body acceleration `gravity`;
 /// `growth_speed` is the largest rate of radius change, m/s (0 without growth). An error
 /// when it falls below `min_step`.
-pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity: Vec3, growth_speed: f64) -> Result<f64> {
+pub fn contact_step<L: ContactLaw>(
+    sim: &Simulation<L>,
+    c: &ContactStep,
+    gravity: Vec3,
+    growth_speed: f64,
+) -> Result<f64> {
     let p = &sim.particles;
     let dt_max = c.next_max(sim.dt);
     let lookahead = c.interval as f64 * dt_max;
@@ -187,8 +221,7 @@ pub fn contact_step<L: ContactLaw>(sim: &Simulation<L>, c: &ContactStep, gravity
                 "the contacts call for a time step of {dt:.3e} s, below time.min_step {:.3e} s: particle {i} and {with} \
                  overlap by {overlap:.3e} m (radius {:.3e} m); the contact is too stiff or the collision too fast for this \
                  material (lower the growth rate or the impact speed, or the stiffness)",
-                c.min_step,
-                p.radius[i]
+                c.min_step, p.radius[i]
             ),
         });
     }
@@ -202,11 +235,15 @@ mod tests {
     use crate::material::{Material, MixingOptions, PairTable, WallMaterial};
 
     fn params() -> PairParams {
-        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| (0.1, 0.1)).unwrap();
+        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
+            (0.1, 0.1)
+        })
+        .unwrap();
         *t.pair(0, 0)
     }
 
-    const C: ContactStep = ContactStep { max_step: 1e-6, stability: 0.4, steps_per_collision: 20.0, interval: 1, min_step: 1e-12 };
+    const C: ContactStep =
+        ContactStep { max_step: 1e-6, stability: 0.4, steps_per_collision: 20.0, interval: 1, min_step: 1e-12 };
 
     #[test]
     fn a_collision_spans_the_steps_asked() {

@@ -118,7 +118,9 @@ pub fn fingerprint(p: &Packing, inputs: &FingerprintInputs) -> Result<Fingerprin
     let shells = wall_profile(p, &edges)?;
     for (k, phi) in shells.solid_fraction.iter().enumerate() {
         let (key, label) = match coarse.get(k + 1) {
-            Some(b) => (format!("wall_{}_{}", coarse[k], b), format!("solid fraction {}-{} d from a wall", coarse[k], b)),
+            Some(b) => {
+                (format!("wall_{}_{}", coarse[k], b), format!("solid fraction {}-{} d from a wall", coarse[k], b))
+            }
             None => ("wall_beyond".to_string(), format!("solid fraction beyond {} d from the walls", coarse[k])),
         };
         put(&key, label, *phi, 0.0);
@@ -145,7 +147,12 @@ pub fn fingerprint(p: &Packing, inputs: &FingerprintInputs) -> Result<Fingerprin
         put(&format!("rdf{}_g", k + 1), format!("RDF peak near {name} d: height"), peak.g, 0.0);
     }
     let rest = rest_state(p, inputs.net_force, inputs.velocities, &inputs.rest)?;
-    put("rattlers", format!("share of rattlers (< {} contacts)", inputs.rest.rattler_below), rest.rattler_fraction, 1.0 / p.len() as f64);
+    put(
+        "rattlers",
+        format!("share of rattlers (< {} contacts)", inputs.rest.rattler_below),
+        rest.rattler_fraction,
+        1.0 / p.len() as f64,
+    );
     let fine: Vec<f64> = (0..=60).map(|k| 0.05 * k as f64).filter(|&e| fits(e)).map(|e| e * d).collect();
     Ok(Fingerprint { metrics, rest, wall_profile_fine: wall_profile(p, &fine)?, mean_diameter: d })
 }
@@ -161,7 +168,9 @@ mod tests {
     pub(crate) fn gas(n: usize, seed: u64) -> (Vec<Vec3>, Vec<f64>, Aabb) {
         let mut rng = StdRng::seed_from_u64(seed);
         let c = Aabb::from_size(12.0, 12.0, 12.0);
-        let pos = (0..n).map(|_| Vec3::new(rng.random_range(0.0..12.0), rng.random_range(0.0..12.0), rng.random_range(0.0..12.0))).collect();
+        let pos = (0..n)
+            .map(|_| Vec3::new(rng.random_range(0.0..12.0), rng.random_range(0.0..12.0), rng.random_range(0.0..12.0)))
+            .collect();
         (pos, vec![0.5; n], c)
     }
 
@@ -175,9 +184,26 @@ mod tests {
         assert_eq!(
             keys,
             [
-                "cn_mean", "cn_std", "porosity", "wall_0_0.5", "wall_0.5_1", "wall_1_1.5", "wall_1.5_2", "wall_2_3",
-                "wall_beyond", "cells_std", "cells_p10", "cells_p50", "cells_p90", "rdf1_r", "rdf1_g", "rdf2_r", "rdf2_g",
-                "rdf3_r", "rdf3_g", "rattlers"
+                "cn_mean",
+                "cn_std",
+                "porosity",
+                "wall_0_0.5",
+                "wall_0.5_1",
+                "wall_1_1.5",
+                "wall_1.5_2",
+                "wall_2_3",
+                "wall_beyond",
+                "cells_std",
+                "cells_p10",
+                "cells_p50",
+                "cells_p90",
+                "rdf1_r",
+                "rdf1_g",
+                "rdf2_r",
+                "rdf2_g",
+                "rdf3_r",
+                "rdf3_g",
+                "rattlers"
             ]
         );
         // Uniform points: every shell holds the mean solid fraction (lenses uncounted) but the

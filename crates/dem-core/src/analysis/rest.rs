@@ -127,7 +127,12 @@ mod tests {
         // Three unit spheres in a column touching floor and lid (each overlapping by 0.01),
         // and one sphere alone in the middle of the room.
         let c = Aabb::from_size(10.0, 10.0, 5.97);
-        let pos = [Vec3::new(2.0, 2.0, 0.995), Vec3::new(2.0, 2.0, 2.985), Vec3::new(2.0, 2.0, 4.975), Vec3::new(7.0, 7.0, 3.0)];
+        let pos = [
+            Vec3::new(2.0, 2.0, 0.995),
+            Vec3::new(2.0, 2.0, 2.985),
+            Vec3::new(2.0, 2.0, 4.975),
+            Vec3::new(7.0, 7.0, 3.0),
+        ];
         let p = Packing::new(&pos, &[1.0; 4], c).unwrap();
         let balanced = [Vec3::zeros(); 4];
         let r = rest_state(&p, Some(&balanced), Some(&balanced), &O).unwrap();

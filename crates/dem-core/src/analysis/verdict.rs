@@ -120,7 +120,11 @@ fn p_value(distance: f64, se: f64, df: usize, resolution: f64) -> f64 {
 
 /// Compares `candidates` (at least one) with `references` (at least two) at `confidence`
 /// (in (0, 1), e.g. 0.95).
-pub fn compare(candidates: &[Fingerprint], references: &[Fingerprint], confidence: f64) -> Result<Comparison, AnalysisError> {
+pub fn compare(
+    candidates: &[Fingerprint],
+    references: &[Fingerprint],
+    confidence: f64,
+) -> Result<Comparison, AnalysisError> {
     if references.len() < 2 {
         return Err(AnalysisError::TooFew { arg: "references (a spread needs two)", min: 2, value: references.len() });
     }
@@ -128,13 +132,19 @@ pub fn compare(candidates: &[Fingerprint], references: &[Fingerprint], confidenc
         return Err(AnalysisError::TooFew { arg: "candidates", min: 1, value: 0 });
     }
     if !(confidence > 0.0 && confidence < 1.0) {
-        return Err(AnalysisError::Invalid { arg: "confidence", reason: format!("must lie in (0, 1), got {confidence}") });
+        return Err(AnalysisError::Invalid {
+            arg: "confidence",
+            reason: format!("must lie in (0, 1), got {confidence}"),
+        });
     }
     let (n, k) = (references.len(), candidates.len());
     let shape = &references[0].metrics;
     for f in candidates.iter().chain(references) {
         if f.metrics.len() != shape.len() || f.metrics.iter().zip(shape).any(|(a, b)| a.key != b.key) {
-            return Err(AnalysisError::Invalid { arg: "fingerprints", reason: "they do not hold the same metrics".into() });
+            return Err(AnalysisError::Invalid {
+                arg: "fingerprints",
+                reason: "they do not hold the same metrics".into(),
+            });
         }
     }
     let mut rows: Vec<Row> = shape
@@ -199,7 +209,16 @@ pub fn pair_distances(
         .map(|(row, (x, y))| {
             let bound = (t * row.reference_spread * 2f64.sqrt()).max(x.resolution);
             let d = (x.value - y.value).abs();
-            (row.key.clone(), if bound > 0.0 { d / bound } else if d == 0.0 { 0.0 } else { f64::INFINITY })
+            (
+                row.key.clone(),
+                if bound > 0.0 {
+                    d / bound
+                } else if d == 0.0 {
+                    0.0
+                } else {
+                    f64::INFINITY
+                },
+            )
         })
         .collect())
 }
@@ -233,9 +252,20 @@ mod tests {
             metrics: values
                 .iter()
                 .enumerate()
-                .map(|(i, &v)| Metric { key: format!("m{i}"), label: String::new(), value: v, resolution: if i == 1 { 0.5 } else { 0.0 } })
+                .map(|(i, &v)| Metric {
+                    key: format!("m{i}"),
+                    label: String::new(),
+                    value: v,
+                    resolution: if i == 1 { 0.5 } else { 0.0 },
+                })
                 .collect(),
-            rest: RestState { rattler_fraction: 0.0, touching_mean: 0.0, mean_contact_force: 0.0, unbalanced_force_ratio: None, max_speed: None },
+            rest: RestState {
+                rattler_fraction: 0.0,
+                touching_mean: 0.0,
+                mean_contact_force: 0.0,
+                unbalanced_force_ratio: None,
+                max_speed: None,
+            },
             wall_profile_fine: WallProfile { edges: vec![], solid_fraction: vec![] },
             mean_diameter: 1.0,
         }

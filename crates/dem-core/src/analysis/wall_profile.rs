@@ -89,9 +89,11 @@ mod tests {
         let edges = [0.0, 0.25, 0.5, 1.0, 1.5, 2.0];
         let w = wall_profile(&p, &edges).unwrap();
         let vol = |a: f64| shrunk(&c, a).map_or(0.0, |b| b.volume());
-        let mut total: f64 = (0..edges.len() - 1).map(|k| w.solid_fraction[k] * (vol(edges[k]) - vol(edges[k + 1]))).sum();
+        let mut total: f64 =
+            (0..edges.len() - 1).map(|k| w.solid_fraction[k] * (vol(edges[k]) - vol(edges[k + 1]))).sum();
         total += w.solid_fraction.last().unwrap() * vol(*edges.last().unwrap());
-        let spheres: f64 = rad.iter().map(|&r| sphere_box_volume(&Vec3::zeros(), r, &Vec3::repeat(-9.0), &Vec3::repeat(9.0))).sum();
+        let spheres: f64 =
+            rad.iter().map(|&r| sphere_box_volume(&Vec3::zeros(), r, &Vec3::repeat(-9.0), &Vec3::repeat(9.0))).sum();
         let clipped: f64 = pos.iter().zip(&rad).map(|(x, &r)| sphere_box_volume(x, r, &c.lo, &c.hi)).sum();
         assert!(clipped < spheres, "the lattice is cut by the walls");
         assert!((total - clipped).abs() < 1e-9 * clipped, "{total} vs {clipped}");

@@ -445,7 +445,11 @@ impl Resolved {
             },
             growth: match self.protocol {
                 ProtocolSpec::GrowInPlace { growth_time_constant: Some(t), xi, growth_gravity_scale, .. } => {
-                    let g = if growth_gravity_scale != 1.0 { format!(", gravity x {growth_gravity_scale} while growing") } else { String::new() };
+                    let g = if growth_gravity_scale != 1.0 {
+                        format!(", gravity x {growth_gravity_scale} while growing")
+                    } else {
+                        String::new()
+                    };
                     Some(format!("eq 12 from xi = {xi}, T = {t:e} s (full size at {:.4e} s){g}", t * (1.0 / xi).ln()))
                 }
                 ProtocolSpec::GrowInPlace { staged_growth: Some(s), xi, .. } => Some(format!(
@@ -613,7 +617,12 @@ impl ProtocolSpec {
     /// The FF protocol's parameters under `gravity` (None for another protocol); an unset
     /// plate gap is a tenth of the largest radius `r_max`. Resolution validates exactly what
     /// the run then uses.
-    pub(crate) fn free_fall_params(&self, gravity: Option<Gravity>, r_max: f64, step_policy: StepPolicy) -> Option<FreeFallParams> {
+    pub(crate) fn free_fall_params(
+        &self,
+        gravity: Option<Gravity>,
+        r_max: f64,
+        step_policy: StepPolicy,
+    ) -> Option<FreeFallParams> {
         match *self {
             ProtocolSpec::FreeFall {
                 t_end,

@@ -182,7 +182,10 @@ fn run_law<L: ContactLaw>(
                     let particles = with_velocities(Particles::new(pos, radii, vec![0; n], &[res.material])?);
                     let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
                     let records = first_stage(&sim, "generate", why, obs)?;
-                    let params = res.protocol.free_fall_params(res.gravity, r_max, res.step_policy).expect("a free-fall protocol");
+                    let params = res
+                        .protocol
+                        .free_fall_params(res.gravity, r_max, res.step_policy)
+                        .expect("a free-fall protocol");
                     let protocol = FreeFall::new(params, &sim)?;
                     Prepared { sim, protocol, records, clock: None }
                 }
@@ -200,8 +203,10 @@ fn run_law<L: ContactLaw>(
                     let particles = with_velocities(Particles::new(pos, seeds, vec![0; n], &[res.material])?);
                     let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
                     let records = first_stage(&sim, "seed", why, obs)?;
-                    let params =
-                        res.protocol.grow_in_place_params(res.gravity, res.step_policy)?.expect("a grow-in-place protocol");
+                    let params = res
+                        .protocol
+                        .grow_in_place_params(res.gravity, res.step_policy)?
+                        .expect("a grow-in-place protocol");
                     let protocol = GrowInPlace::new(params, reorder(&res.radii, &order), &sim)?;
                     Prepared { sim, protocol, records, clock: None }
                 }

@@ -46,22 +46,30 @@ pub fn read_lammps_dump(path: impl AsRef<Path>) -> IoResult<DumpFrame> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| IoError::Unreadable { path: path.to_path_buf(), reason: e.to_string() })?;
     let lines: Vec<&str> = text.lines().collect();
-    let starts: Vec<usize> = lines.iter().enumerate().filter(|(_, l)| l.trim() == "ITEM: TIMESTEP").map(|(i, _)| i).collect();
+    let starts: Vec<usize> =
+        lines.iter().enumerate().filter(|(_, l)| l.trim() == "ITEM: TIMESTEP").map(|(i, _)| i).collect();
     let Some(&start) = starts.last() else {
         return Err(IoError::parse(path, 1, "not a LAMMPS dump: no 'ITEM: TIMESTEP' line"));
     };
     let mut k = start;
     let need = |k: usize, what: &str| -> IoResult<&str> {
-        lines.get(k).copied().ok_or_else(|| IoError::Truncated { path: path.to_path_buf(), reason: format!("the last frame ends before {what}") })
+        lines.get(k).copied().ok_or_else(|| IoError::Truncated {
+            path: path.to_path_buf(),
+            reason: format!("the last frame ends before {what}"),
+        })
     };
     let timestep = need(k + 1, "its timestep")?.trim();
-    let timestep = timestep.parse::<u64>().map_err(|_| IoError::parse(path, k + 2, format!("timestep: expected a whole number, got '{timestep}'")))?;
+    let timestep = timestep
+        .parse::<u64>()
+        .map_err(|_| IoError::parse(path, k + 2, format!("timestep: expected a whole number, got '{timestep}'")))?;
     k += 2;
     if need(k, "NUMBER OF ATOMS")?.trim() != "ITEM: NUMBER OF ATOMS" {
         return Err(IoError::parse(path, k + 1, "expected 'ITEM: NUMBER OF ATOMS'"));
     }
     let n_text = need(k + 1, "the number of atoms")?.trim();
-    let n = n_text.parse::<usize>().map_err(|_| IoError::parse(path, k + 2, format!("number of atoms: expected a whole number, got '{n_text}'")))?;
+    let n = n_text.parse::<usize>().map_err(|_| {
+        IoError::parse(path, k + 2, format!("number of atoms: expected a whole number, got '{n_text}'"))
+    })?;
     k += 2;
     let bounds_line = need(k, "BOX BOUNDS")?.trim();
     if !bounds_line.starts_with("ITEM: BOX BOUNDS") {
@@ -81,7 +89,11 @@ pub fn read_lammps_dump(path: impl AsRef<Path>) -> IoResult<DumpFrame> {
         lo[axis] = parse_f64(path, k + 2 + axis, "box lower bound", v[0])?;
         hi[axis] = parse_f64(path, k + 2 + axis, "box upper bound", v[1])?;
         if lo[axis] >= hi[axis] {
-            return Err(IoError::parse(path, k + 2 + axis, format!("box bounds: lo {} is not below hi {}", lo[axis], hi[axis])));
+            return Err(IoError::parse(
+                path,
+                k + 2 + axis,
+                format!("box bounds: lo {} is not below hi {}", lo[axis], hi[axis]),
+            ));
         }
     }
     k += 4;
@@ -111,17 +123,27 @@ pub fn read_lammps_dump(path: impl AsRef<Path>) -> IoResult<DumpFrame> {
         })?;
         let v: Vec<&str> = l.split_whitespace().collect();
         if v.len() < cols.len() {
-            return Err(IoError::parse(path, line, format!("{} values, the header names {} columns", v.len(), cols.len())));
+            return Err(IoError::parse(
+                path,
+                line,
+                format!("{} values, the header names {} columns", v.len(), cols.len()),
+            ));
         }
         let get3 = |c: [usize; 3], what: &str| -> IoResult<Vec3> {
-            Ok(Vec3::new(parse_f64(path, line, what, v[c[0]])?, parse_f64(path, line, what, v[c[1]])?, parse_f64(path, line, what, v[c[2]])?))
+            Ok(Vec3::new(
+                parse_f64(path, line, what, v[c[0]])?,
+                parse_f64(path, line, what, v[c[1]])?,
+                parse_f64(path, line, what, v[c[2]])?,
+            ))
         };
         let r = scale * parse_f64(path, line, "radius", v[size_col])?;
         if r <= 0.0 {
             return Err(IoError::parse(path, line, format!("radius must be > 0, got {r}")));
         }
         let id = match idcol {
-            Some(c) => v[c].parse::<u64>().map_err(|_| IoError::parse(path, line, format!("id: expected a whole number, got '{}'", v[c])))?,
+            Some(c) => v[c]
+                .parse::<u64>()
+                .map_err(|_| IoError::parse(path, line, format!("id: expected a whole number, got '{}'", v[c])))?,
             None => a as u64,
         };
         let vel = vcols.map(|c| get3(c, "velocity")).transpose()?.unwrap_or_default();

@@ -56,9 +56,10 @@ pub fn read_packing(path: impl AsRef<Path>) -> IoResult<PackingFile> {
     })?;
     let g = if case.effects.gravity { Vec3::from(case.effects.gravity_acceleration) } else { Vec3::zeros() };
     let rho = case.material.density;
-    let net_force = last.contact_forces.as_ref().map(|f| {
-        f.iter().zip(&last.radii).map(|(f, &r)| f + rho * sphere_volume(r) * g).collect()
-    });
+    let net_force = last
+        .contact_forces
+        .as_ref()
+        .map(|f| f.iter().zip(&last.radii).map(|(f, &r)| f + rho * sphere_volume(r) * g).collect());
     Ok(PackingFile {
         net_force,
         velocities: Some(last.velocities),

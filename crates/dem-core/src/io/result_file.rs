@@ -332,7 +332,10 @@ impl ResultWriter {
         self.put_1d(&g, "materials", &s.materials)?;
         if let Some(f) = &s.contact_forces {
             if f.len() != n {
-                return Err(IoError::invalid(&self.work_path, format!("/{group_path}: {n} positions but {} contact_forces", f.len())));
+                return Err(IoError::invalid(
+                    &self.work_path,
+                    format!("/{group_path}: {n} positions but {} contact_forces", f.len()),
+                ));
             }
             self.put_vec3(&g, "contact_forces", f)?;
         }

@@ -77,7 +77,9 @@ impl GrowInPlaceParams {
             return Err(DemError::invalid("protocol.xi", format!("must lie in (0, 1], got {}", self.xi)));
         }
         match self.schedule {
-            Schedule::Exponential { time_constant } => require_positive("protocol.growth_time_constant", time_constant)?,
+            Schedule::Exponential { time_constant } => {
+                require_positive("protocol.growth_time_constant", time_constant)?
+            }
             Schedule::Staged { rates, thresholds, control_interval } => {
                 for (r, name) in rates.iter().zip(["dilute_rate", "forming_rate", "jammed_rate"]) {
                     require_positive(&format!("protocol.schedule.{name}"), *r)?;
@@ -85,7 +87,10 @@ impl GrowInPlaceParams {
                 if !(thresholds[0] >= 0.0 && thresholds[1] >= thresholds[0] && thresholds[1].is_finite()) {
                     return Err(DemError::invalid(
                         "protocol.schedule",
-                        format!("forming_from ({}) must be >= 0 and at most jammed_from ({})", thresholds[0], thresholds[1]),
+                        format!(
+                            "forming_from ({}) must be >= 0 and at most jammed_from ({})",
+                            thresholds[0], thresholds[1]
+                        ),
                     ));
                 }
                 if control_interval == 0 {
@@ -175,7 +180,11 @@ impl Protocol for GrowInPlace {
         let rec = match stage {
             Stage::Grow => {
                 let scale = self.params.growth_gravity_scale;
-                let g = if self.params.gravity_during_growth { self.params.gravity.map(|g| Gravity(g.0 * scale)) } else { None };
+                let g = if self.params.gravity_during_growth {
+                    self.params.gravity.map(|g| Gravity(g.0 * scale))
+                } else {
+                    None
+                };
                 let mut max = max_steps;
                 if let (GrowthLaw::Staged(st), Schedule::Staged { control_interval, .. }) =
                     (&mut self.growth, self.params.schedule)

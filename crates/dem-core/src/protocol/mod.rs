@@ -25,8 +25,8 @@ pub use runner::{Observer, RunState, RunnerClock, Schedule, SimView, run};
 use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Gravity, Growth, NoGravity};
 use crate::error::Result;
-use crate::simulation::Simulation;
 use crate::math::Vec3;
+use crate::simulation::Simulation;
 use crate::step_policy::{StepPolicy, contact_step};
 use serde::{Deserialize, Serialize};
 
