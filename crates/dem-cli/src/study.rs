@@ -267,7 +267,7 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
                 // and porosity resolutions: whether the references hold as many particles, and
                 // in the same box.
                 let same = |k: &str| {
-                    let (a, b) = (mine.get_resolution(k), refs[0].get_resolution(k));
+                    let (a, b) = (mine.metric(k).map(|m| m.resolution), refs[0].metric(k).map(|m| m.resolution));
                     a.zip(b).is_some_and(|(a, b)| (a / b - 1.0).abs() < 1e-9)
                 };
                 // References of another particle count (a study run with --set particles.count)

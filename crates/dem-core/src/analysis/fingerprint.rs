@@ -58,12 +58,12 @@ pub struct Fingerprint {
 impl Fingerprint {
     /// The metric of key `key`.
     pub fn get(&self, key: &str) -> Option<f64> {
-        self.metrics.iter().find(|m| m.key == key).map(|m| m.value)
+        self.metric(key).map(|m| m.value)
     }
 
-    /// The resolution of the metric of key `key`.
-    pub fn get_resolution(&self, key: &str) -> Option<f64> {
-        self.metrics.iter().find(|m| m.key == key).map(|m| m.resolution)
+    /// The metric of key `key`, with its resolution.
+    pub fn metric(&self, key: &str) -> Option<&Metric> {
+        self.metrics.iter().find(|m| m.key == key)
     }
 }
 
