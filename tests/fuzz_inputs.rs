@@ -96,6 +96,7 @@ fn word() -> impl Strategy<Value = String> {
         "",
         "free_fall",
         "grow_in_place",
+        "run",
         "paper",
         "restitution_exact",
         "uniform",

@@ -23,7 +23,14 @@ pub fn print_summary(a: &AnalysisReport) {
         "  coordination {:.3} +- {:.3} (cutoff factor applied; {} wall contacts)",
         a.cn_mean, a.cn_std, a.cn_wall_contacts
     );
-    println!("  RDF peaks near 1, sqrt 3, 2 d: {}", peaks.join(", "));
+    if a.rdf_g.is_empty() {
+        println!("  RDF absent");
+    } else {
+        println!("  RDF peaks near 1, sqrt 3, 2 d: {}", peaks.join(", "));
+    }
+    for why in &a.absent {
+        println!("  absent: {why}");
+    }
 }
 
 fn parse_grid(s: &str) -> Result<[usize; 3], CliError> {

@@ -4,7 +4,7 @@ use crate::CliError;
 use crate::analyze::print_summary;
 use crate::progress::Progress;
 use dem_core::analysis::AnalysisOptions;
-use dem_core::case::{Executed, ProtocolSpec, Readers, Resolved, execute, law_name, load_case_file};
+use dem_core::case::{Executed, Readers, Resolved, execute, law_name, load_case_file};
 use std::path::{Path, PathBuf};
 
 pub fn run(
@@ -17,9 +17,7 @@ pub fn run(
     let lc = load_case_file(path, set)?;
     // Resolve once up front so bad input fails before any thread or file is made.
     let res = Resolved::new(&lc, &Readers::files())?;
-    let t_end = match res.protocol {
-        ProtocolSpec::FreeFall { t_end, .. } | ProtocolSpec::GrowInPlace { t_end, .. } => t_end,
-    };
+    let t_end = res.protocol.t_end();
     let out = output.unwrap_or_else(|| PathBuf::from("out").join(format!("{}.h5", res.name)));
     let pool = pool(threads)?;
     let mut progress = Progress::new(t_end, res.radii.len(), quiet);

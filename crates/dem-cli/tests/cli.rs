@@ -107,6 +107,24 @@ fn run_writes_a_result_that_analyze_reads() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+#[test]
+fn a_one_particle_case_finishes_with_its_rdf_reported_absent() {
+    let d = tmp("one");
+    let h5 = d.join("one.h5");
+    let out = dem(&["run", "cases/impact/normal_wall.toml", "-o", h5.to_str().unwrap(), "--threads", "1"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("RDF absent") && stdout.contains("absent: rdf: needs two particles"), "{stdout}");
+    assert!(h5.exists() && !d.join("one.h5.partial").exists());
+    let out = dem(&["analyze", h5.to_str().unwrap(), "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["n_particles"], 1);
+    assert_eq!(v["rdf_g"].as_array().map(Vec::len), Some(0));
+    assert_eq!(v["absent"].as_array().map(Vec::len), Some(1));
+    assert!(v["porosity"].as_f64().unwrap() > 0.999);
+}
+
 #[cfg(unix)]
 #[test]
 fn sigint_stops_the_run_with_130_and_keeps_the_partial_file() {

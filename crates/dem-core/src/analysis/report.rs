@@ -7,7 +7,7 @@
 
 use super::coordination::{CoordinationOptions, coordination};
 use super::porosity::porosity;
-use super::rdf::{RdfOptions, RdfPeak, rdf};
+use super::rdf::{PEAK_WINDOWS, RdfOptions, RdfPeak, RdfResult, rdf};
 use super::spatial_coordination::spatial_coordination;
 use super::spatial_porosity::spatial_porosity;
 use super::{AnalysisError, Packing};
@@ -87,8 +87,12 @@ pub struct AnalysisReport {
     pub rdf_peaks: Vec<RdfPeak>,
     /// Highest g in [0.9, 1.1], [1.6, 1.8], [1.9, 2.1] d.
     pub rdf_window_peaks: Vec<Option<RdfPeak>>,
-    /// Mean diameter (the RDF unit).
+    /// Mean diameter (the RDF unit) of the particles inside the container.
     pub mean_diameter: f64,
+    /// What this packing cannot give, each as `quantity: why` (the RDF of fewer than two
+    /// particles); its fields are then empty (`rdf_r`, `rdf_g`, `rdf_peaks`) or `None`.
+    #[serde(default)]
+    pub absent: Vec<String>,
 }
 
 /// Run every analysis of SPEC section 4 on `packing`.
@@ -99,7 +103,24 @@ pub fn analyze(packing: &Packing, o: &AnalysisOptions) -> Result<AnalysisReport,
     let cells = spatial_porosity(packing, o.grid)?;
     let cn = coordination(packing, &cn_opts)?;
     let maps = spatial_coordination(packing, &cn, [o.grid[0], o.grid[1]], band)?;
-    let g = rdf(packing, &rdf_opts)?;
+    let c = packing.container();
+    let inside: Vec<f64> =
+        packing.positions().iter().zip(packing.radii()).filter(|(x, _)| c.contains(x)).map(|(_, &r)| r).collect();
+    let mut absent = Vec::new();
+    let g = if inside.len() >= 2 {
+        rdf(packing, &rdf_opts)?
+    } else {
+        // A pair distribution needs a pair: one particle has none (a scene, not an error).
+        absent.push(format!("rdf: needs two particles inside the container, has {}", inside.len()));
+        let d = 2.0 * inside.iter().sum::<f64>() / inside.len().max(1) as f64;
+        RdfResult {
+            r: vec![],
+            g: vec![],
+            mean_diameter: d,
+            peaks: vec![],
+            window_peaks: vec![None; PEAK_WINDOWS.len()],
+        }
+    };
     let global = porosity(packing);
     Ok(AnalysisReport {
         n_particles: packing.len(),
@@ -122,6 +143,7 @@ pub fn analyze(packing: &Packing, o: &AnalysisOptions) -> Result<AnalysisReport,
         rdf_peaks: g.peaks,
         rdf_window_peaks: g.window_peaks,
         mean_diameter: g.mean_diameter,
+        absent,
     })
 }
 
@@ -151,6 +173,27 @@ mod tests {
         assert!((r.rdf_peaks[0].r - 1.0).abs() <= 0.015);
         assert_eq!(r.cn_map_mid[5][5], Some(12.0));
         assert!(r.cn_map_column[0][0].unwrap() < 12.0);
+    }
+
+    #[test]
+    fn one_particle_has_a_report_with_the_rdf_absent() {
+        let c = Aabb::new(Vec3::zeros(), Vec3::new(1.0, 1.0, 1.0));
+        let one = [Vec3::new(0.5, 0.5, 0.1)];
+        let p = Packing::new(&one, &[0.1], c).unwrap();
+        let r = analyze(&p, &AnalysisOptions::default()).unwrap();
+        let solid = 4.0 / 3.0 * std::f64::consts::PI * 1e-3;
+        assert!((r.porosity - (1.0 - solid)).abs() < 1e-12, "{}", r.porosity);
+        assert_eq!((r.cn_mean, r.cn_n_included, r.cn_wall_contacts), (0.0, 1, 1));
+        assert!(r.rdf_r.is_empty() && r.rdf_g.is_empty() && r.rdf_peaks.is_empty());
+        assert_eq!(r.rdf_window_peaks, vec![None; 3]);
+        assert_eq!(r.mean_diameter, 0.2);
+        assert_eq!(r.absent.len(), 1);
+        assert!(r.absent[0].starts_with("rdf: needs two particles"), "{:?}", r.absent);
+        // Two particles have an RDF, and nothing is absent.
+        let two = [Vec3::new(0.5, 0.5, 0.1), Vec3::new(0.5, 0.5, 0.5)];
+        let p = Packing::new(&two, &[0.1, 0.1], c).unwrap();
+        let r = analyze(&p, &AnalysisOptions::default()).unwrap();
+        assert!(r.absent.is_empty() && r.rdf_g.len() == 300);
     }
 
     #[test]

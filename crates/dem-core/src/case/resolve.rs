@@ -9,7 +9,7 @@ use crate::error::{DemError, Result, require_positive};
 use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, effective_modulus};
 use crate::math::{Aabb, Vec3};
 use crate::protocol::packing_limit::{random_close_packing, solid_fraction};
-use crate::protocol::{FreeFallParams, GrowInPlaceParams, GrowthSchedule, MAX_RSA_FILL};
+use crate::protocol::{FreeFallParams, FreeRunParams, GrowInPlaceParams, GrowthSchedule, MAX_RSA_FILL};
 use crate::step_policy::{ContactStep, StepPolicy};
 use crate::timestep::{hertz_contact_duration, linear_contact_duration, rayleigh_time_step};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
@@ -290,9 +290,7 @@ impl Resolved {
                 ),
             ));
         }
-        let t_end = match case.protocol {
-            ProtocolSpec::FreeFall { t_end, .. } | ProtocolSpec::GrowInPlace { t_end, .. } => t_end,
-        };
+        let t_end = case.protocol.t_end();
         refuse_absurd_output(&case.output, dt, radii.len(), t_end)?;
         // Protocol.
         let protocol = case.protocol;
@@ -301,6 +299,9 @@ impl Resolved {
             p.validate()?;
         }
         if let Some(p) = protocol.grow_in_place_params(gravity, step_policy)? {
+            p.validate()?;
+        }
+        if let Some(p) = protocol.free_run_params(gravity, step_policy) {
             p.validate()?;
         }
         match protocol {
@@ -322,6 +323,19 @@ impl Resolved {
                 }
             }
             ProtocolSpec::GrowInPlace { .. } => refuse_overfull(&radii, &bounds)?,
+            ProtocolSpec::Run { .. } => {
+                if given.is_none() && solid / (size.x * size.y * size.z) > MAX_RSA_FILL {
+                    return Err(DemError::invalid(
+                        "particles.count",
+                        format!(
+                            "{} particles fill {:.3} of the box; random placement without overlap jams near 0.38 \
+                             and at most {MAX_RSA_FILL} is attempted: use a larger box or an initial_state",
+                            radii.len(),
+                            solid / (size.x * size.y * size.z)
+                        ),
+                    ));
+                }
+            }
         }
         if let Some(g) = &given
             && g.positions.len() != radii.len()
@@ -372,6 +386,7 @@ impl Resolved {
         }
         match self.protocol {
             ProtocolSpec::FreeFall { .. } => v.push("moving_plate".into()),
+            ProtocolSpec::Run { .. } => {}
             ProtocolSpec::GrowInPlace { gravity_during_growth, .. } => {
                 v.push("growth".into());
                 if !gravity_during_growth && self.gravity.is_some() {
@@ -413,15 +428,15 @@ impl Resolved {
             }
             _ => hertz_contact_duration(es, r_eff, m_eff, v),
         };
-        let t_end = match self.protocol {
-            ProtocolSpec::FreeFall { t_end, .. } | ProtocolSpec::GrowInPlace { t_end, .. } => t_end,
-        };
+        let t_end = self.protocol.t_end();
         let protocol = match self.protocol {
             ProtocolSpec::FreeFall { .. } => "free_fall",
             ProtocolSpec::GrowInPlace { gravity_during_growth: true, .. } => {
                 "grow_in_place (GP1: gravity during growth)"
             }
             ProtocolSpec::GrowInPlace { .. } => "grow_in_place (GP2: gravity after growth)",
+            ProtocolSpec::Run { until_quiescent: true, .. } => "run (until quiescent or t_end)",
+            ProtocolSpec::Run { .. } => "run (to t_end)",
         };
         let solid: f64 = self.radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
         CheckReport {
@@ -725,6 +740,16 @@ impl ProtocolSpec {
                 gravity,
                 step_policy,
             }),
+            _ => None,
+        }
+    }
+
+    /// The free run's parameters under `gravity` (None for another protocol).
+    pub(crate) fn free_run_params(&self, gravity: Option<Gravity>, step_policy: StepPolicy) -> Option<FreeRunParams> {
+        match *self {
+            ProtocolSpec::Run { t_end, until_quiescent, quiescence } => {
+                Some(FreeRunParams { t_end, until_quiescent, quiescence, gravity, step_policy })
+            }
             _ => None,
         }
     }

@@ -14,7 +14,9 @@ use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
 use crate::neighbor::spatial_order;
 use crate::particles::Particles;
-use crate::protocol::{FreeFall, GrowInPlace, Observer, Protocol, RunState, Schedule, StageRecord, place_random, run};
+use crate::protocol::{
+    FreeFall, FreeRun, GrowInPlace, Observer, Protocol, RunState, Schedule, StageRecord, place_random, run,
+};
 use crate::simulation::{Settings, Simulation};
 use crate::walls::BoxWalls;
 use rand::{SeedableRng, rngs::StdRng};
@@ -208,6 +210,23 @@ fn run_law<L: ContactLaw>(
                         .grow_in_place_params(res.gravity, res.step_policy)?
                         .expect("a grow-in-place protocol");
                     let protocol = GrowInPlace::new(params, reorder(&res.radii, &order), &sim)?;
+                    Prepared { sim, protocol, records, clock: None }
+                }
+            };
+            let stages = drive(&mut prep, &schedule, obs)?;
+            (prep.sim, stages, None)
+        }
+        ProtocolSpec::Run { .. } => {
+            let mut prep: Prepared<L, FreeRun> = match state {
+                Some(s) => restore(s, table, settings)?,
+                None => {
+                    let (pos, order, why) = place(&res.radii, &res.bounds, &mut rng)?;
+                    let radii = reorder(&res.radii, &order);
+                    let particles = with_velocities(Particles::new(pos, radii, vec![0; n], &[res.material])?);
+                    let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
+                    let records = first_stage(&sim, "generate", why, obs)?;
+                    let params = res.protocol.free_run_params(res.gravity, res.step_policy).expect("a free run");
+                    let protocol = FreeRun::new(params, &sim)?;
                     Prepared { sim, protocol, records, clock: None }
                 }
             };

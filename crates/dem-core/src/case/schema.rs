@@ -357,6 +357,30 @@ pub enum ProtocolSpec {
         #[serde(default)]
         quiescence: Quiescence,
     },
+    /// A free run: the particles as placed or given (`particles.initial_state` with
+    /// velocities) move in the closed box until `t_end`, or until quiescent. Impacts,
+    /// rebounds, a bed left to settle.
+    Run {
+        /// End of the run, s.
+        t_end: f64,
+        /// End at quiescence too (default: at t_end only).
+        #[serde(default)]
+        until_quiescent: bool,
+        /// Quiescence criterion (with `until_quiescent`).
+        #[serde(default)]
+        quiescence: Quiescence,
+    },
+}
+
+impl ProtocolSpec {
+    /// End of the run, s, whatever the protocol.
+    pub fn t_end(&self) -> f64 {
+        match *self {
+            ProtocolSpec::FreeFall { t_end, .. }
+            | ProtocolSpec::GrowInPlace { t_end, .. }
+            | ProtocolSpec::Run { t_end, .. } => t_end,
+        }
+    }
 }
 
 fn default_plate_velocity() -> f64 {

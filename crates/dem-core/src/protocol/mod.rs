@@ -2,6 +2,7 @@
 //!
 //! - [`FreeFall`] (FF): Generate -> Settle -> Compress -> Relax -> Done.
 //! - [`GrowInPlace`] (GP1, GP2): Seed -> Grow -> Settle -> Done.
+//! - [`FreeRun`]: Run -> Done (the particles as given, for a time or until quiescent).
 //!
 //! Each protocol is a serialisable value holding its current [`Stage`] and that stage's
 //! state (start time, quiescence count, growth law...), so a run can be checkpointed
@@ -11,6 +12,7 @@
 //! the monomorphised step, so an effect that is off costs nothing in that stage.
 
 mod free_fall;
+mod free_run;
 mod grow_in_place;
 pub mod packing_limit;
 mod placement;
@@ -18,6 +20,7 @@ mod quiescence;
 mod runner;
 
 pub use free_fall::{FreeFall, FreeFallParams};
+pub use free_run::{FreeRun, FreeRunParams};
 pub use grow_in_place::{GrowInPlace, GrowInPlaceParams, Schedule as GrowthSchedule};
 pub use placement::{MAX_RSA_FILL, place_random};
 pub use quiescence::{Quiescence, QuietTracker};
@@ -47,6 +50,8 @@ pub enum Stage {
     Seed,
     /// GP: radii grow by the paper's eq 12.
     Grow,
+    /// A free run: the particles as given, no plate, no growth.
+    Run,
     /// Finished.
     Done,
 }
@@ -61,6 +66,7 @@ impl Stage {
             Stage::Relax => "relax",
             Stage::Seed => "seed",
             Stage::Grow => "grow",
+            Stage::Run => "run",
             Stage::Done => "done",
         }
     }
