@@ -12,6 +12,7 @@ pub mod case;
 pub mod contact;
 pub mod effects;
 pub mod error;
+pub mod fork;
 pub mod io;
 pub mod isa;
 pub mod material;

@@ -49,9 +49,12 @@ pub fn analyze(
     let container = Aabb::new(Vec3::new(b[0], b[1], b[2]), Vec3::new(b[3], b[4], b[5]));
     let opts =
         AnalysisOptions { cn_cutoff, grid: [grid.0, grid.1, grid.2], rdf_max, rdf_bins, ..AnalysisOptions::default() };
+    // In the fork-aware pool: a child forked after this ran (multiprocessing) can analyse too.
     let report = py.detach(|| {
-        let packing = Packing::new(&pos, &rad, container)?;
-        core_analyze(&packing, &opts)
+        dem_core::fork::install(|| {
+            let packing = Packing::new(&pos, &rad, container)?;
+            core_analyze(&packing, &opts)
+        })
     });
     let report = report.map_err(errors::analysis)?;
     serde_json::to_string(&report).map_err(|e| errors::raise(errors::Kind::Base, e.to_string()))

@@ -28,6 +28,7 @@ mod pairs;
 mod plan;
 pub mod policy;
 mod team;
+pub(crate) use team::after_fork;
 mod threads;
 
 use crate::contact::ContactLaw;

@@ -19,6 +19,8 @@
 //! 2x slower than one after the other. Then helpers sleep between passes at once and waiting
 //! callers yield their core. A team left idle stops counting, so a pool whose job lands on
 //! another of its threads (each its own team) does not count as crowded for long.
+//!
+//! A team made before a `fork` is abandoned in the child and made again (`crate::fork`).
 
 use std::cell::{RefCell, UnsafeCell};
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
@@ -40,6 +42,12 @@ const IDLE: Duration = Duration::from_millis(20);
 
 /// Threads of the teams in use, their callers included.
 static ACTIVE_THREADS: AtomicUsize = AtomicUsize::new(0);
+
+/// In a new child of `fork`, on its only thread: the teams of the parent are gone, and
+/// none counts among those in use (an atomic store, as is allowed between fork and exec).
+pub(crate) fn after_fork() {
+    ACTIVE_THREADS.store(0, Ordering::SeqCst);
+}
 
 /// Whether the teams in use hold more threads than the process has cores (see the module
 /// documentation).
@@ -92,6 +100,8 @@ impl Shared {
 pub(crate) struct Team {
     shared: Arc<Shared>,
     helpers: Vec<std::thread::JoinHandle<()>>,
+    /// The fork generation it was made in (`crate::fork`): after a fork its helpers are gone.
+    generation: u64,
 }
 
 thread_local! {
@@ -106,6 +116,10 @@ pub(crate) fn run(threads: usize, job: Job<'_>) -> bool {
         let Ok(mut slot) = cell.try_borrow_mut() else {
             return false;
         };
+        if slot.as_ref().is_some_and(|t| t.generation != crate::fork::generation()) {
+            // Made before a fork: its helpers do not exist here, so it is never joined.
+            std::mem::forget(slot.take());
+        }
         if slot.as_ref().is_none_or(|t| t.helpers.len() + 1 != threads) {
             *slot = None; // the old team's helpers leave first
             *slot = Some(Team::new(threads - 1));
@@ -117,6 +131,7 @@ pub(crate) fn run(threads: usize, job: Job<'_>) -> bool {
 
 impl Team {
     fn new(helpers: usize) -> Team {
+        let generation = crate::fork::generation();
         let shared = Arc::new(Shared {
             generation: AtomicU64::new(0),
             job: UnsafeCell::new(None),
@@ -138,7 +153,7 @@ impl Team {
                     .expect("spawn a team thread")
             })
             .collect();
-        Team { shared, helpers }
+        Team { shared, helpers, generation }
     }
 
     fn run(&self, job: Job<'_>) {
@@ -308,6 +323,56 @@ mod tests {
         })
         .join()
         .unwrap();
+    }
+
+    /// A team used before a fork works in the child (made again there), and so does the
+    /// fork-aware pool; the child reports by its exit status, and is killed if it hangs.
+    #[cfg(unix)]
+    #[test]
+    fn a_child_of_fork_runs_the_team_and_the_pool_its_parent_used() {
+        let job = |hits: &[AtomicUsize]| {
+            assert!(run(2, &|k| {
+                hits[k].fetch_add(1, Ordering::Relaxed);
+            }));
+        };
+        let hits: Vec<AtomicUsize> = (0..2).map(|_| AtomicUsize::new(0)).collect();
+        job(&hits);
+        let sum = || {
+            crate::fork::install(|| {
+                rayon::iter::ParallelIterator::sum::<u64>(rayon::prelude::IntoParallelIterator::into_par_iter(
+                    0..1000u64,
+                ))
+            })
+        };
+        assert_eq!(sum(), 499_500);
+        // SAFETY: the child only runs this crate's code and leaves through _exit.
+        let pid = unsafe { libc::fork() };
+        assert!(pid >= 0, "fork failed");
+        if pid == 0 {
+            let ok = std::panic::catch_unwind(|| {
+                let hits: Vec<AtomicUsize> = (0..2).map(|_| AtomicUsize::new(0)).collect();
+                job(&hits);
+                hits.iter().all(|h| h.load(Ordering::Relaxed) == 1) && sum() == 499_500
+            });
+            // SAFETY: ends the child without running the parent's exit handlers.
+            unsafe { libc::_exit(if matches!(ok, Ok(true)) { 0 } else { 1 }) };
+        }
+        let t0 = Instant::now();
+        let mut status = 0;
+        loop {
+            // SAFETY: waits for our own child.
+            let done = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
+            if done == pid {
+                break;
+            }
+            if t0.elapsed() > Duration::from_secs(30) {
+                // SAFETY: our own child.
+                unsafe { libc::kill(pid, libc::SIGKILL) };
+                panic!("the forked child still waits for its parent's threads after 30 s");
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "the child failed: status {status}");
     }
 
     #[test]
