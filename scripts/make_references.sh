@@ -15,7 +15,8 @@ dem="${DEM:-target/release/dem}"
 mkdir -p "out/reference/$name"
 for seed in "$@"; do
     out="out/reference/$name/seed$seed.h5"
-    cp="$out.checkpoint.json"
+    cp="$out.checkpoint"
+    [ -f "$cp" ] || [ ! -f "$out.checkpoint.json" ] || cp="$out.checkpoint.json" # version 1
     if [ -f "$out" ]; then
         echo "$out exists"
     elif [ -f "$cp" ]; then

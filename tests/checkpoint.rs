@@ -38,10 +38,13 @@ fn split_run<L: ContactLaw>(mat: Material) {
         a.step(&g, &mut NoGrowth);
         b.step(&g, &mut NoGrowth);
     }
-    // Through JSON, as the checkpoint file stores it.
-    let json = serde_json::to_string(&b.state()).unwrap();
-    let state: SimState<L> = serde_json::from_str(&json).unwrap();
-    assert_eq!(serde_json::to_string(&state).unwrap(), json, "the state survives JSON exactly");
+    // Through CBOR, as the checkpoint file stores it.
+    let mut bytes = Vec::new();
+    ciborium::into_writer(&b.state(), &mut bytes).unwrap();
+    let state: SimState<L> = ciborium::from_reader(&bytes[..]).unwrap();
+    let mut again = Vec::new();
+    ciborium::into_writer(&state, &mut again).unwrap();
+    assert!(again == bytes, "the state survives CBOR exactly");
     let table = b.table.clone();
     drop(b);
     let mut b = Simulation::<L>::restore(state, table, Settings { dt: 1e-8, skin: 0.2 * R, max_radius: 0.0 }).unwrap();
@@ -86,11 +89,21 @@ fn guard_failure_leaves_the_last_good_state_as_checkpoint() {
     };
     assert!(err.contains("particle") && err.contains("last good state"), "{err}");
     let cp = dem_core::io::checkpoint_path(&out);
-    let text = std::fs::read_to_string(&cp).expect("checkpoint written");
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let pos = v["state"]["sim"]["particles"]["pos"].as_array().unwrap();
-    assert!(
-        pos.iter().flat_map(|p| p.as_array().unwrap()).all(|c| c.as_f64().is_some_and(f64::is_finite)),
-        "the saved state is finite"
-    );
+    let file = dem_core::io::CheckpointFile::read(&cp).expect("checkpoint written");
+    #[derive(serde::Deserialize)]
+    struct Run {
+        sim: Sim,
+    }
+    #[derive(serde::Deserialize)]
+    struct Sim {
+        particles: Particles,
+        steps: u64,
+    }
+    #[derive(serde::Deserialize)]
+    struct Particles {
+        pos: Vec<[f64; 3]>,
+    }
+    let run: Run = ciborium::from_reader(&file.state.bytes[..]).unwrap();
+    assert_eq!(run.sim.steps, file.state.steps);
+    assert!(run.sim.particles.pos.iter().flatten().all(|c| c.is_finite()), "the saved state is finite");
 }

@@ -19,7 +19,7 @@ core=${CORE:-0}
 cargo build --release -q -p dem-cli
 dem=$PWD/target/release/dem
 r="$out/windows.h5"
-rm -f "$r" "$r.partial" "$r.checkpoint.json"
+rm -f "$r" "$r.partial" "$r.checkpoint"
 # The paper case grown from LAMMPS's seeds: its particles are the state file's.
 case_file="$out/hertz_gp1_from_seeds.toml"
 sed -e '/^count *=/d' -e '/^diameter *=/d' \
@@ -28,11 +28,12 @@ start=$(date +%s.%N)
 taskset -c "$core" "$dem" run "$case_file" -o "$r" --threads 1 --quiet --set protocol.adaptive_step=false \
   --set output.checkpoint_interval=0.005 --set output.snapshot_interval=1.0 > "$out/windows.log" &
 pid=$!
-# Each checkpoint's wall time since the start, by the simulated time it holds.
-python3 - "$r.checkpoint.json" "$start" "$pid" > "$out/windows_ours.txt" <<'EOF'
-import json, os, sys, time
+# Each checkpoint's wall time since the start: the k-th holds k x 0.005 s simulated (each is
+# written aside and renamed in, so every new modification time is one new checkpoint).
+python3 - "$r.checkpoint" "$start" "$pid" > "$out/windows_ours.txt" <<'EOF'
+import os, sys, time
 path, start, pid = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
-seen = None
+seen, k = None, 0
 def alive():
     try:
         os.kill(pid, 0)
@@ -45,12 +46,8 @@ while alive():
     except FileNotFoundError:
         m = None
     if m is not None and m != seen:
-        seen = m
-        try:
-            clock = json.load(open(path))["state"]["clock"]
-            print(f"{clock['next_checkpoint'] - 0.005:.4f} {m - start:.1f}", flush=True)
-        except (ValueError, KeyError):
-            seen = None  # caught mid-write: read it again
+        seen, k = m, k + 1
+        print(f"{0.005 * k:.4f} {m - start:.1f}", flush=True)
     time.sleep(1.0)
 EOF
 wait $pid

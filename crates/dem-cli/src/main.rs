@@ -31,7 +31,7 @@ enum Command {
         /// The TOML case (not with --resume).
         #[arg(required_unless_present = "resume", conflicts_with = "resume")]
         case: Option<PathBuf>,
-        /// Continue the run of a checkpoint (`OUT.h5.checkpoint.json`, written every
+        /// Continue the run of a checkpoint (`OUT.h5.checkpoint`, written every
         /// output.checkpoint_interval and on Ctrl-C) into its result file.
         #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["output", "set"])]
         resume: Option<PathBuf>,

@@ -43,8 +43,7 @@ pub fn resume(cp: &Path, threads: Option<usize>, quiet: bool) -> Result<(), CliE
     let pool = pool(threads)?;
     let mut progress = Progress::new(f64::INFINITY, 0, quiet);
     progress.println(&format!("resuming {} on {} thread(s)", cp.display(), pool.current_num_threads()));
-    let s = cp.to_string_lossy();
-    let out = PathBuf::from(s.strip_suffix(".checkpoint.json").unwrap_or(&s));
+    let out = dem_core::io::result_of_checkpoint(cp);
     let done = with_interrupt(&mut progress, &out, |progress| {
         pool.install(|| dem_core::case::resume(cp, progress, &AnalysisOptions::default()))
     })?;

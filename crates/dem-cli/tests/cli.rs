@@ -187,7 +187,7 @@ fn interrupted_then_resumed_run_equals_a_straight_run() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let cp = d.join("cut.h5.checkpoint.json");
+    let cp = d.join("cut.h5.checkpoint");
     // Interrupt once the first periodic checkpoint exists (the run is under way).
     for _ in 0..600 {
         if cp.exists() {
@@ -263,7 +263,7 @@ fn sigkill_at_any_moment_leaves_readable_snapshots_and_a_resumable_checkpoint() 
             }
             partials += 1;
         }
-        let cp = d.join("k.h5.checkpoint.json");
+        let cp = d.join("k.h5.checkpoint");
         if cp.exists() {
             let out = dem(&["run", "--resume", cp.to_str().unwrap(), "--quiet"]);
             assert!(
@@ -298,7 +298,7 @@ fn killed_study_resumes_its_run_from_the_checkpoint() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let cp = d.join("hertz_ff.h5.checkpoint.json");
+    let cp = d.join("hertz_ff.h5.checkpoint");
     let t0 = std::time::Instant::now();
     while !cp.exists() && !d.join("hertz_ff.h5").exists() && t0.elapsed().as_secs() < 120 {
         std::thread::sleep(std::time::Duration::from_millis(20));
@@ -309,7 +309,7 @@ fn killed_study_resumes_its_run_from_the_checkpoint() {
         eprintln!("the FF run finished before the kill; resume not exercised this time");
         return;
     }
-    std::fs::copy(&cp, other.join("hertz_ff.h5.checkpoint.json")).unwrap();
+    std::fs::copy(&cp, other.join("hertz_ff.h5.checkpoint")).unwrap();
     let out = study(&d, "150");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");

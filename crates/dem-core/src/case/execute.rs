@@ -5,7 +5,7 @@ use super::{LoadedCase, Readers, Resolved, RunOutcome, law_name, load_case_str, 
 use crate::analysis::{AnalysisOptions, AnalysisReport, Packing, analyze};
 use crate::error::{DemError, Result};
 use crate::io::{CheckpointFile, Recorder, RunInfo, checkpoint_path};
-use crate::protocol::{Observer, SimView, Stage, StageRecord};
+use crate::protocol::{EncodedState, Observer, SimView, Stage, StageRecord};
 use std::path::{Path, PathBuf};
 
 /// What [`execute`] returns.
@@ -39,7 +39,7 @@ impl Observer for Tee<'_> {
         self.a.stage_done(s, r)?;
         self.b.stage_done(s, r)
     }
-    fn checkpoint(&mut self, s: &dyn SimView, state: &serde_json::Value) -> Result<()> {
+    fn checkpoint(&mut self, s: &dyn SimView, state: &EncodedState) -> Result<()> {
         self.a.checkpoint(s, state)?;
         self.b.checkpoint(s, state)
     }
@@ -79,15 +79,7 @@ pub fn resume(checkpoint: &Path, extra: &mut dyn Observer, analysis: &AnalysisOp
 
 /// Reads a checkpoint file and checks its format.
 pub fn read_checkpoint(checkpoint: &Path) -> Result<CheckpointFile> {
-    let source = checkpoint.display().to_string();
-    let text = std::fs::read(checkpoint)
-        .map_err(|e| DemError::invalid(source.clone(), format!("cannot read the checkpoint: {e}")))?;
-    let cp: CheckpointFile = serde_json::from_slice(&text)
-        .map_err(|e| DemError::invalid(source.clone(), format!("not a checkpoint: {e}")))?;
-    if cp.format != "dem-checkpoint" || cp.version != 1 {
-        return Err(DemError::invalid(source, format!("unknown checkpoint format {} v{}", cp.format, cp.version)));
-    }
-    Ok(cp)
+    CheckpointFile::read(checkpoint).map_err(|e| DemError::invalid(checkpoint.display().to_string(), e))
 }
 
 /// [`resume`] of a checkpoint already read (by [`read_checkpoint`] from `checkpoint`).
@@ -111,7 +103,7 @@ pub fn resume_checkpoint(
         for i in 0..n {
             let s = f.snapshot(i).map_err(|e| DemError::Io(e.to_string()))?;
             // Keep only what precedes the checkpoint; later snapshots will be written again.
-            if s.step <= cp.state["sim"]["steps"].as_u64().unwrap_or(0) {
+            if s.step <= cp.state.steps {
                 snapshots.push(s);
             }
         }

@@ -8,14 +8,14 @@ use super::schema::{LawKind, OutputSpec, ProtocolSpec};
 use crate::contact::{
     ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, LinearLaw,
 };
-use crate::error::{DemError, Result};
+use crate::error::Result;
 use crate::io::{Snapshot, snapshot_of};
 use crate::material::PairTable;
 use crate::math::{Aabb, Vec3};
 use crate::neighbor::spatial_order;
 use crate::particles::Particles;
 use crate::protocol::{
-    FreeFall, FreeRun, GrowInPlace, Observer, Protocol, RunState, Schedule, StageRecord, place_random, run,
+    EncodedState, FreeFall, FreeRun, GrowInPlace, Observer, Protocol, Schedule, StageRecord, place_random, run,
 };
 use crate::simulation::{Settings, Simulation};
 use crate::walls::BoxWalls;
@@ -55,7 +55,7 @@ pub fn resume_resolved(
     res: &Resolved,
     output: &OutputSpec,
     obs: &mut dyn Observer,
-    state: &serde_json::Value,
+    state: &EncodedState,
 ) -> Result<RunOutcome> {
     dispatch(res, output, obs, Some(state))
 }
@@ -64,7 +64,7 @@ fn dispatch(
     res: &Resolved,
     output: &OutputSpec,
     obs: &mut dyn Observer,
-    state: Option<&serde_json::Value>,
+    state: Option<&EncodedState>,
 ) -> Result<RunOutcome> {
     match (res.law, res.friction) {
         (LawKind::Linear, true) => run_law::<LinearLaw>(res, output, obs, state),
@@ -97,12 +97,11 @@ struct Prepared<L: ContactLaw, P> {
 }
 
 fn restore<L: ContactLaw, P: serde::de::DeserializeOwned>(
-    state: &serde_json::Value,
+    state: &EncodedState,
     table: PairTable,
     settings: Settings,
 ) -> Result<Prepared<L, P>> {
-    let st: RunState<L, P> = serde_json::from_value(state.clone())
-        .map_err(|e| DemError::invalid("checkpoint", format!("not a checkpoint of this case and law: {e}")))?;
+    let st = state.decode::<L, P>()?;
     let sim = Simulation::restore(st.sim, table, settings)?;
     Ok(Prepared { sim, protocol: st.protocol, records: st.records, clock: Some(st.clock) })
 }
@@ -111,7 +110,7 @@ fn run_law<L: ContactLaw>(
     res: &Resolved,
     output: &OutputSpec,
     obs: &mut dyn Observer,
-    state: Option<&serde_json::Value>,
+    state: Option<&EncodedState>,
 ) -> Result<RunOutcome> {
     let t0 = Instant::now();
     let table = PairTable::new(&[res.material], &res.walls, res.mixing, |e| L::damping_factors(e, res.damping))?;

@@ -404,7 +404,7 @@ pub struct OutputSpec {
     pub snapshot_interval: Option<f64>,
     /// Simulated time between time-series samples, s.
     pub sample_interval: f64,
-    /// Simulated time between checkpoints (`OUT.h5.checkpoint.json`), s; absent: only
+    /// Simulated time between checkpoints (`OUT.h5.checkpoint`), s; absent: only
     /// when the run is interrupted.
     pub checkpoint_interval: Option<f64>,
 }

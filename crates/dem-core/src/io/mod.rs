@@ -8,16 +8,18 @@
 //! - all numbers are `f64` and are written in Rust's shortest round-trip form, so a state
 //!   written and read back is bit-for-bit the same.
 
+pub mod checkpoint;
 pub mod initial_state;
 pub mod lammps_dump;
 pub mod packing_file;
 pub mod recorder;
 pub mod result_file;
 
+pub use checkpoint::{CheckpointFile, checkpoint_path, result_of_checkpoint};
 pub use initial_state::{InitialState, read_csv, read_lammps_data, write_csv, write_lammps_data};
 pub use lammps_dump::{DumpFrame, is_lammps_dump, read_lammps_dump};
 pub use packing_file::{PackingFile, read_packing};
-pub use recorder::{CheckpointFile, Recorder, checkpoint_path, snapshot_of, write_analysis};
+pub use recorder::{Recorder, snapshot_of, write_analysis};
 pub use result_file::{ResultFile, ResultWriter, RunInfo, Snapshot, StageRecord, TimeSeries};
 
 use std::path::{Path, PathBuf};

@@ -3,48 +3,20 @@
 //! written), stages and time series at every stage end, then the final state and the
 //! analysis, and the rename into place.
 
-use super::{IoError, ResultWriter, RunInfo, Snapshot, TimeSeries};
+use super::{CheckpointFile, IoError, ResultWriter, RunInfo, Snapshot, TimeSeries};
 use crate::analysis::AnalysisReport;
 use crate::error::Result;
-use crate::protocol::{Observer, SimView, Stage, StageRecord};
+use crate::protocol::{EncodedState, Observer, SimView, Stage, StageRecord};
 use std::path::{Path, PathBuf};
 
 /// Writes a run to `out.h5` (through `out.h5.partial`), and its checkpoints to
-/// `out.h5.checkpoint.json`.
+/// `out.h5.checkpoint`.
 pub struct Recorder {
     writer: ResultWriter,
     series: TimeSeries,
     stages: Vec<StageRecord>,
     info: RunInfo,
     case_dir: PathBuf,
-}
-
-/// A checkpoint file: the run's state plus what the recorder wrote so far.
-#[derive(serde::Serialize, serde::Deserialize)]
-pub struct CheckpointFile {
-    /// Always `dem-checkpoint`.
-    pub format: String,
-    /// Format version (1).
-    pub version: u32,
-    /// The result file the run writes.
-    pub result: PathBuf,
-    /// Folder the case's relative paths are resolved against.
-    pub case_dir: PathBuf,
-    /// The run information (with the case text).
-    pub info: RunInfo,
-    /// Time series so far.
-    pub series: TimeSeries,
-    /// Stages finished so far.
-    pub stages: Vec<StageRecord>,
-    /// The simulation, protocol and runner state ([`crate::protocol::RunState`]).
-    pub state: serde_json::Value,
-}
-
-/// Path of the checkpoint of result file `out`.
-pub fn checkpoint_path(out: &Path) -> PathBuf {
-    let mut s = out.as_os_str().to_owned();
-    s.push(".checkpoint.json");
-    PathBuf::from(s)
 }
 
 fn to_dem(e: IoError) -> crate::DemError {
@@ -155,13 +127,11 @@ impl Observer for Recorder {
         self.writer.flush().map_err(to_dem)
     }
 
-    fn checkpoint(&mut self, _: &dyn SimView, state: &serde_json::Value) -> Result<()> {
+    fn checkpoint(&mut self, _: &dyn SimView, state: &EncodedState) -> Result<()> {
         self.writer.write_stages(&self.stages).map_err(to_dem)?;
         self.writer.write_timeseries(&self.series).map_err(to_dem)?;
         self.writer.flush().map_err(to_dem)?;
         let cp = CheckpointFile {
-            format: "dem-checkpoint".into(),
-            version: 1,
             result: self.writer.final_path().to_path_buf(),
             case_dir: self.case_dir.clone(),
             info: self.info.clone(),
@@ -169,14 +139,7 @@ impl Observer for Recorder {
             stages: self.stages.clone(),
             state: state.clone(),
         };
-        let path = checkpoint_path(self.writer.final_path());
-        let tmp = path.with_extension("json.tmp");
-        let text = serde_json::to_vec(&cp)
-            .map_err(|e| crate::DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
-        // Written aside and renamed: a crash while writing leaves the previous checkpoint.
-        std::fs::write(&tmp, text)
-            .and_then(|_| std::fs::rename(&tmp, &path))
-            .map_err(|e| crate::DemError::Io(format!("cannot write the checkpoint {}: {e}", path.display())))
+        cp.write().map(|_| ()).map_err(crate::DemError::Io)
     }
 
     fn stage_done(&mut self, _: &dyn SimView, record: &StageRecord) -> Result<()> {

@@ -24,7 +24,7 @@ pub use free_run::{FreeRun, FreeRunParams};
 pub use grow_in_place::{GrowInPlace, GrowInPlaceParams, Schedule as GrowthSchedule};
 pub use placement::{MAX_RSA_FILL, place_random};
 pub use quiescence::{Quiescence, QuietTracker};
-pub use runner::{Observer, RunState, RunnerClock, Schedule, SimView, run};
+pub use runner::{EncodedState, Observer, RunState, RunnerClock, Schedule, SimView, run};
 
 use crate::contact::ContactLaw;
 use crate::effects::{BodyForce, Gravity, Growth, NoGravity};

@@ -83,9 +83,9 @@ pub trait Observer {
     fn stage_done(&mut self, _sim: &dyn SimView, _record: &StageRecord) -> Result<()> {
         Ok(())
     }
-    /// A checkpoint: `state` (a [`RunState`] as JSON) is everything the simulation needs to
-    /// continue; the observer adds its own data (outputs so far) and stores it.
-    fn checkpoint(&mut self, _sim: &dyn SimView, _state: &serde_json::Value) -> Result<()> {
+    /// A checkpoint: `state` (a [`RunState`], encoded) is everything the simulation needs
+    /// to continue; the observer adds its own data (outputs so far) and stores it.
+    fn checkpoint(&mut self, _sim: &dyn SimView, _state: &EncodedState) -> Result<()> {
         Ok(())
     }
     /// Whether the run should stop now (e.g. Ctrl-C).
@@ -118,9 +118,34 @@ pub struct RunnerClock {
     pub next_checkpoint: Option<f64>,
 }
 
+/// A [`RunState`] encoded as CBOR (f64 stored as their 8 bytes: exact), with the step it
+/// was taken at.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EncodedState {
+    /// Steps taken when the state was taken.
+    pub steps: u64,
+    /// The CBOR encoding.
+    pub bytes: Vec<u8>,
+}
+
+impl EncodedState {
+    /// Encodes `state`.
+    pub fn encode<L: ContactLaw, P: Serialize>(state: &RunState<L, P>) -> Result<Self> {
+        let mut bytes = Vec::new();
+        ciborium::into_writer(state, &mut bytes)
+            .map_err(|e| DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
+        Ok(EncodedState { steps: state.sim.steps, bytes })
+    }
+
+    /// Decodes the state of a run of law `L` and protocol `P`.
+    pub fn decode<L: ContactLaw, P: serde::de::DeserializeOwned>(&self) -> Result<RunState<L, P>> {
+        ciborium::from_reader(&self.bytes[..])
+            .map_err(|e| DemError::invalid("checkpoint", format!("not a checkpoint of this case and law: {e}")))
+    }
+}
+
 /// What a checkpoint holds besides the observer's own data: the simulation, the protocol
-/// (with its stage state) and the runner's clock. Serialised as JSON, whose numbers
-/// round-trip f64 exactly.
+/// (with its stage state) and the runner's clock.
 #[derive(Serialize, Deserialize)]
 #[serde(bound(serialize = "P: Serialize", deserialize = "P: serde::de::DeserializeOwned"))]
 pub struct RunState<L: ContactLaw, P> {
@@ -162,9 +187,7 @@ pub fn run<L: ContactLaw, P: Protocol + Serialize + Clone>(
     let checkpoint =
         |sim: &Simulation<L>, protocol: &P, records: &[StageRecord], clock: RunnerClock, obs: &mut dyn Observer| {
             let state = RunState::<L, &P> { sim: sim.state(), protocol, records: records.to_vec(), clock };
-            let json = serde_json::to_value(&state)
-                .map_err(|e| DemError::Io(format!("cannot serialise the checkpoint: {e}")))?;
-            obs.checkpoint(sim, &json)
+            obs.checkpoint(sim, &EncodedState::encode(&state)?)
         };
     while protocol.stage() != Stage::Done {
         if obs.interrupted() {
@@ -185,8 +208,8 @@ pub fn run<L: ContactLaw, P: Protocol + Serialize + Clone>(
             let (state, p, c) = last_good;
             let good = RunState::<L, &P> { sim: state, protocol: &p, records: records.clone(), clock: c };
             let step = good.sim.steps;
-            if let Ok(json) = serde_json::to_value(&good) {
-                obs.checkpoint(sim, &json)?;
+            if let Ok(encoded) = EncodedState::encode(&good) {
+                obs.checkpoint(sim, &encoded)?;
             }
             return Err(match e {
                 DemError::Unstable { step: s, reason } => DemError::Unstable {
