@@ -173,3 +173,19 @@ fn protocol_state_round_trips_through_serde() {
     let back: GrowInPlace = serde_json::from_str(&serde_json::to_string(&gp).unwrap()).unwrap();
     assert_eq!(back, gp);
 }
+
+/// A case that would not fit in the machine's memory is refused before its particles are
+/// made, naming the setting and both figures; the same case fits a machine with more.
+#[test]
+fn a_case_beyond_the_memory_is_refused_before_it_allocates() {
+    let set = vec!["particles.count=400000".into(), "container.size=[0.02, 0.02, 0.02]".into()];
+    let lc = load_case_file(&root().join("cases/quick/hertz_ff.toml"), &set).unwrap();
+    let small = Readers { memory: || Some(512.0 * 1024.0 * 1024.0), ..Readers::files() };
+    let e = Resolved::new(&lc, &small).err().expect("refused").to_string();
+    assert!(
+        e.contains("particles.count") && e.contains("GiB at the run's peak") && e.contains("0.5 GiB are available"),
+        "{e}"
+    );
+    let large = Readers { memory: || Some(4.0 * 1024.0 * 1024.0 * 1024.0), ..Readers::files() };
+    assert!(Resolved::new(&lc, &large).is_ok());
+}

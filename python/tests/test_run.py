@@ -96,7 +96,11 @@ def test_check_matches_cli(cli: Path) -> None:
 
     py = dem.check(QUICK, FAST)
     out = subprocess.run([cli, "check", QUICK, "--json", *sum((["--set", o] for o in FAST), [])], capture_output=True, text=True, check=True)
-    assert py == json.loads(out.stdout)
+    cli_report = json.loads(out.stdout)
+    # The machine's free memory moves between the two calls; the rest is the same.
+    assert py.pop("memory_available") > 0 and cli_report.pop("memory_available") > 0
+    assert py == cli_report
+    assert py["memory_bytes"] > 16 * 2**20
     assert py["n_particles"] == 60 and py["dt_fraction"] == pytest.approx(0.235)
     assert "gravity" in py["effects"]
 

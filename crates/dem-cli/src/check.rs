@@ -48,5 +48,14 @@ pub fn check(path: &Path, json: bool, set: &[String]) -> Result<(), CliError> {
         r.particle_steps,
         r.snapshot_bytes / (1u64 << 20) as f64
     );
+    let mib = |b: f64| b / (1u64 << 20) as f64;
+    match r.memory_available {
+        Some(a) => println!(
+            "memory            {:.0} MiB at the peak at most; {:.0} MiB available",
+            mib(r.memory_bytes),
+            mib(a)
+        ),
+        None => println!("memory            {:.0} MiB at the peak at most", mib(r.memory_bytes)),
+    }
     Ok(())
 }

@@ -4,6 +4,7 @@
 
 pub mod execute;
 pub mod load;
+pub mod memory;
 pub mod resolve;
 pub mod run;
 pub mod schema;

@@ -64,6 +64,8 @@ pub struct Resolved {
     pub seed: u64,
     /// Simulated time between snapshots, s (for the output estimate).
     pub snapshot_interval: Option<f64>,
+    /// Simulated time between time-series samples, s (for the memory estimate).
+    pub sample_interval: f64,
 }
 
 /// Positions, radii and (optional) velocities read from an initial-state file.
@@ -72,6 +74,8 @@ pub type StateFile = (Vec<Vec3>, Vec<f64>, Option<Vec<Vec3>>);
 pub type StateReader = fn(&std::path::Path) -> Result<StateFile>;
 /// Reads the final plate height of a result file, m.
 pub type HeightReader = fn(&std::path::Path) -> Result<f64>;
+/// The memory available to the run, bytes (None: unknown).
+pub type MemoryReader = fn() -> Option<f64>;
 
 /// File readers the resolution may need (provided by the I/O layer).
 #[derive(Clone, Copy)]
@@ -80,6 +84,8 @@ pub struct Readers {
     pub state: StateReader,
     /// Heights of earlier runs.
     pub height: HeightReader,
+    /// The machine's memory.
+    pub memory: MemoryReader,
 }
 
 impl Readers {
@@ -99,7 +105,7 @@ impl Readers {
                 None => Err(DemError::invalid(p.display().to_string(), "the run has no final state (unfinished?)")),
             }
         }
-        Readers { state, height }
+        Readers { state, height, memory: super::memory::available_bytes }
     }
 
     /// Readers that refuse every file (for cases that read none).
@@ -110,7 +116,7 @@ impl Readers {
         fn height(p: &std::path::Path) -> Result<f64> {
             Err(DemError::invalid(p.display().to_string(), "no result-file reader in this build"))
         }
-        Readers { state, height }
+        Readers { state, height, memory: super::memory::available_bytes }
     }
 }
 
@@ -194,6 +200,9 @@ impl Resolved {
                     format!("{n} particles are more than this build runs ({MAX_PARTICLES}, about 24 GB of state)"),
                 ));
             }
+            // Before the radii are made: a case that does not fit fails here, not when killed.
+            let samples = samples(case.protocol.t_end(), case.output.sample_interval);
+            super::memory::refuse_beyond_memory("particles.count", n, samples, (readers.memory)())?;
             let radii = match (p.radius, p.diameter, p.distribution) {
                 (Some(r), None, None) => {
                     require_positive("particles.radius", r)?;
@@ -213,6 +222,10 @@ impl Resolved {
         };
         if radii.is_empty() {
             return Err(DemError::invalid("particles", "no particles"));
+        }
+        if given.is_some() {
+            let samples = samples(case.protocol.t_end(), case.output.sample_interval);
+            super::memory::refuse_beyond_memory("particles.initial_state", radii.len(), samples, (readers.memory)())?;
         }
         let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
         let r_max = radii.iter().copied().fold(0.0, f64::max);
@@ -366,6 +379,7 @@ impl Resolved {
             protocol,
             seed: case.seed,
             snapshot_interval: case.output.snapshot_interval,
+            sample_interval: case.output.sample_interval,
         })
     }
 
@@ -454,6 +468,8 @@ impl Resolved {
             expected_steps: (t_end / self.dt).ceil() as u64,
             particle_steps: (t_end / self.dt).ceil() * self.radii.len() as f64,
             snapshot_bytes: snapshot_bytes(self.snapshot_interval, self.radii.len(), t_end),
+            memory_bytes: super::memory::peak_bytes(self.radii.len(), samples(t_end, self.sample_interval)),
+            memory_available: super::memory::available_bytes(),
             t_end,
             contact_law: format!("{:?}", self.law).to_lowercase(),
             damping: format!("{:?}", self.damping),
@@ -526,6 +542,12 @@ fn refuse_absurd_output(o: &OutputSpec, dt: f64, n: usize, t_end: f64) -> Result
         ));
     }
     Ok(())
+}
+
+/// Time-series samples of a run to `t_end` every `interval` (both checked elsewhere; a
+/// non-positive interval counts as one sample).
+fn samples(t_end: f64, interval: f64) -> f64 {
+    if interval > 0.0 && t_end.is_finite() { (t_end / interval).floor() + 1.0 } else { 1.0 }
 }
 
 /// Most snapshot output a case may ask for, bytes.
@@ -686,6 +708,10 @@ pub struct CheckReport {
     pub particle_steps: f64,
     /// Bytes the snapshots will take (the final state and the time series add little).
     pub snapshot_bytes: f64,
+    /// Peak memory of the run, bytes (an upper estimate: a dense bed, checkpoints).
+    pub memory_bytes: f64,
+    /// Memory available on this machine, bytes (None: unknown).
+    pub memory_available: Option<f64>,
     /// End time, s.
     pub t_end: f64,
     /// Contact law used.
