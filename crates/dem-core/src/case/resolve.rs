@@ -201,8 +201,7 @@ impl Resolved {
                 ));
             }
             // Before the radii are made: a case that does not fit fails here, not when killed.
-            let samples = samples(case.protocol.t_end(), case.output.sample_interval);
-            super::memory::refuse_beyond_memory("particles.count", n, samples, (readers.memory)())?;
+            super::memory::refuse_beyond_memory("particles.count", n, 0.0, (readers.memory)())?;
             let radii = match (p.radius, p.diameter, p.distribution) {
                 (Some(r), None, None) => {
                     require_positive("particles.radius", r)?;
@@ -222,10 +221,6 @@ impl Resolved {
         };
         if radii.is_empty() {
             return Err(DemError::invalid("particles", "no particles"));
-        }
-        if given.is_some() {
-            let samples = samples(case.protocol.t_end(), case.output.sample_interval);
-            super::memory::refuse_beyond_memory("particles.initial_state", radii.len(), samples, (readers.memory)())?;
         }
         let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
         let r_max = radii.iter().copied().fold(0.0, f64::max);
@@ -305,6 +300,17 @@ impl Resolved {
         }
         let t_end = case.protocol.t_end();
         refuse_absurd_output(&case.output, dt, radii.len(), t_end)?;
+        // The whole run's peak, blamed on what takes the most: the particles or the samples.
+        let samples = samples(t_end, case.output.sample_interval);
+        let field =
+            if samples * super::memory::BYTES_PER_SAMPLE > radii.len() as f64 * super::memory::BYTES_PER_PARTICLE {
+                "output.sample_interval"
+            } else if given.is_some() {
+                "particles.initial_state"
+            } else {
+                "particles.count"
+            };
+        super::memory::refuse_beyond_memory(field, radii.len(), samples, (readers.memory)())?;
         // Protocol.
         let protocol = case.protocol;
         let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
