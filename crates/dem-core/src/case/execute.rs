@@ -120,7 +120,9 @@ fn finish(rec: Recorder, res: Resolved, outcome: RunOutcome, analysis: &Analysis
     let report = analyze(&packing, analysis).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
     let last = outcome.final_state.clone();
     let path = rec.finish(last, &report).map_err(|e| DemError::Io(e.to_string()))?;
-    // The run is complete: its checkpoint is no longer needed.
-    let _ = std::fs::remove_file(checkpoint_path(&path));
+    // The run is complete: its checkpoint (of either version) is no longer needed.
+    let cp = checkpoint_path(&path);
+    let _ = std::fs::remove_file(&cp);
+    let _ = std::fs::remove_file(cp.with_extension("checkpoint.json"));
     Ok(Executed { resolved: res, outcome, analysis: report, path })
 }

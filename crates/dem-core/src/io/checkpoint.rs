@@ -35,9 +35,9 @@ pub struct CheckpointFile {
     pub state: EncodedState,
 }
 
-/// What precedes the state in the file.
+/// The head's fields that both versions share.
 #[derive(Serialize, Deserialize)]
-struct Head {
+struct Common {
     format: String,
     version: u32,
     result: PathBuf,
@@ -45,20 +45,33 @@ struct Head {
     info: RunInfo,
     series: TimeSeries,
     stages: Vec<StageRecord>,
+}
+
+/// What precedes the state in the file.
+#[derive(Serialize, Deserialize)]
+struct Head {
+    #[serde(flatten)]
+    common: Common,
     steps: u64,
 }
 
 /// Version 1: one JSON document.
 #[derive(Deserialize)]
 struct JsonV1 {
-    format: String,
-    version: u32,
-    result: PathBuf,
-    case_dir: PathBuf,
-    info: RunInfo,
-    series: TimeSeries,
-    stages: Vec<StageRecord>,
+    #[serde(flatten)]
+    common: Common,
     state: serde_json::Value,
+}
+
+impl Common {
+    /// The checkpoint of this head and `state`, if the format is `version`'s.
+    fn with_state(self, version: u32, state: EncodedState) -> Result<CheckpointFile, String> {
+        if self.format != "dem-checkpoint" || self.version != version {
+            return Err(format!("unknown checkpoint format {} v{}", self.format, self.version));
+        }
+        let Common { result, case_dir, info, series, stages, .. } = self;
+        Ok(CheckpointFile { result, case_dir, info, series, stages, state })
+    }
 }
 
 /// Path of the checkpoint of result file `out`.
@@ -83,7 +96,7 @@ impl CheckpointFile {
         let mut tmp = path.clone().into_os_string();
         tmp.push(".tmp");
         let tmp = PathBuf::from(tmp);
-        let head = Head {
+        let common = Common {
             format: "dem-checkpoint".into(),
             version: 2,
             result: self.result.clone(),
@@ -91,8 +104,8 @@ impl CheckpointFile {
             info: self.info.clone(),
             series: self.series.clone(),
             stages: self.stages.clone(),
-            steps: self.state.steps,
         };
+        let head = Head { common, steps: self.state.steps };
         let mut head_bytes = Vec::new();
         ciborium::into_writer(&head, &mut head_bytes).map_err(|e| format!("cannot serialise the checkpoint: {e}"))?;
         let write = || -> std::io::Result<()> {
@@ -111,9 +124,9 @@ impl CheckpointFile {
     /// Reads a checkpoint of either version; the error says why it is not one.
     pub fn read(path: &Path) -> Result<CheckpointFile, String> {
         let mut f = std::fs::File::open(path).map_err(|e| format!("cannot read the checkpoint: {e}"))?;
-        let mut magic = [0u8; 8];
-        let n = f.read(&mut magic).map_err(|e| format!("cannot read the checkpoint: {e}"))?;
-        if n == 8 && &magic == MAGIC {
+        let mut magic = Vec::with_capacity(8);
+        (&mut f).take(8).read_to_end(&mut magic).map_err(|e| format!("cannot read the checkpoint: {e}"))?;
+        if magic == MAGIC {
             let mut len = [0u8; 8];
             f.read_exact(&mut len).map_err(|e| format!("not a checkpoint: truncated head ({e})"))?;
             let len = u64::from_le_bytes(len);
@@ -124,38 +137,18 @@ impl CheckpointFile {
             let mut head = vec![0u8; len as usize];
             f.read_exact(&mut head).map_err(|e| format!("not a checkpoint: truncated head ({e})"))?;
             let head: Head = ciborium::from_reader(&head[..]).map_err(|e| format!("not a checkpoint: {e}"))?;
-            if head.format != "dem-checkpoint" || head.version != 2 {
-                return Err(format!("unknown checkpoint format {} v{}", head.format, head.version));
-            }
             let mut bytes = Vec::with_capacity(size.saturating_sub(16 + len) as usize);
             f.read_to_end(&mut bytes).map_err(|e| format!("cannot read the checkpoint: {e}"))?;
-            return Ok(CheckpointFile {
-                result: head.result,
-                case_dir: head.case_dir,
-                info: head.info,
-                series: head.series,
-                stages: head.stages,
-                state: EncodedState { steps: head.steps, bytes },
-            });
+            return head.common.with_state(2, EncodedState { steps: head.steps, bytes });
         }
-        let mut text = magic[..n].to_vec();
+        let mut text = magic;
         f.read_to_end(&mut text).map_err(|e| format!("cannot read the checkpoint: {e}"))?;
         let v1: JsonV1 = serde_json::from_slice(&text).map_err(|e| format!("not a checkpoint: {e}"))?;
-        if v1.format != "dem-checkpoint" || v1.version != 1 {
-            return Err(format!("unknown checkpoint format {} v{}", v1.format, v1.version));
-        }
         // The JSON tree re-encoded: the same values (JSON numbers round-trip f64 exactly).
         let steps = v1.state["sim"]["steps"].as_u64().ok_or("not a checkpoint: no sim.steps in its state")?;
         let mut bytes = Vec::new();
         ciborium::into_writer(&v1.state, &mut bytes).map_err(|e| format!("not a checkpoint: {e}"))?;
-        Ok(CheckpointFile {
-            result: v1.result,
-            case_dir: v1.case_dir,
-            info: v1.info,
-            series: v1.series,
-            stages: v1.stages,
-            state: EncodedState { steps, bytes },
-        })
+        v1.common.with_state(1, EncodedState { steps, bytes })
     }
 }
 
