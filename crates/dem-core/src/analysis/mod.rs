@@ -20,6 +20,7 @@ pub mod rest;
 pub mod spatial_coordination;
 pub mod spatial_porosity;
 pub mod sphere_box;
+mod triple;
 pub mod verdict;
 pub mod wall_profile;
 

@@ -5,8 +5,9 @@
 //! pairwise overlap lenses inside the container. Lenses wholly inside are exact; a lens cut by
 //! a wall is apportioned by quadrature (see [`super::lens`]) and the total volume of such
 //! lenses, divided by the container volume, is returned as a rigorous bound on the porosity
-//! error (`lens_error_bound`, 0 when no lens touches a wall). Assumes no point lies in three
-//! spheres. The per-cell engine here is shared with [`super::spatial_porosity`]; the global
+//! error (`lens_error_bound`, 0 when no lens touches a wall). Where three or more spheres
+//! meet, what the lenses subtracted twice is added back by [`super::triple`] (to a rigorous
+//! bound, added to the same error bound). The per-cell engine here is shared with [`super::spatial_porosity`]; the global
 //! value is the same computation on a 1 x 1 x 1 grid.
 
 use super::Packing;
@@ -28,9 +29,14 @@ pub struct PorosityResult {
     pub sphere_volume: f64,
     /// Sum of overlap lens volumes inside the container.
     pub lens_volume: f64,
+    /// Volume where three or more spheres meet that the lenses subtracted twice (added back).
+    pub triple_volume: f64,
     /// Number of overlapping pairs.
     pub n_overlaps: usize,
-    /// Upper bound on the porosity error from lenses cut by walls.
+    /// Number of triples of pairwise-overlapping spheres.
+    pub n_triples: usize,
+    /// Upper bound on the porosity error: lenses cut by walls, and the octree's leaves
+    /// where three or more spheres meet.
     pub lens_error_bound: f64,
 }
 
@@ -38,13 +44,16 @@ pub struct PorosityResult {
 pub(crate) struct SolidCells {
     pub sphere: Vec<f64>,
     pub lens: Vec<f64>,
+    /// Where three or more spheres meet: what the lenses took twice (see [`super::triple`]).
+    pub triple: Vec<f64>,
     pub bound: Vec<f64>,
     pub n_overlaps: usize,
+    pub n_triples: usize,
 }
 
 impl SolidCells {
     pub fn solid(&self) -> Vec<f64> {
-        self.sphere.iter().zip(&self.lens).map(|(s, l)| s - l).collect()
+        self.sphere.iter().zip(&self.lens).zip(&self.triple).map(|((s, l), t)| s - l + t).collect()
     }
 }
 
@@ -93,7 +102,9 @@ pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid) -> SolidCells {
             o.split(grid, |_, _| {}, |c, v| acc[c] += v);
         }
     });
-    SolidCells { sphere, lens, bound, n_overlaps: pairs.len() }
+    let triple = super::triple::triple_correction(p, grid, &pairs);
+    let bound = bound.iter().zip(&triple.bound).map(|(a, b)| a + b).collect();
+    SolidCells { sphere, lens, triple: triple.volume, bound, n_overlaps: pairs.len(), n_triples: triple.triples }
 }
 
 /// Exact global porosity of the packing (see the module docs for the one approximation).
@@ -101,14 +112,16 @@ pub fn porosity(p: &Packing) -> PorosityResult {
     let grid = CuboidGrid::new(p.container(), [1, 1, 1]).expect("1x1x1 grid is valid");
     let cells = solid_by_cell(p, &grid);
     let container_volume = p.container().volume();
-    let solid_volume = cells.sphere[0] - cells.lens[0];
+    let solid_volume = cells.solid()[0];
     PorosityResult {
         porosity: 1.0 - solid_volume / container_volume,
         solid_volume,
         container_volume,
         sphere_volume: cells.sphere[0],
         lens_volume: cells.lens[0],
+        triple_volume: cells.triple[0],
         n_overlaps: cells.n_overlaps,
+        n_triples: cells.n_triples,
         lens_error_bound: cells.bound[0] / container_volume,
     }
 }
@@ -220,5 +233,80 @@ pub(crate) mod tests {
         // Ignoring the lenses would be detectably wrong: the test can fail.
         let no_lens = 1.0 - r.sphere_volume / r.container_volume;
         assert!((no_lens - phi).abs() > 4.0 * se);
+    }
+
+    /// Polydisperse spheres placed at random with no care for overlap: overlaps beyond the
+    /// smaller radius, spheres inside others, regions held by three to six spheres (the
+    /// issue's soft beds and agglomerates). Clear of the walls, so that the bound is the
+    /// triple regions' own (wall-cut lenses have theirs, tested above).
+    fn heavy_overlaps(seed: u64, n: usize) -> (Vec<Vec3>, Vec<f64>, Aabb) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let c = Aabb::from_size(3.0, 3.0, 3.0);
+        let pos = (0..n)
+            .map(|_| {
+                Vec3::new(rng.random_range(0.45..2.55), rng.random_range(0.45..2.55), rng.random_range(0.45..2.55))
+            })
+            .collect();
+        let rad = (0..n).map(|_| rng.random_range(0.12..0.42)).collect();
+        (pos, rad, c)
+    }
+
+    /// Monte-Carlo solid fraction of the box `b` (the packing's spheres), and its standard error.
+    fn monte_carlo(pos: &[Vec3], rad: &[f64], b: &Aabb, m: usize, seed: u64) -> (f64, f64) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let hits = (0..m)
+            .filter(|_| {
+                let q = Vec3::new(
+                    rng.random_range(b.lo.x..b.hi.x),
+                    rng.random_range(b.lo.y..b.hi.y),
+                    rng.random_range(b.lo.z..b.hi.z),
+                );
+                pos.iter().zip(rad).any(|(x, &s)| (q - x).norm_squared() <= s * s)
+            })
+            .count();
+        let f = hits as f64 / m as f64;
+        (f, (f * (1.0 - f) / m as f64).sqrt())
+    }
+
+    #[test]
+    fn heavy_overlaps_of_three_and_more_spheres_match_monte_carlo_globally_and_per_cell() {
+        for seed in [1] {
+            let (pos, rad, c) = heavy_overlaps(seed, 120);
+            let p = Packing::new(&pos, &rad, c).unwrap();
+            let r = porosity(&p);
+            assert!(r.n_triples > 50, "the set must have many triples ({})", r.n_triples);
+            let (solid, se) = monte_carlo(&pos, &rad, &c, 2_000_000, 77 + seed);
+            let phi = 1.0 - solid;
+            eprintln!(
+                "seed {seed}: porosity {} MC {phi} se {se} bound {} triples {} triple volume {}",
+                r.porosity, r.lens_error_bound, r.n_triples, r.triple_volume
+            );
+            // Rigorous, and far below the pairwise error (0.08 here): a useful bound.
+            assert!(r.lens_error_bound < 3e-3, "the bound must be useful: {}", r.lens_error_bound);
+            assert!(
+                (r.porosity - phi).abs() < 4.0 * se + r.lens_error_bound,
+                "exact {} vs MC {phi} (se {se}, bound {})",
+                r.porosity,
+                r.lens_error_bound
+            );
+            // Pairwise lenses alone are detectably wrong here: the test can fail.
+            let pairwise = 1.0 - (r.sphere_volume - r.lens_volume) / r.container_volume;
+            assert!((pairwise - phi).abs() > 20.0 * se, "pairwise {pairwise} vs MC {phi}");
+            // Per cell (2 x 2 x 2), each against its own Monte-Carlo estimate.
+            let cells = crate::analysis::spatial_porosity(&p, [2, 2, 2]).unwrap();
+            let g = CuboidGrid::new(c, [2, 2, 2]).unwrap();
+            for (i, j, k) in (0..8).map(|f| (f / 4, f / 2 % 2, f % 2)) {
+                let lo = Vec3::new(g.plane(0, i), g.plane(1, j), g.plane(2, k));
+                let hi = Vec3::new(g.plane(0, i + 1), g.plane(1, j + 1), g.plane(2, k + 1));
+                let (s, se) = monte_carlo(&pos, &rad, &Aabb::new(lo, hi), 400_000, 1000 + (i * 4 + j * 2 + k) as u64);
+                let got = cells.porosity[i][j][k];
+                assert!(
+                    (got - (1.0 - s)).abs() < 4.0 * se + cells.lens_error_bound,
+                    "cell {i},{j},{k}: {got} vs MC {} (se {se}, bound {})",
+                    1.0 - s,
+                    cells.lens_error_bound
+                );
+            }
+        }
     }
 }
