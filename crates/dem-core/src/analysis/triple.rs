@@ -5,7 +5,7 @@
 //! m <= 2. So the solid is exact once `∫ C(m - 1, 2) dx` over the container is added.
 //!
 //! That integral lives only where three pairwise-overlapping spheres meet, inside the
-//! intersection of their bounding boxes. Those regions are covered by voxels (a set, so no
+//! intersection of the boxes of their three lenses. Those regions are covered by voxels (a set, so no
 //! point is counted twice), each voxel split by the analysis cells and the container, and
 //! each piece integrated by octree: a box whose spheres all hold it or miss it has a known
 //! m, one that a single sphere's surface crosses an exact value (the sphere's volume in the
@@ -39,6 +39,33 @@ fn g(m: usize) -> f64 {
 
 fn bbox(c: &Vec3, r: f64) -> Aabb {
     Aabb::new(c - Vec3::repeat(r), c + Vec3::repeat(r))
+}
+
+/// A box holding the lens of two overlapping spheres. When each centre lies on its own side
+/// of the lens's plane, the lens lies in the cylinder of the plane's circle (radius rho)
+/// between the two caps' apexes (a point beyond the plane towards `b` is held by `a`'s
+/// sphere, so its distance from the axis is at most sqrt(r_a^2 - t^2) <= rho); otherwise the
+/// spheres' boxes' intersection.
+fn lens_box(ca: &Vec3, ra: f64, cb: &Vec3, rb: f64) -> Option<Aabb> {
+    let spheres = intersect(&bbox(ca, ra), &bbox(cb, rb));
+    let d = (cb - ca).norm();
+    if d <= 0.0 {
+        return spheres;
+    }
+    let a = (d * d + ra * ra - rb * rb) / (2.0 * d);
+    if !(0.0..=d).contains(&a) {
+        return spheres;
+    }
+    let n = (cb - ca) / d;
+    let rho = (ra * ra - a * a).max(0.0).sqrt();
+    let (p, q) = (ca + n * (d - rb), ca + n * ra);
+    let half = Vec3::new(
+        (1.0 - n.x * n.x).max(0.0).sqrt(),
+        (1.0 - n.y * n.y).max(0.0).sqrt(),
+        (1.0 - n.z * n.z).max(0.0).sqrt(),
+    ) * rho;
+    let cylinder = Aabb::new(p.inf(&q) - half, p.sup(&q) + half);
+    spheres.and_then(|s| intersect(&s, &cylinder))
 }
 
 fn intersect(a: &Aabb, b: &Aabb) -> Option<Aabb> {
@@ -118,8 +145,10 @@ pub(crate) fn triple_correction(p: &Packing, grid: &CuboidGrid, pairs: &[(usize,
                 std::cmp::Ordering::Equal => {
                     let k = a[x];
                     if k > j {
-                        let r = intersect(&bbox(&pos[i], rad[i]), &bbox(&pos[j], rad[j]))
-                            .and_then(|r| intersect(&r, &bbox(&pos[k], rad[k])))
+                        let lens = |a: usize, b: usize| lens_box(&pos[a], rad[a], &pos[b], rad[b]);
+                        let r = lens(i, j)
+                            .and_then(|r| intersect(&r, &lens(i, k)?))
+                            .and_then(|r| intersect(&r, &lens(j, k)?))
                             .and_then(|r| intersect(&r, &container));
                         if let Some(r) = r {
                             regions.push((r, [i, j, k]));
