@@ -171,6 +171,7 @@ impl Resolved {
         // Particles.
         let p = &case.particles;
         let mut rng = StdRng::seed_from_u64(case.seed);
+        let available = (readers.memory)();
         let (radii, given) = if let Some(file) = &p.initial_state {
             if p.count.is_some() || p.radius.is_some() || p.diameter.is_some() || p.distribution.is_some() {
                 return Err(DemError::invalid(
@@ -201,7 +202,7 @@ impl Resolved {
                 ));
             }
             // Before the radii are made: a case that does not fit fails here, not when killed.
-            super::memory::refuse_beyond_memory("particles.count", n, 0.0, (readers.memory)())?;
+            super::memory::refuse_beyond_memory("particles.count", n, 0.0, available)?;
             let radii = match (p.radius, p.diameter, p.distribution) {
                 (Some(r), None, None) => {
                     require_positive("particles.radius", r)?;
@@ -310,7 +311,7 @@ impl Resolved {
             } else {
                 "particles.count"
             };
-        super::memory::refuse_beyond_memory(field, radii.len(), samples, (readers.memory)())?;
+        super::memory::refuse_beyond_memory(field, radii.len(), samples, available)?;
         // Protocol.
         let protocol = case.protocol;
         let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
@@ -329,30 +330,24 @@ impl Resolved {
                     require_positive("protocol.fill_height", h)?;
                 }
                 let region = fill_height.unwrap_or(size.z).min(size.z) * size.x * size.y;
-                if given.is_none() && solid / region > MAX_RSA_FILL {
-                    return Err(DemError::invalid(
-                        "particles.count",
-                        format!(
-                            "{} particles fill {:.3} of the generation region; random placement without overlap \
-                             jams near 0.38 and at most {MAX_RSA_FILL} is attempted: use a taller container or fill_height",
-                            radii.len(),
-                            solid / region
-                        ),
-                    ));
+                if given.is_none() {
+                    refuse_unplaceable(
+                        radii.len(),
+                        solid / region,
+                        "the generation region",
+                        "a taller container or fill_height",
+                    )?;
                 }
             }
             ProtocolSpec::GrowInPlace { .. } => refuse_overfull(&radii, &bounds)?,
             ProtocolSpec::Run { .. } => {
-                if given.is_none() && solid / (size.x * size.y * size.z) > MAX_RSA_FILL {
-                    return Err(DemError::invalid(
-                        "particles.count",
-                        format!(
-                            "{} particles fill {:.3} of the box; random placement without overlap jams near 0.38 \
-                             and at most {MAX_RSA_FILL} is attempted: use a larger box or an initial_state",
-                            radii.len(),
-                            solid / (size.x * size.y * size.z)
-                        ),
-                    ));
+                if given.is_none() {
+                    refuse_unplaceable(
+                        radii.len(),
+                        solid / bounds.volume(),
+                        "the box",
+                        "a larger box or an initial_state",
+                    )?;
                 }
             }
         }
@@ -544,6 +539,21 @@ fn refuse_absurd_output(o: &OutputSpec, dt: f64, n: usize, t_end: f64) -> Result
                 "snapshots every {:e} s up to t_end {t_end} s would write ~{:.0} GiB; take fewer (a longer interval)",
                 o.snapshot_interval.unwrap_or(t_end),
                 bytes / (1u64 << 30) as f64
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a random placement of `n` particles filling `fill` of `region`: without overlap it
+/// jams near 0.38, and at most [`MAX_RSA_FILL`] is attempted.
+fn refuse_unplaceable(n: usize, fill: f64, region: &str, remedy: &str) -> Result<()> {
+    if fill > MAX_RSA_FILL {
+        return Err(DemError::invalid(
+            "particles.count",
+            format!(
+                "{n} particles fill {fill:.3} of {region}; random placement without overlap jams near 0.38 and at \
+                 most {MAX_RSA_FILL} is attempted: use {remedy}"
             ),
         ));
     }

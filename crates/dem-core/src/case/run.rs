@@ -169,6 +169,21 @@ fn run_law<L: ContactLaw>(
         }
         p
     };
+    // A fresh start: `radii` placed in `region`, the simulation made, the first stage
+    // (`stage`: generate or seed) recorded; returns the order the radii were taken in.
+    let start = |radii: &[f64],
+                 region: &Aabb,
+                 stage: &str,
+                 table: PairTable,
+                 rng: &mut StdRng,
+                 obs: &mut dyn Observer|
+     -> Result<(Simulation<L>, Vec<StageRecord>, Vec<u32>)> {
+        let (pos, order, why) = place(radii, region, rng)?;
+        let particles = with_velocities(Particles::new(pos, reorder(radii, &order), vec![0; n], &[res.material])?);
+        let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
+        let records = first_stage(&sim, stage, why, obs)?;
+        Ok((sim, records, order))
+    };
     let (sim, stages, settled) = match res.protocol {
         ProtocolSpec::FreeFall { fill_height, .. } => {
             let mut prep: Prepared<L, FreeFall> = match state {
@@ -178,11 +193,7 @@ fn run_law<L: ContactLaw>(
                     if let Some(h) = fill_height {
                         region.hi.z = (region.lo.z + h).min(region.hi.z);
                     }
-                    let (pos, order, why) = place(&res.radii, &region, &mut rng)?;
-                    let radii = reorder(&res.radii, &order);
-                    let particles = with_velocities(Particles::new(pos, radii, vec![0; n], &[res.material])?);
-                    let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
-                    let records = first_stage(&sim, "generate", why, obs)?;
+                    let (sim, records, _) = start(&res.radii, &region, "generate", table, &mut rng, obs)?;
                     let params = res
                         .protocol
                         .free_fall_params(res.gravity, r_max, res.step_policy)
@@ -199,11 +210,7 @@ fn run_law<L: ContactLaw>(
                 Some(s) => restore(s, table, settings)?,
                 None => {
                     let seeds: Vec<f64> = res.radii.iter().map(|r| r * xi).collect();
-                    let (pos, order, why) = place(&seeds, &res.bounds, &mut rng)?;
-                    let seeds = reorder(&seeds, &order);
-                    let particles = with_velocities(Particles::new(pos, seeds, vec![0; n], &[res.material])?);
-                    let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
-                    let records = first_stage(&sim, "seed", why, obs)?;
+                    let (sim, records, order) = start(&seeds, &res.bounds, "seed", table, &mut rng, obs)?;
                     let params = res
                         .protocol
                         .grow_in_place_params(res.gravity, res.step_policy)?
@@ -219,11 +226,7 @@ fn run_law<L: ContactLaw>(
             let mut prep: Prepared<L, FreeRun> = match state {
                 Some(s) => restore(s, table, settings)?,
                 None => {
-                    let (pos, order, why) = place(&res.radii, &res.bounds, &mut rng)?;
-                    let radii = reorder(&res.radii, &order);
-                    let particles = with_velocities(Particles::new(pos, radii, vec![0; n], &[res.material])?);
-                    let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
-                    let records = first_stage(&sim, "generate", why, obs)?;
+                    let (sim, records, _) = start(&res.radii, &res.bounds, "generate", table, &mut rng, obs)?;
                     let params = res.protocol.free_run_params(res.gravity, res.step_policy).expect("a free run");
                     let protocol = FreeRun::new(params, &sim)?;
                     Prepared { sim, protocol, records, clock: None }

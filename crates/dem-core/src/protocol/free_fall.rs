@@ -58,11 +58,7 @@ impl FreeFallParams {
             ));
         }
         require_positive("protocol.plate_gap", self.plate_gap)?;
-        require_positive("protocol.t_end", self.t_end)?;
-        if let StepPolicy::Contacts(c) = self.step_policy {
-            c.validate()?;
-        }
-        self.quiescence.validate("protocol.quiescence")
+        super::validate_common(self.t_end, &self.step_policy, &self.quiescence)
     }
 }
 
@@ -131,11 +127,7 @@ impl Protocol for FreeFall {
         }
         self.clock.wall_seconds += t0.elapsed().as_secs_f64();
         let q = self.params.quiescence;
-        let check_due = sim.time >= self.clock.next_check - 0.5 * sim.dt;
-        let quiet = check_due && {
-            self.clock.next_check += q.check_interval;
-            self.clock.quiet.check(&q, &sim.particles)
-        };
+        let quiet = self.clock.quiet_at_check(sim, &q);
         let at_end = sim.time >= self.params.t_end - 0.5 * sim.dt;
         let rec = match stage {
             Stage::Settle if quiet && sim.time - self.clock.start_time >= self.settle_min_time => {

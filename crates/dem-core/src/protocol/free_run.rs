@@ -9,7 +9,7 @@
 use super::{Protocol, Quiescence, Stage, StageClock, StageRecord, steps, steps_until};
 use crate::contact::ContactLaw;
 use crate::effects::{Gravity, NoGrowth};
-use crate::error::{Result, require_positive};
+use crate::error::Result;
 use crate::simulation::Simulation;
 use crate::step_policy::StepPolicy;
 use serde::{Deserialize, Serialize};
@@ -32,11 +32,7 @@ pub struct FreeRunParams {
 impl FreeRunParams {
     /// Refuses non-physical values.
     pub fn validate(&self) -> Result<()> {
-        require_positive("protocol.t_end", self.t_end)?;
-        if let StepPolicy::Contacts(c) = self.step_policy {
-            c.validate()?;
-        }
-        self.quiescence.validate("protocol.quiescence")
+        super::validate_common(self.t_end, &self.step_policy, &self.quiescence)
     }
 }
 
@@ -77,10 +73,7 @@ impl Protocol for FreeRun {
         let next = if self.params.until_quiescent { self.clock.next_check } else { f64::INFINITY };
         steps(sim, steps_until(sim, next.min(self.params.t_end), max_steps), g, &mut NoGrowth);
         self.clock.wall_seconds += t0.elapsed().as_secs_f64();
-        let quiet = self.params.until_quiescent && sim.time >= self.clock.next_check - 0.5 * sim.dt && {
-            self.clock.next_check += q.check_interval;
-            self.clock.quiet.check(&q, &sim.particles)
-        };
+        let quiet = self.params.until_quiescent && self.clock.quiet_at_check(sim, &q);
         let reason = if quiet {
             "quiescent"
         } else if sim.time >= self.params.t_end - 0.5 * sim.dt {

@@ -226,10 +226,7 @@ impl Protocol for GrowInPlace {
                 steps(sim, n, self.params.gravity, &mut NoGrowth);
                 self.clock.wall_seconds += t0.elapsed().as_secs_f64();
                 let q = self.params.quiescence;
-                let quiet = sim.time >= self.clock.next_check - 0.5 * sim.dt && {
-                    self.clock.next_check += q.check_interval;
-                    self.clock.quiet.check(&q, &sim.particles)
-                };
+                let quiet = self.clock.quiet_at_check(sim, &q);
                 quiet.then(|| {
                     self.clock.next_stage(Stage::Done, sim, "quiescent", self.params.quiescence.check_interval)
                 })

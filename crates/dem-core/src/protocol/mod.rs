@@ -129,6 +129,15 @@ impl StageClock {
         rec
     }
 
+    /// Whether the particles are quiescent by `q` at a check that is due (the time has reached
+    /// the next check, which is then scheduled); false between checks.
+    fn quiet_at_check<L: ContactLaw>(&mut self, sim: &Simulation<L>, q: &Quiescence) -> bool {
+        sim.time >= self.next_check - 0.5 * sim.dt && {
+            self.next_check += q.check_interval;
+            self.quiet.check(q, &sim.particles)
+        }
+    }
+
     fn finish<L: ContactLaw>(&self, sim: &Simulation<L>, reason: impl Into<String>) -> StageRecord {
         StageRecord {
             name: self.stage.name().to_string(),
@@ -149,6 +158,16 @@ pub trait Protocol {
     fn advance<L: ContactLaw>(&mut self, sim: &mut Simulation<L>, max_steps: u64) -> Result<Option<StageRecord>>;
     /// Simulated time at which the run stops whatever the stage, s.
     fn t_end(&self) -> f64;
+}
+
+/// Refuses the settings every protocol shares: the end time, the contact step's parameters
+/// (under that policy), the quiescence criterion.
+fn validate_common(t_end: f64, step_policy: &StepPolicy, quiescence: &Quiescence) -> Result<()> {
+    crate::error::require_positive("protocol.t_end", t_end)?;
+    if let StepPolicy::Contacts(c) = step_policy {
+        c.validate()?;
+    }
+    quiescence.validate("protocol.quiescence")
 }
 
 /// `n` steps with gravity `g` (if any) and growth `growth`, dispatched once for the chunk.
