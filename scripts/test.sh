@@ -3,6 +3,14 @@
 # Python 3 with pip: the bundled HDF5 is built by cargo, the Python module into .venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Style and lints first: they take seconds and fail fast. rustup adds the two components
+# where the toolchain came without them.
+if command -v rustup >/dev/null; then
+    rustup component list --installed 2>/dev/null | grep -q '^rustfmt' || rustup component add rustfmt
+    rustup component list --installed 2>/dev/null | grep -q '^clippy' || rustup component add clippy
+fi
+cargo fmt --all --check
+cargo clippy --release --workspace --all-targets -q -- -D warnings
 # Rust: engine core, CLI, physics and protocol tests, in release: the physics tests integrate
 # millions of steps, and the release artifacts (with the bundled HDF5) serve the CLI and the
 # Python wheel below, so nothing is built twice.

@@ -181,7 +181,7 @@ fn a_case_beyond_the_memory_is_refused_before_it_allocates() {
     let set = vec!["particles.count=400000".into(), "container.size=[0.02, 0.02, 0.02]".into()];
     let lc = load_case_file(&root().join("cases/quick/hertz_ff.toml"), &set).unwrap();
     let small = Readers { memory: || Some(512.0 * 1024.0 * 1024.0), ..Readers::files() };
-    let e = Resolved::new(&lc, &small).err().expect("refused").to_string();
+    let e = Resolved::new(&lc, &small).expect_err("refused").to_string();
     assert!(
         e.contains("particles.count") && e.contains("GiB at the run's peak") && e.contains("0.5 GiB are available"),
         "{e}"

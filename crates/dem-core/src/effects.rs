@@ -294,7 +294,6 @@ mod tests {
         let law = GrowthLaw::Staged(g.clone());
         assert!((law.completion_time() - (3e-3 + 0.29 / 40.0)).abs() < 1e-15);
         assert_eq!(law.speed(3e-3), 40.0 * 2.0);
-        let mut g = g;
         let (f, t) = g.uniform(1.0).unwrap();
         assert_eq!((f, t), (1.0, &[2.0, 1.0][..]));
         assert!(g.done());

@@ -62,9 +62,8 @@ fn touching(p: &Packing, e_star: f64) -> (Vec<usize>, f64, usize) {
                 }
             }
         });
-        for k in 0..3 {
-            count[i] += usize::from(pos[i][k] - c.lo[k] < rad[i]) + usize::from(c.hi[k] - pos[i][k] < rad[i]);
-        }
+        let (p, r) = (pos[i], rad[i]);
+        count[i] += (0..3).map(|k| usize::from(p[k] - c.lo[k] < r) + usize::from(c.hi[k] - p[k] < r)).sum::<usize>();
     }
     (count, force_sum, pairs)
 }

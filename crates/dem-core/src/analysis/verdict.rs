@@ -5,7 +5,8 @@
 //! - one candidate `x`: within when `|x - m|` is inside the prediction interval of a new
 //!   packing drawn like the references, `t(n - 1) s sqrt(1 + 1/n)`;
 //! - `k >= 2` candidates of mean `mc` and spread `sc`: within when `|mc - m|` is inside
-//!   `t(n + k - 2) sp sqrt(1/n + 1/k)`, `sp` the pooled spread (a two-sample t test),
+//!   `t(n + k - 2) sp sqrt(1/n + 1/k)`, `sp` the pooled spread (a two-sample t test);
+//!
 //! with `t(df)` Student's two-sided quantile at the chosen confidence (95% by default). The
 //! bound is never below the metric's resolution. At 95% a packing made exactly like the
 //! references still falls beyond on a given metric one time in twenty: over the twenty metrics
@@ -281,8 +282,8 @@ mod tests {
         assert_eq!(c.rows[1].p_value, 1.0);
         // Twenty metrics: p = 0.01 on one is beyond alone, within the family
         // (0.01 > 0.05 / 20); p = 0.001 on one is beyond either way.
-        assert_eq!(holm(&[0.01; 1].iter().chain(&[1.0; 19]).copied().collect::<Vec<_>>(), 0.05)[0], true);
-        assert_eq!(holm(&[0.001; 1].iter().chain(&[1.0; 19]).copied().collect::<Vec<_>>(), 0.05)[0], false);
+        assert!(holm(&[0.01; 1].iter().chain(&[1.0; 19]).copied().collect::<Vec<_>>(), 0.05)[0]);
+        assert!(!holm(&[0.001; 1].iter().chain(&[1.0; 19]).copied().collect::<Vec<_>>(), 0.05)[0]);
         // Step-down: the smallest against 0.05 / 3, the next 0.05 / 2, the last 0.05; the
         // first accepted stops it (0.04 < 0.05 stays within after 0.03 > 0.025).
         assert_eq!(holm(&[0.016, 0.024, 0.049], 0.05), [false, false, false]);

@@ -179,8 +179,7 @@ mod tests {
     fn file(dir: &Path, s: &State) -> CheckpointFile {
         let mut bytes = Vec::new();
         ciborium::into_writer(s, &mut bytes).unwrap();
-        let mut info = RunInfo::default();
-        info.case_text = "name = \"x\"".into();
+        let info = RunInfo { case_text: "name = \"x\"".into(), ..RunInfo::default() };
         CheckpointFile {
             result: dir.join("r.h5"),
             case_dir: dir.to_path_buf(),

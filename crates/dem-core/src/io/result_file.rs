@@ -854,7 +854,7 @@ mod tests {
             velocities: (0..n).map(|i| Vec3::new(0.0, -(i as f64), f)).collect(),
             angular_velocities: (0..n).map(|i| Vec3::new(i as f64, 1e300, -0.0)).collect(),
             materials: (0..n).map(|i| (i % 3) as u16).collect(),
-            contact_forces: (k % 2 == 0).then(|| (0..n).map(|i| Vec3::new(1e-9 * i as f64, -f, 0.5)).collect()),
+            contact_forces: k.is_multiple_of(2).then(|| (0..n).map(|i| Vec3::new(1e-9 * i as f64, -f, 0.5)).collect()),
             bounds: Aabb::from_size(3.75e-4, 3.75e-4, 4.746e-4 - 1e-6 * f),
         }
     }

@@ -195,7 +195,7 @@ fn update_step<L: ContactLaw>(
     growth_speed: f64,
 ) -> Result<u64> {
     let StepPolicy::Contacts(c) = policy else { return Ok(u64::MAX) };
-    if sim.steps % c.interval == 0 {
+    if sim.steps.is_multiple_of(c.interval) {
         sim.dt = contact_step(sim, c, gravity.map_or(Vec3::zeros(), |g| g.0), growth_speed)?;
     }
     Ok(c.interval - sim.steps % c.interval)

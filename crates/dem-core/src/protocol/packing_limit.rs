@@ -23,7 +23,7 @@ pub fn random_close_packing(radii: &[f64]) -> f64 {
     let m2 = radii.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n;
     let m3 = radii.iter().map(|r| (r - mean).powi(3)).sum::<f64>() / n;
     // Equal radii up to rounding: no spread, no skew.
-    if !(m2 > 1e-24 * mean * mean) {
+    if m2.is_nan() || m2 <= 1e-24 * mean * mean {
         return RCP_EQUAL;
     }
     let delta = m2.sqrt() / mean;
