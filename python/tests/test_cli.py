@@ -31,7 +31,7 @@ def test_cli_and_python_results_are_identical(quick_result: dem.Result, cli_resu
         assert np.array_equal(getattr(c, k), getattr(p, k)), k
     for k in p.timeseries:
         assert np.array_equal(c.timeseries[k], p.timeseries[k]), k
-    strip = lambda st: [{k: v for k, v in s.items() if k != "wall_s"} for s in st]  # noqa: E731
+    strip = lambda st: [{k: v for k, v in s.items() if k != "wall_seconds"} for s in st]  # noqa: E731
     assert strip(c.stages) == strip(p.stages)
     assert c.case == p.case
     assert c.snapshot_count == p.snapshot_count
@@ -64,3 +64,22 @@ def test_analyze_equals_cli_json(cli: Path, cli_result: Path, tmp_path: Path) ->
     # The stored analysis (written by `dem analyze`) loads the same.
     stored = dem.load(f).analysis
     assert stored is not None and all(_same(stored[k], want[k]) for k in want)
+
+
+def test_analysis_defaults_are_the_engines(cli: Path, cli_result: Path, tmp_path: Path) -> None:
+    """dem.analyze without options, `dem analyze` without flags and the analysis a run
+    stores use one set of defaults: the engine's, which ANALYSIS_DEFAULTS shows."""
+    f = tmp_path / "d.h5"
+    shutil.copy(cli_result, f)
+    ran = dem.load(f).analysis
+    out = subprocess.run([cli, "analyze", f, "--json"], check=True, capture_output=True, text=True)
+    want = json.loads(out.stdout)
+    got = dem.analyze(dem.load(f))
+    assert ran is not None
+    for k in want:
+        assert _same(got[k], want[k]) and _same(ran[k], want[k]), k
+    d = dem.ANALYSIS_DEFAULTS
+    assert got["porosity_cells"].shape == tuple(d["grid"]) and got["rdf_r"].shape == (d["rdf_bins"],)
+    help_text = subprocess.run([cli, "analyze", "--help"], check=True, capture_output=True, text=True).stdout
+    for flag, v in [("cn-cutoff", d["cn_cutoff"]), ("grid", ",".join(map(str, d["grid"]))), ("rdf-bins", d["rdf_bins"])]:
+        assert f"--{flag}" in help_text and f"[default: {v}]" in help_text, flag

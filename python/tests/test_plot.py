@@ -53,7 +53,7 @@ def test_runtime_bars_stack_each_run_in_its_stage_order(quick_result: dem.Result
     colour_of: dict = {}
     for k, r in enumerate(runs):
         mine = [b for b in bars if b.get_x() + 0.5 * b.get_width() == pytest.approx(k)]
-        assert [b.get_height() for b in mine] == pytest.approx([s["wall_s"] for s in r.stages])
+        assert [b.get_height() for b in mine] == pytest.approx([s["wall_seconds"] for s in r.stages])
         tops = [b.get_y() + b.get_height() for b in mine]
         assert [b.get_y() for b in mine] == pytest.approx([0.0] + tops[:-1])
         # One colour per stage name, the same in every bar (settle in both runs).

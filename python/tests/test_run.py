@@ -38,7 +38,7 @@ def test_quick_case_arrays(quick_result: dem.Result) -> None:
     assert r.complete and r.time == pytest.approx(0.003, rel=1e-3)
     assert [s["name"] for s in r.stages] == ["seed", "grow"]
     for s in r.stages:
-        assert set(s) == {"name", "steps", "sim_time", "wall_s", "end_reason"}
+        assert set(s) == {"name", "steps", "sim_time", "wall_seconds", "end_reason"}
     assert r.stages[-1]["end_reason"] == "t_end"
     ts = r.timeseries
     assert set(ts) == {"time", "kinetic_energy", "contacts", "max_overlap", "plate_z", "max_speed", "coordination", "dt"}
@@ -157,6 +157,6 @@ def test_gil_released_while_running(tmp_path: Path) -> None:
     finally:
         done.set()
         t.join()
-    wall = sum(s["wall_s"] for s in r.stages)
+    wall = sum(s["wall_seconds"] for s in r.stages)
     # A free GIL lets the counter tick (about once a millisecond) while the engine runs.
     assert ticks > 0.1 * wall / 0.001, (ticks, wall)

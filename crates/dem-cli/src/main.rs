@@ -14,6 +14,7 @@ mod study;
 
 use clap::{Parser, Subcommand};
 use dem_core::DemError;
+use dem_core::analysis::AnalysisOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -56,16 +57,16 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Coordination cutoff factor on r_i + r_j.
-        #[arg(long, default_value_t = 1.01)]
+        #[arg(long, default_value_t = AnalysisOptions::default().cn_cutoff)]
         cn_cutoff: f64,
         /// Porosity grid NX,NY,NZ.
-        #[arg(long, default_value = "10,10,14")]
+        #[arg(long, default_value_t = AnalysisOptions::default().grid.map(|n| n.to_string()).join(","))]
         grid: String,
         /// RDF range, in mean diameters.
-        #[arg(long, default_value_t = 3.0)]
+        #[arg(long, default_value_t = AnalysisOptions::default().rdf_max)]
         rdf_max: f64,
         /// RDF bins.
-        #[arg(long, default_value_t = 300)]
+        #[arg(long, default_value_t = AnalysisOptions::default().rdf_bins)]
         rdf_bins: usize,
     },
     /// Fingerprint packings (result files or LAMMPS dumps) and compare them with references:

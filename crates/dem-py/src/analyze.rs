@@ -1,10 +1,12 @@
-//! `dem.analyze`: the core analysis of arrays from Python, as the JSON of `dem analyze --json`.
+//! `dem.analyze`: the core analysis of arrays from Python, with the keys of `dem analyze --json`.
 
 use crate::errors;
+use crate::report::report_dict;
 use dem_core::analysis::{AnalysisOptions, Packing, analyze as core_analyze};
 use dem_core::{Aabb, Vec3};
 use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 /// Checks that `a` has `shape` (`None`: any length on that axis); names `what` otherwise.
 fn check_shape(what: &str, a: &PyReadonlyArrayDyn<'_, f64>, shape: &[Option<usize>]) -> PyResult<()> {
@@ -22,20 +24,33 @@ fn check_shape(what: &str, a: &PyReadonlyArrayDyn<'_, f64>, shape: &[Option<usiz
     )))
 }
 
-/// Analyses the packing; returns the report as JSON text.
+/// The engine's analysis defaults (those of `dem analyze`), for the Python layer's docs and
+/// signatures: `cn_cutoff`, `grid`, `rdf_max`, `rdf_bins`.
+pub fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let o = AnalysisOptions::default();
+    let d = PyDict::new(py);
+    d.set_item("cn_cutoff", o.cn_cutoff)?;
+    d.set_item("grid", (o.grid[0], o.grid[1], o.grid[2]))?;
+    d.set_item("rdf_max", o.rdf_max)?;
+    d.set_item("rdf_bins", o.rdf_bins)?;
+    Ok(d)
+}
+
+/// Analyses the packing; returns the report as a dict of numpy arrays and plain values.
+/// An option left `None` takes the engine's default ([`AnalysisOptions::default`]).
 #[pyfunction]
-#[pyo3(signature = (positions, radii, r#box, cn_cutoff=1.01, grid=(10, 10, 14), rdf_max=3.0, rdf_bins=300))]
+#[pyo3(signature = (positions, radii, r#box, cn_cutoff=None, grid=None, rdf_max=None, rdf_bins=None))]
 #[allow(clippy::too_many_arguments)]
-pub fn analyze(
-    py: Python<'_>,
+pub fn analyze<'py>(
+    py: Python<'py>,
     positions: PyReadonlyArrayDyn<'_, f64>,
     radii: PyReadonlyArrayDyn<'_, f64>,
     r#box: PyReadonlyArrayDyn<'_, f64>,
-    cn_cutoff: f64,
-    grid: (usize, usize, usize),
-    rdf_max: f64,
-    rdf_bins: usize,
-) -> PyResult<String> {
+    cn_cutoff: Option<f64>,
+    grid: Option<(usize, usize, usize)>,
+    rdf_max: Option<f64>,
+    rdf_bins: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
     check_shape("positions", &positions, &[None, Some(3)])?;
     check_shape("radii", &radii, &[None])?;
     check_shape("box", &r#box, &[Some(2), Some(3)])?;
@@ -47,8 +62,14 @@ pub fn analyze(
         return Err(errors::config(format!("box: corners must be finite, got {v}")));
     }
     let container = Aabb::new(Vec3::new(b[0], b[1], b[2]), Vec3::new(b[3], b[4], b[5]));
-    let opts =
-        AnalysisOptions { cn_cutoff, grid: [grid.0, grid.1, grid.2], rdf_max, rdf_bins, ..AnalysisOptions::default() };
+    let d = AnalysisOptions::default();
+    let opts = AnalysisOptions {
+        cn_cutoff: cn_cutoff.unwrap_or(d.cn_cutoff),
+        grid: grid.map_or(d.grid, |g| [g.0, g.1, g.2]),
+        rdf_max: rdf_max.unwrap_or(d.rdf_max),
+        rdf_bins: rdf_bins.unwrap_or(d.rdf_bins),
+        ..d
+    };
     // In the fork-aware pool: a child forked after this ran (multiprocessing) can analyse too.
     let report = py.detach(|| {
         dem_core::fork::install(|| {
@@ -56,6 +77,5 @@ pub fn analyze(
             core_analyze(&packing, &opts)
         })
     });
-    let report = report.map_err(errors::analysis)?;
-    serde_json::to_string(&report).map_err(|e| errors::raise(errors::Kind::Base, e.to_string()))
+    report_dict(py, &report.map_err(errors::analysis)?)
 }

@@ -1,7 +1,7 @@
 //! # dem-py
 //!
 //! The native part (`dem._dem`) of the Python module `dem`. It only converts and forwards:
-//! cases and overrides in, core calls, numpy arrays and JSON text out. The Python layer
+//! cases and overrides in, core calls, numpy arrays and dicts out. The Python layer
 //! (`python/dem/`) builds the public API (`dem.run`, `dem.load`, `dem.Result`, ...) on it,
 //! and defines the exception tree that [`errors`] raises.
 #![warn(missing_docs)]
@@ -9,6 +9,7 @@
 mod analyze;
 mod case;
 mod errors;
+mod report;
 mod result;
 mod run;
 
@@ -24,5 +25,6 @@ fn dem_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(result::load, m)?)?;
     m.add_function(wrap_pyfunction!(result::snapshot, m)?)?;
     m.add_function(wrap_pyfunction!(analyze::analyze, m)?)?;
+    m.add("ANALYSIS_DEFAULTS", analyze::defaults(m.py())?)?;
     Ok(())
 }

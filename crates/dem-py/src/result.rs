@@ -2,7 +2,9 @@
 //! the Python layer wraps them in `dem.Result`.
 
 use crate::errors;
+use crate::report::report_dict;
 use dem_core::Vec3;
+use dem_core::analysis::AnalysisReport;
 use dem_core::io::{ResultFile, Snapshot};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -41,7 +43,7 @@ fn put_state(d: &Bound<'_, PyDict>, s: &Snapshot) -> PyResult<()> {
 
 /// Everything in the result file at `path`: final state (or, in an unfinished file, the last
 /// snapshot; `complete` tells which), stages, time series, run information, case JSON and
-/// analysis JSON.
+/// the analysis (a dict, as `analyze` gives, or None).
 #[pyfunction]
 pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
     let f = ResultFile::open(&path).map_err(errors::io)?;
@@ -72,7 +74,7 @@ pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
         r.set_item("name", s.name)?;
         r.set_item("steps", s.steps)?;
         r.set_item("sim_time", s.sim_time)?;
-        r.set_item("wall_s", s.wall_seconds)?;
+        r.set_item("wall_seconds", s.wall_seconds)?;
         r.set_item("end_reason", s.end_reason)?;
         stages.append(r)?;
     }
@@ -103,7 +105,19 @@ pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
     i.set_item("case_text", &info.case_text)?;
     d.set_item("info", i)?;
     d.set_item("case_json", info.resolved_case_json)?;
-    d.set_item("analysis_json", f.analysis_json().map_err(errors::io)?)?;
+    let analysis = match f.analysis_json().map_err(errors::io)? {
+        Some(text) => {
+            let report: AnalysisReport = serde_json::from_str(&text).map_err(|e| {
+                errors::raise(
+                    errors::Kind::File,
+                    format!("'{}': /analysis: not an analysis report: {e}", path.display()),
+                )
+            })?;
+            Some(report_dict(py, &report)?)
+        }
+        None => None,
+    };
+    d.set_item("analysis", analysis)?;
     Ok(d)
 }
 

@@ -13,7 +13,9 @@ use super::spatial_porosity::spatial_porosity;
 use super::{AnalysisError, Packing};
 use serde::{Deserialize, Serialize};
 
-/// Options of [`analyze`]; `Default` gives the SPEC values.
+/// Options of [`analyze`]; `Default` gives the SPEC values, the one place the CLI's flags,
+/// the Python module's keywords and a run's stored analysis take their defaults from (the
+/// CN and RDF ones from [`CoordinationOptions`] and [`RdfOptions`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AnalysisOptions {
     /// CN cutoff factor (contact when distance `<= cn_cutoff (r_i + r_j)`); default 1.01.
@@ -34,13 +36,14 @@ pub struct AnalysisOptions {
 
 impl Default for AnalysisOptions {
     fn default() -> Self {
+        let (cn, rdf) = (CoordinationOptions::default(), RdfOptions::default());
         Self {
-            cn_cutoff: 1.01,
+            cn_cutoff: cn.cutoff_factor,
             grid: [10, 10, 14],
-            rdf_max: 3.0,
-            rdf_bins: 300,
-            rdf_peak_threshold: 1.2,
-            wall_exclusion: 0.0,
+            rdf_max: rdf.r_max,
+            rdf_bins: rdf.bins,
+            rdf_peak_threshold: rdf.peak_threshold,
+            wall_exclusion: cn.wall_exclusion,
             mid_band: None,
         }
     }

@@ -26,10 +26,13 @@ __all__ = [
     "ConfigError",
     "UnstableError",
     "FileError",
+    "ANALYSIS_DEFAULTS",
     "__version__",
 ]
 
 __version__: str = _dem.__version__
+#: The analysis options ``analyze`` (and ``dem analyze``) use when not given: the engine's.
+ANALYSIS_DEFAULTS: Dict[str, Any] = dict(_dem.ANALYSIS_DEFAULTS)
 
 PathLike = Union[str, "os.PathLike[str]"]
 Case = Union[PathLike, Mapping[str, Any]]
@@ -75,40 +78,6 @@ def _case_args(case: Case) -> Dict[str, Any]:
     raise ConfigError(f"case: expected a path to a TOML file or a dict, got {type(case).__name__}")
 
 
-def _float_array(values: Any, shape: Optional[Tuple[int, ...]] = None) -> np.ndarray:
-    """JSON numbers (null = NaN) as a float64 array."""
-    a = np.array([np.nan if v is None else v for v in _flatten(values)], dtype=np.float64)
-    return a.reshape(shape) if shape is not None else a
-
-
-def _flatten(values: Any) -> List[Any]:
-    if isinstance(values, list):
-        return [x for v in values for x in _flatten(v)]
-    return [values]
-
-
-def _shape(values: Any) -> Tuple[int, ...]:
-    s: List[int] = []
-    while isinstance(values, list):
-        s.append(len(values))
-        values = values[0] if values else None
-    return tuple(s)
-
-
-_ARRAY_KEYS = ("porosity_cells", "porosity_cells_mid", "cn_map_mid", "cn_map_column", "rdf_r", "rdf_g")
-
-
-def _report(text: str) -> Dict[str, Any]:
-    """The JSON of an analysis report with its arrays as numpy arrays."""
-    d: Dict[str, Any] = json.loads(text)
-    for k in _ARRAY_KEYS:
-        if k in d:
-            d[k] = _float_array(d[k], _shape(d[k]))
-    if "cn_histogram" in d:
-        d["cn_histogram"] = np.array(d["cn_histogram"], dtype=np.int64)
-    return d
-
-
 class Result:
     """A run's result file: final state, stages, time series, case and analysis.
 
@@ -140,7 +109,7 @@ class Result:
         self.timeseries = raw["timeseries"]
         self.info = raw["info"]
         self.case = json.loads(raw["case_json"]) if raw["case_json"] else {}
-        self.analysis = _report(raw["analysis_json"]) if raw["analysis_json"] else None
+        self.analysis = raw["analysis"]
         self.snapshot_count = raw["snapshot_count"]
         self.complete = raw["complete"]
         self.step = raw["step"]
@@ -165,7 +134,7 @@ class Result:
 
     def __repr__(self) -> str:
         stages = ", ".join(s["name"] for s in self.stages) or "none"
-        wall = sum(s["wall_s"] for s in self.stages)
+        wall = sum(s["wall_seconds"] for s in self.stages)
         por = f", porosity {self.analysis['porosity']:.4f}" if self.analysis else ""
         state = "" if self.complete else ", UNFINISHED"
         return (
@@ -224,18 +193,20 @@ def analyze(
     positions: Any,
     radii: Any = None,
     box: Any = None,
-    cn_cutoff: float = 1.01,
-    grid: Tuple[int, int, int] = (10, 10, 14),
-    rdf_max: float = 3.0,
-    rdf_bins: int = 300,
+    cn_cutoff: Optional[float] = None,
+    grid: Optional[Tuple[int, int, int]] = None,
+    rdf_max: Optional[float] = None,
+    rdf_bins: Optional[int] = None,
 ) -> Dict[str, Any]:
     """Analyse a packing: porosity (global and per cell), coordination, RDF.
 
     ``positions`` (N, 3), ``radii`` (N,) and ``box`` (2, 3: lower and upper corner), in any
-    consistent unit; or a :class:`Result` as the first argument (its final state). Returns
-    the keys of ``dem analyze --json`` with arrays as numpy arrays: ``porosity_cells``
-    (nx, ny, nz), ``porosity_cells_mid`` and ``cn_map_*`` (nx, ny; NaN for empty cells),
-    ``rdf_r``, ``rdf_g``, ``cn_histogram``.
+    consistent unit; or a :class:`Result` as the first argument (its final state). Options
+    left ``None`` take the engine's defaults, :data:`ANALYSIS_DEFAULTS` (CN cutoff 1.01 of
+    r_i + r_j, a 10 x 10 x 14 grid, the RDF to 3 diameters in 300 bins). Returns the keys of
+    ``dem analyze --json`` with arrays as numpy arrays: ``porosity_cells`` (nx, ny, nz),
+    ``porosity_cells_mid`` and ``cn_map_*`` (nx, ny; NaN for empty cells), ``rdf_r``,
+    ``rdf_g``, ``cn_histogram``.
     """
     if isinstance(positions, Result):
         if radii is not None or box is not None:
@@ -243,21 +214,23 @@ def analyze(
         positions, radii, box = positions.positions, positions.radii, positions.box
     if radii is None or box is None:
         raise ConfigError("analyze: radii and box are required with positions")
-    try:
-        g = tuple(int(x) for x in grid)
-    except (TypeError, ValueError):
-        raise ConfigError(f"grid: expected three whole numbers (nx, ny, nz), got {grid!r}") from None
-    if len(g) != 3 or min(g) < 1:
-        raise ConfigError(f"grid: expected three whole numbers >= 1 (nx, ny, nz), got {grid!r}")
-    if int(rdf_bins) < 1:
+    g = None
+    if grid is not None:
+        try:
+            g = tuple(int(x) for x in grid)
+        except (TypeError, ValueError):
+            raise ConfigError(f"grid: expected three whole numbers (nx, ny, nz), got {grid!r}") from None
+        if len(g) != 3 or min(g) < 1:
+            raise ConfigError(f"grid: expected three whole numbers >= 1 (nx, ny, nz), got {grid!r}")
+    if rdf_bins is not None and int(rdf_bins) < 1:
         raise ConfigError(f"rdf_bins: must be at least 1, got {rdf_bins!r}")
-    text = _dem.analyze(
+    report: Dict[str, Any] = _dem.analyze(
         _array("positions", positions),
         _array("radii", radii),
         _array("box", box),
-        cn_cutoff=float(cn_cutoff),
+        cn_cutoff=None if cn_cutoff is None else float(cn_cutoff),
         grid=g,
-        rdf_max=float(rdf_max),
-        rdf_bins=int(rdf_bins),
+        rdf_max=None if rdf_max is None else float(rdf_max),
+        rdf_bins=None if rdf_bins is None else int(rdf_bins),
     )
-    return _report(text)
+    return report

@@ -10,6 +10,7 @@ from ._errors import FileError as FileError
 from ._errors import UnstableError as UnstableError
 
 __version__: str
+ANALYSIS_DEFAULTS: Dict[str, Any]
 
 PathLike = Union[str, os.PathLike[str]]
 Case = Union[PathLike, Mapping[str, Any]]
@@ -29,7 +30,7 @@ class Result:
     box: F64
     """(2, 3): lower and upper corner of the container at the end, m."""
     stages: List[Dict[str, Any]]
-    """name, steps, sim_time, wall_s, end_reason of each stage."""
+    """name, steps, sim_time, wall_seconds, end_reason of each stage."""
     timeseries: Dict[str, F64]
     """time, kinetic_energy, contacts, max_overlap, plate_z, max_speed, coordination."""
     case: Dict[str, Any]
@@ -59,8 +60,8 @@ def analyze(
     positions: Union[Result, npt.ArrayLike],
     radii: Optional[npt.ArrayLike] = None,
     box: Optional[npt.ArrayLike] = None,
-    cn_cutoff: float = 1.01,
-    grid: Tuple[int, int, int] = (10, 10, 14),
-    rdf_max: float = 3.0,
-    rdf_bins: int = 300,
+    cn_cutoff: Optional[float] = None,
+    grid: Optional[Tuple[int, int, int]] = None,
+    rdf_max: Optional[float] = None,
+    rdf_bins: Optional[int] = None,
 ) -> Dict[str, Any]: ...

@@ -6,6 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+ANALYSIS_DEFAULTS: Dict[str, Any]
 
 def run(
     path: Optional[str] = None,
@@ -22,8 +23,8 @@ def analyze(
     positions: npt.NDArray[np.float64],
     radii: npt.NDArray[np.float64],
     box: npt.NDArray[np.float64],
-    cn_cutoff: float = 1.01,
-    grid: Tuple[int, int, int] = (10, 10, 14),
-    rdf_max: float = 3.0,
-    rdf_bins: int = 300,
-) -> str: ...
+    cn_cutoff: Optional[float] = None,
+    grid: Optional[Tuple[int, int, int]] = None,
+    rdf_max: Optional[float] = None,
+    rdf_bins: Optional[int] = None,
+) -> Dict[str, Any]: ...

@@ -154,8 +154,8 @@ def runtime_bars(
             st = s["name"]
             label = st if st not in labelled else None
             labelled.add(st)
-            ax.bar(x[k], s["wall_s"], bottom=bottom, color=colour[st], label=label)
-            bottom += s["wall_s"]
+            ax.bar(x[k], s["wall_seconds"], bottom=bottom, color=colour[st], label=label)
+            bottom += s["wall_seconds"]
     ax.set_xticks(x)
     ax.set_xticklabels(names, rotation=30, ha="right")
     ax.set_ylabel("wall time / s")
