@@ -129,6 +129,12 @@ fn protocol_state_round_trips_through_serde() {
         FreeFallParams {
             plate_velocity: -2e-3,
             compaction_ratio: 0.943,
+            target: Some(dem_core::protocol::CompressionTarget::Pressure {
+                pressure: 1e3,
+                gain: 2.0,
+                max_velocity: 1e-3,
+                tolerance: 0.01,
+            }),
             plate_gap: 1e-6,
             quiescence: Quiescence::default(),
             relax_until_quiescent: true,

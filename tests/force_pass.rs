@@ -141,7 +141,7 @@ fn steps_on<G: dem_core::effects::Growth + Send>(
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let mut walls = BoxWalls::closed(b);
     // The top layer's surfaces are R below the lid.
-    walls.plate = PlateMotion { velocity: -3.0, stop_at: Some(b.hi.z - 1.1 * R) };
+    walls.plate = PlateMotion { velocity: -3.0, stop_at: Some(b.hi.z - 1.1 * R), servo: None };
     pool.install(|| {
         let mut sim = Simulation::<HertzLaw>::new(p.clone(), walls, table, settings).unwrap();
         let mut pressed = false;

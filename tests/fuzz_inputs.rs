@@ -151,6 +151,7 @@ const SECTIONS: &[(&str, &[&str])] = &[
             "quiescence",
             "plate_velocity",
             "compaction_ratio",
+            "compress_to",
             "plate_gap",
             "relax_until_quiescent",
             "fill_height",
@@ -178,6 +179,12 @@ fn all_keys() -> Vec<&'static str> {
         "top",
         "x_min",
         "work_of_adhesion",
+        "height",
+        "porosity",
+        "pressure",
+        "gain",
+        "max_velocity",
+        "tolerance",
         "bogus",
     ]);
     v
@@ -226,6 +233,9 @@ fn value_for(k: &'static str) -> BoxedStrategy<String> {
             .boxed(),
         "quiescence" => (float_lit(), float_lit(), float_lit(), int_lit())
             .prop_map(|(a, b, c, h)| format!("{{ max_speed = {a}, rms_speed = {b}, check_interval = {c}, hold = {h} }}"))
+            .boxed(),
+        "compress_to" => (prop::sample::select(vec!["height", "porosity", "pressure", "gain", "tolerance"]), float_lit(), float_lit())
+            .prop_map(|(k, a, b)| format!("{{ {k} = {a}, max_velocity = {b} }}"))
             .boxed(),
         "faces" => (prop::sample::select(vec!["floor", "top", "x_min", "y_max", "side"]), float_lit(), float_lit())
             .prop_map(|(f, a, b)| format!("{{ {f} = {{ friction = {a}, work_of_adhesion = {b} }} }}"))

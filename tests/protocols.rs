@@ -53,6 +53,7 @@ fn ff(law: &str) {
     let names: Vec<_> = out.stages.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["generate", "settle", "compress", "relax"], "{name}");
     let ProtocolSpec::FreeFall { compaction_ratio, .. } = res.protocol else { unreachable!() };
+    let compaction_ratio = compaction_ratio.unwrap_or(dem_core::case::DEFAULT_COMPACTION);
     let floor = res.bounds.lo.z;
     let settled = out.settled_height.unwrap() - floor;
     let h = out.final_state.bounds.hi.z - floor;

@@ -41,7 +41,7 @@ def test_quick_case_arrays(quick_result: dem.Result) -> None:
         assert set(s) == {"name", "steps", "sim_time", "wall_seconds", "end_reason"}
     assert r.stages[-1]["end_reason"] == "t_end"
     ts = r.timeseries
-    assert set(ts) == {"time", "kinetic_energy", "contacts", "max_overlap", "plate_z", "max_speed", "coordination", "dt"}
+    assert set(ts) == {"time", "kinetic_energy", "contacts", "max_overlap", "plate_z", "max_speed", "coordination", "dt", "plate_force"}
     m = len(ts["time"])
     assert m > 10
     for v in ts.values():

@@ -155,7 +155,8 @@ impl<L: ContactLaw> Simulation<L> {
     /// Advances one time step with body force `body` and growth `growth`: the plate and the
     /// clock move, then the particles ([`crate::step`] gives the order of the passes).
     pub fn step<B: BodyForce, G: Growth>(&mut self, body: &B, growth: &mut G) {
-        self.walls.advance(self.dt);
+        let core = &self.core;
+        self.walls.advance(self.dt, || core.plate_force().iter().sum());
         self.steps += 1;
         self.time += self.dt;
         let w = World { particles: &mut self.particles, walls: &self.walls, table: &self.table, dt: self.dt };

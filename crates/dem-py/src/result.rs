@@ -90,6 +90,7 @@ pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
         ("max_speed", &ts.max_speed),
         ("coordination", &ts.coordination),
         ("dt", &ts.dt),
+        ("plate_force", &ts.plate_force),
     ] {
         t.set_item(name, f64_array(py, v))?;
     }

@@ -3,13 +3,17 @@
 //! `dem check` prints.
 
 use super::LoadedCase;
-use super::schema::{Case, LawKind, OutputSpec, ProtocolSpec, SizeDistribution, StepPolicyKind};
+use super::schema::{
+    Case, CompressToSpec, DEFAULT_COMPACTION, LawKind, OutputSpec, ProtocolSpec, SizeDistribution, StepPolicyKind,
+};
 use crate::effects::Gravity;
 use crate::error::{DemError, Result, require_positive};
 use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, effective_modulus};
 use crate::math::{Aabb, Vec3};
 use crate::protocol::packing_limit::{random_close_packing, solid_fraction};
-use crate::protocol::{FreeFallParams, FreeRunParams, GrowInPlaceParams, GrowthSchedule, MAX_RSA_FILL};
+use crate::protocol::{
+    CompressionTarget, FreeFallParams, FreeRunParams, GrowInPlaceParams, GrowthSchedule, MAX_RSA_FILL,
+};
 use crate::step_policy::{ContactStep, StepPolicy};
 use crate::timestep::{hertz_contact_duration, linear_contact_duration, rayleigh_time_step};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
@@ -315,8 +319,19 @@ impl Resolved {
         // Protocol.
         let protocol = case.protocol;
         let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
-        if let Some(p) = protocol.free_fall_params(gravity, r_max, step_policy) {
+        if let Some(p) = protocol.free_fall_params(gravity, r_max, step_policy)? {
             p.validate()?;
+            if let Some(CompressionTarget::Height(h)) = p.target
+                && !(h > bounds.lo.z && h <= bounds.hi.z)
+            {
+                return Err(DemError::invalid(
+                    "protocol.compress_to.height",
+                    format!(
+                        "must lie above the floor ({:e} m) and at most at the container's top ({:e} m), got {h:e}",
+                        bounds.lo.z, bounds.hi.z
+                    ),
+                ));
+            }
         }
         if let Some(p) = protocol.grow_in_place_params(gravity, step_policy)? {
             p.validate()?;
@@ -753,37 +768,89 @@ pub struct CheckReport {
     pub growth: Option<String>,
 }
 
+/// The target of `protocol.compress_to`: exactly one of height, porosity and pressure, the
+/// servo's settings with a pressure only (defaults: gain 1, the speed of `plate_velocity`,
+/// tolerance 2%).
+fn compression_target(c: &CompressToSpec, plate_velocity: f64) -> Result<CompressionTarget> {
+    let given = [("height", c.height), ("porosity", c.porosity), ("pressure", c.pressure)];
+    let named: Vec<&str> = given.iter().filter(|(_, v)| v.is_some()).map(|(n, _)| *n).collect();
+    if named.len() != 1 {
+        return Err(DemError::invalid(
+            "protocol.compress_to",
+            format!(
+                "give exactly one of height, porosity, pressure; got {}",
+                if named.is_empty() { "none".to_string() } else { named.join(", ") }
+            ),
+        ));
+    }
+    if c.pressure.is_none() {
+        for (name, v) in [("gain", c.gain), ("max_velocity", c.max_velocity), ("tolerance", c.tolerance)] {
+            if v.is_some() {
+                return Err(DemError::invalid(
+                    format!("protocol.compress_to.{name}"),
+                    "sets the servo, which only a pressure target has".to_string(),
+                ));
+            }
+        }
+    }
+    Ok(match (c.height, c.porosity, c.pressure) {
+        (Some(h), _, _) => CompressionTarget::Height(h),
+        (_, Some(e), _) => CompressionTarget::Porosity(e),
+        (_, _, Some(pressure)) => CompressionTarget::Pressure {
+            pressure,
+            gain: c.gain.unwrap_or(1.0),
+            max_velocity: c.max_velocity.unwrap_or(plate_velocity.abs()),
+            tolerance: c.tolerance.unwrap_or(0.02),
+        },
+        _ => unreachable!("one target is given"),
+    })
+}
+
 impl ProtocolSpec {
     /// The FF protocol's parameters under `gravity` (None for another protocol); an unset
-    /// plate gap is a tenth of the largest radius `r_max`. Resolution validates exactly what
+    /// plate gap is a tenth of the largest radius `r_max`; an error when the compression's
+    /// end is given twice or its table is not one target. Resolution validates exactly what
     /// the run then uses.
     pub(crate) fn free_fall_params(
         &self,
         gravity: Option<Gravity>,
         r_max: f64,
         step_policy: StepPolicy,
-    ) -> Option<FreeFallParams> {
-        match *self {
-            ProtocolSpec::FreeFall {
-                t_end,
-                plate_velocity,
-                compaction_ratio,
-                plate_gap,
-                quiescence,
-                relax_until_quiescent,
-                ..
-            } => Some(FreeFallParams {
-                plate_velocity,
-                compaction_ratio,
-                plate_gap: plate_gap.unwrap_or(0.1 * r_max),
-                quiescence,
-                relax_until_quiescent,
-                t_end,
-                gravity,
-                step_policy,
-            }),
-            _ => None,
-        }
+    ) -> Result<Option<FreeFallParams>> {
+        let ProtocolSpec::FreeFall {
+            t_end,
+            plate_velocity,
+            compaction_ratio,
+            compress_to,
+            plate_gap,
+            quiescence,
+            relax_until_quiescent,
+            ..
+        } = *self
+        else {
+            return Ok(None);
+        };
+        let target = match compress_to {
+            None => None,
+            Some(_) if compaction_ratio.is_some() => {
+                return Err(DemError::invalid(
+                    "protocol.compress_to",
+                    "give either compaction_ratio or compress_to, not both".to_string(),
+                ));
+            }
+            Some(c) => Some(compression_target(&c, plate_velocity)?),
+        };
+        Ok(Some(FreeFallParams {
+            plate_velocity,
+            compaction_ratio: compaction_ratio.unwrap_or(DEFAULT_COMPACTION),
+            target,
+            plate_gap: plate_gap.unwrap_or(0.1 * r_max),
+            quiescence,
+            relax_until_quiescent,
+            t_end,
+            gravity,
+            step_policy,
+        }))
     }
 
     /// The free run's parameters under `gravity` (None for another protocol).

@@ -196,7 +196,7 @@ fn run_law<L: ContactLaw>(
                     let (sim, records, _) = start(&res.radii, &region, "generate", table, &mut rng, obs)?;
                     let params = res
                         .protocol
-                        .free_fall_params(res.gravity, r_max, res.step_policy)
+                        .free_fall_params(res.gravity, r_max, res.step_policy)?
                         .expect("a free-fall protocol");
                     let protocol = FreeFall::new(params, &sim)?;
                     Prepared { sim, protocol, records, clock: None }

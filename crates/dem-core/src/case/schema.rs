@@ -310,9 +310,12 @@ pub enum ProtocolSpec {
         /// Plate velocity, m/s (negative: down).
         #[serde(default = "default_plate_velocity")]
         plate_velocity: f64,
-        /// Final over settled bed height.
-        #[serde(default = "default_compaction")]
-        compaction_ratio: f64,
+        /// Final over settled bed height (default 0.943; not with `compress_to`).
+        #[serde(default)]
+        compaction_ratio: Option<f64>,
+        /// Where the compression ends instead: a height, a porosity or a pressure held.
+        #[serde(default)]
+        compress_to: Option<CompressToSpec>,
         /// Gap above the bed where the plate starts, m (default 0.05 largest diameter).
         #[serde(default)]
         plate_gap: Option<f64>,
@@ -386,8 +389,27 @@ impl ProtocolSpec {
 fn default_plate_velocity() -> f64 {
     -2e-3
 }
-fn default_compaction() -> f64 {
-    0.943
+/// The compaction ratio when a case gives no target.
+pub const DEFAULT_COMPACTION: f64 = 0.943;
+
+/// `protocol.compress_to`: exactly one of `height`, `porosity`, `pressure` (with the
+/// servo's `gain`, `max_velocity` and `tolerance`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CompressToSpec {
+    /// The plate stops at this height, m.
+    pub height: Option<f64>,
+    /// The plate stops where the bed's porosity is this.
+    pub porosity: Option<f64>,
+    /// A servo holds this pressure on the plate, Pa.
+    pub pressure: Option<f64>,
+    /// Servo gain on the relative pressure error (default 1: full speed until the plate
+    /// bears the target, in proportion within it).
+    pub gain: Option<f64>,
+    /// Servo's largest plate speed, m/s (default: the speed of `plate_velocity`).
+    pub max_velocity: Option<f64>,
+    /// Servo: the pressure is held within this fraction of its target (default 0.02).
+    pub tolerance: Option<f64>,
 }
 fn default_xi() -> f64 {
     0.01

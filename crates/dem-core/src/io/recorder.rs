@@ -70,9 +70,8 @@ impl Recorder {
             r.writer.append_snapshot(s)?;
         }
         r.series = cp.series.clone();
-        // A checkpoint written before the step was recorded: the samples so far have none.
-        let missing = r.series.time.len().saturating_sub(r.series.dt.len());
-        r.series.dt.splice(0..0, std::iter::repeat_n(f64::NAN, missing));
+        // A checkpoint written before a column was recorded: its samples so far have none.
+        r.series.fill_missing();
         r.stages = cp.stages.clone();
         r.writer.write_stages(&r.stages)?;
         r.writer.write_timeseries(&r.series)?;
@@ -119,6 +118,7 @@ impl Observer for Recorder {
         s.max_speed.push(p.max_speed());
         s.coordination.push(if p.is_empty() { 0.0 } else { 2.0 * contacts / p.len() as f64 });
         s.dt.push(sim.dt());
+        s.plate_force.push(sim.plate_force());
         Ok(())
     }
 

@@ -5,8 +5,8 @@
 //! - root attributes `format = "dem-result"`, `format_version = 1`;
 //! - `/info`: attributes of [`RunInfo`] (strings, `seed` u64, `threads` u64, `created_unix`);
 //! - `/stages`: 1-D datasets `name`, `steps`, `sim_time`, `wall_seconds`, `end_reason`;
-//! - `/timeseries`: 1-D f64 datasets named after the fields of [`TimeSeries`] (`dt` absent in
-//!   files written before 2026-12-17);
+//! - `/timeseries`: 1-D f64 datasets named after the fields of [`TimeSeries`] (`dt` and
+//!   `plate_force` absent in older files: read as NaN);
 //! - `/snapshots/NNNNNN` (000000, 000001...) and `/final`: datasets `positions` (N,3),
 //!   `radii` (N), `velocities` (N,3), `angular_velocities` (N,3), `materials` (N, u16),
 //!   `contact_forces` (N,3; absent in files written before 2026-12-17) and attributes `step` (u64), `time` (f64), `stage` (string), `bounds` ((2,3): lo, hi);
@@ -84,11 +84,15 @@ pub struct TimeSeries {
     /// Time step at the sample (s); NaN in files written before it was recorded.
     #[serde(default)]
     pub dt: Vec<f64>,
+    /// Force of the particles on the top plate (N, positive pushing it up); NaN in files
+    /// written before it was recorded.
+    #[serde(default)]
+    pub plate_force: Vec<f64>,
 }
 
 impl TimeSeries {
     /// The series with their dataset names, in a fixed order.
-    fn columns(&self) -> [(&'static str, &Vec<f64>); 8] {
+    fn columns(&self) -> [(&'static str, &Vec<f64>); 9] {
         [
             ("time", &self.time),
             ("kinetic_energy", &self.kinetic_energy),
@@ -98,7 +102,18 @@ impl TimeSeries {
             ("max_speed", &self.max_speed),
             ("coordination", &self.coordination),
             ("dt", &self.dt),
+            ("plate_force", &self.plate_force),
         ]
+    }
+
+    /// Fills the columns added after a file or checkpoint was written (`dt`, `plate_force`)
+    /// with NaN for its samples, so every column has one value per sample.
+    pub fn fill_missing(&mut self) {
+        let n = self.time.len();
+        for c in [&mut self.dt, &mut self.plate_force] {
+            let missing = n.saturating_sub(c.len());
+            c.splice(0..0, std::iter::repeat_n(f64::NAN, missing));
+        }
     }
 
     /// Number of samples.
@@ -708,6 +723,11 @@ impl ResultFile {
             max_speed: self.read_1d(&g, "max_speed", n)?,
             coordination: self.read_1d(&g, "coordination", n)?,
             dt: if g.link_exists("dt") { self.read_1d(&g, "dt", n)? } else { vec![f64::NAN; time.len()] },
+            plate_force: if g.link_exists("plate_force") {
+                self.read_1d(&g, "plate_force", n)?
+            } else {
+                vec![f64::NAN; time.len()]
+            },
             time,
         })
     }
@@ -890,6 +910,7 @@ mod tests {
             max_speed: v(0.1),
             coordination: v(1.5),
             dt: v(1e-8),
+            plate_force: v(-1e-6),
         }
     }
 

@@ -19,7 +19,7 @@ mod placement;
 mod quiescence;
 mod runner;
 
-pub use free_fall::{FreeFall, FreeFallParams};
+pub use free_fall::{CompressionTarget, FreeFall, FreeFallParams, POROSITY_TOLERANCE};
 pub use free_run::{FreeRun, FreeRunParams};
 pub use grow_in_place::{GrowInPlace, GrowInPlaceParams, Schedule as GrowthSchedule};
 pub use placement::{MAX_RSA_FILL, place_random};
