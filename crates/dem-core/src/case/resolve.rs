@@ -207,7 +207,7 @@ impl Resolved {
             }
             // Before the radii are made: a case that does not fit fails here, not when killed.
             super::memory::refuse_beyond_memory("particles.count", n, 0.0, available)?;
-            let radii = match (p.radius, p.diameter, p.distribution) {
+            let radii = match (p.radius, p.diameter, &p.distribution) {
                 (Some(r), None, None) => {
                     require_positive("particles.radius", r)?;
                     vec![r; n]
@@ -216,7 +216,7 @@ impl Resolved {
                     require_positive("particles.diameter", d)?;
                     vec![0.5 * d; n]
                 }
-                (None, None, Some(dist)) => sample_sizes(&dist, n, &mut rng)?,
+                (None, None, Some(dist)) => sample_sizes(dist, n, &mut rng)?,
                 (None, None, None) => {
                     return Err(DemError::invalid("particles", "give radius, diameter or distribution"));
                 }
@@ -661,6 +661,7 @@ fn check_initial_overlaps(pos: &[Vec3], r: &[f64], bounds: &Aabb, max: f64) -> R
 
 fn sample_sizes(d: &SizeDistribution, n: usize, rng: &mut StdRng) -> Result<Vec<f64>> {
     match *d {
+        SizeDistribution::Sieve { ref classes } => sample_sieve(classes, n, rng),
         SizeDistribution::Uniform { min_radius, max_radius } => {
             require_positive("particles.distribution.min_radius", min_radius)?;
             if !(max_radius >= min_radius && max_radius.is_finite()) {
@@ -706,6 +707,60 @@ fn sample_sizes(d: &SizeDistribution, n: usize, rng: &mut StdRng) -> Result<Vec<
             Ok(out)
         }
     }
+}
+
+/// How far from 1 the mass fractions of a sieve analysis may sum (rounding in a table).
+const SIEVE_SUM_TOLERANCE: f64 = 1e-3;
+
+/// Radii drawn from sieve classes `[d_min, d_max, mass fraction]`: a class by its number
+/// share, `w / E[d^3]` with `E[d^3] = (b^4 - a^4) / (4 (b - a))` for diameters uniform in
+/// `[a, b]`, then a diameter uniform in it.
+fn sample_sieve(classes: &[[f64; 3]], n: usize, rng: &mut StdRng) -> Result<Vec<f64>> {
+    let field = "particles.distribution.classes";
+    if classes.is_empty() {
+        return Err(DemError::invalid(field, "give at least one class [d_min, d_max, mass fraction]"));
+    }
+    let mut previous_max = 0.0;
+    for (k, &[a, b, w]) in classes.iter().enumerate() {
+        if !(a > 0.0 && b > a && b.is_finite()) {
+            return Err(DemError::invalid(field, format!("class {k}: need 0 < d_min < d_max (m), got [{a:e}, {b:e}]")));
+        }
+        if a < previous_max {
+            return Err(DemError::invalid(
+                field,
+                format!(
+                    "class {k} starts at {a:e} m, inside the class before it (up to {previous_max:e} m): give classes in increasing sizes, not overlapping"
+                ),
+            ));
+        }
+        if !(w > 0.0 && w <= 1.0) {
+            return Err(DemError::invalid(field, format!("class {k}: mass fraction must lie in (0, 1], got {w}")));
+        }
+        previous_max = b;
+    }
+    let total: f64 = classes.iter().map(|c| c[2]).sum();
+    if (total - 1.0).abs() > SIEVE_SUM_TOLERANCE {
+        return Err(DemError::invalid(field, format!("the mass fractions sum to {total}, not 1")));
+    }
+    let mean_cube = |a: f64, b: f64| (b.powi(4) - a.powi(4)) / (4.0 * (b - a));
+    let shares: Vec<f64> = classes.iter().map(|&[a, b, w]| w / mean_cube(a, b)).collect();
+    let sum: f64 = shares.iter().sum();
+    let mut cumulative = 0.0;
+    let edges: Vec<f64> = shares
+        .iter()
+        .map(|s| {
+            cumulative += s / sum;
+            cumulative
+        })
+        .collect();
+    Ok((0..n)
+        .map(|_| {
+            let u: f64 = rng.random_range(0.0..1.0);
+            let k = edges.iter().position(|&e| u < e).unwrap_or(classes.len() - 1);
+            let [a, b, _] = classes[k];
+            0.5 * rng.random_range(a..b)
+        })
+        .collect())
 }
 
 /// Derived figures of a case (`dem check`).
@@ -914,5 +969,50 @@ impl ProtocolSpec {
             gravity,
             adaptive_step,
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A gas-atomised 15-45 um powder, as a supplier's sieve table.
+    const AM_POWDER: [[f64; 3]; 5] =
+        [[15e-6, 20e-6, 0.08], [20e-6, 25e-6, 0.17], [25e-6, 32e-6, 0.32], [32e-6, 38e-6, 0.25], [38e-6, 45e-6, 0.18]];
+
+    #[test]
+    fn a_sieve_table_is_sampled_with_its_mass_fractions() {
+        let mut rng = StdRng::seed_from_u64(7);
+        let radii = sample_sieve(&AM_POWDER, 200_000, &mut rng).unwrap();
+        let mass =
+            |lo: f64, hi: f64| radii.iter().filter(|&&r| 2.0 * r >= lo && 2.0 * r < hi).map(|r| r.powi(3)).sum::<f64>();
+        let total = mass(0.0, 1.0);
+        for [a, b, w] in AM_POWDER {
+            let got = mass(a, b) / total;
+            assert!((got - w).abs() < 0.03 * w, "class [{a:e}, {b:e}]: mass fraction {got}, table {w}");
+        }
+        // Within a class, diameters are uniform: the mean of the first class is its middle.
+        let first: Vec<f64> = radii.iter().filter(|&&r| 2.0 * r < 20e-6).map(|r| 2.0 * r).collect();
+        let mean = first.iter().sum::<f64>() / first.len() as f64;
+        assert!((mean - 17.5e-6).abs() < 0.05e-6, "{mean:e}");
+        // Number shares favour the fines: a tenth of the mass, a quarter of the particles.
+        assert!(first.len() as f64 > 0.2 * radii.len() as f64, "{}", first.len());
+    }
+
+    #[test]
+    fn a_bad_sieve_table_names_the_class_and_the_reason() {
+        let mut rng = StdRng::seed_from_u64(1);
+        let err = |c: &[[f64; 3]]| sample_sieve(c, 10, &mut StdRng::seed_from_u64(1)).unwrap_err().to_string();
+        assert!(err(&[]).contains("at least one class"));
+        assert!(err(&[[20e-6, 15e-6, 1.0]]).contains("class 0: need 0 < d_min < d_max"));
+        assert!(
+            err(&[[15e-6, 25e-6, 0.5], [20e-6, 30e-6, 0.5]])
+                .contains("class 1 starts at 2e-5 m, inside the class before it")
+        );
+        assert!(err(&[[15e-6, 25e-6, 0.5], [25e-6, 30e-6, 0.4]]).contains("the mass fractions sum to 0.9, not 1"));
+        assert!(
+            err(&[[15e-6, 25e-6, -0.5], [25e-6, 30e-6, 1.5]]).contains("class 0: mass fraction must lie in (0, 1]")
+        );
+        assert!(sample_sieve(&[[15e-6, 25e-6, 0.4], [25e-6, 30e-6, 0.6]], 10, &mut rng).is_ok());
     }
 }

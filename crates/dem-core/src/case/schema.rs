@@ -79,7 +79,7 @@ fn default_max_initial_overlap() -> f64 {
 }
 
 /// Distribution of particle radii.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum SizeDistribution {
     /// Radii uniform in [min_radius, max_radius].
@@ -100,6 +100,14 @@ pub enum SizeDistribution {
         min_radius: f64,
         /// Largest radius kept, m.
         max_radius: f64,
+    },
+    /// A sieve analysis: size classes `[smallest diameter, largest diameter, mass fraction]`
+    /// (m, m, fractions summing to 1), as powder suppliers give them. Each particle falls in
+    /// a class with its share by number (the mass fraction over the class's mean particle
+    /// volume), its diameter uniform within the class.
+    Sieve {
+        /// `[d_min, d_max, mass fraction]` per class, in increasing sizes, not overlapping.
+        classes: Vec<[f64; 3]>,
     },
 }
 
