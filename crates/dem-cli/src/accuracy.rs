@@ -1,16 +1,16 @@
 //! `dem study accuracy CASE`: what each knob that trades accuracy for speed costs. For every
 //! knob value (and several seeds) the case is run and analysed; the error is measured against
 //! the knob's most accurate setting, seed by seed, and set beside the seed-to-seed spread of
-//! that reference: an error within the spread is reported as such, not ranked.
+//! that reference: an error within the spread is reported as such, not ranked. The runs are
+//! made by the job runner ([`crate::jobs`]: parallel local jobs, or a Dask cluster with
+//! `--scheduler`), then read back from their result files.
 
 use crate::CliError;
-use dem_core::analysis::{AnalysisOptions, AnalysisReport};
-use dem_core::case::{execute, load_case_file, load_case_str};
-use dem_core::protocol::Observer;
+use crate::jobs::{Backend, CaseOf, Job, Runner};
+use dem_core::analysis::AnalysisReport;
+use dem_core::case::{load_case_file, load_case_str};
 use serde::Serialize;
 use std::path::Path;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A knob: its name, its settings (the first is the reference, the most accurate) and what
 /// a setting means. Numeric knobs use their value as label; `law` and `protocol` are
@@ -169,9 +169,6 @@ fn with_knob(
     toml::to_string(&t).map_err(|e| CliError::failure(e.to_string()))
 }
 
-/// One run of the sweep: knob, setting value and label, seed, case text.
-type RunSpec<'a> = (&'a str, f64, String, u64, String);
-
 #[derive(Clone, Serialize)]
 struct Point {
     knob: String,
@@ -207,11 +204,8 @@ struct Row {
     within_seed_spread: bool,
 }
 
-struct Quiet;
-impl Observer for Quiet {}
-
 /// Error-versus-time plots, one per knob (Pareto front marked), drawn with matplotlib when a
-/// Python with it is found (`.venv/bin/python`, then `python3`).
+/// Python with it is found ([`crate::python`]).
 fn plots(out: &Path) -> String {
     const SCRIPT: &str = r#"
 import sys, json, matplotlib
@@ -232,17 +226,8 @@ for knob in sorted({r["knob"] for r in rows}):
     ax.set_xlabel("wall time per run (s)"); ax.set_ylabel("error in mean CN"); ax.set_title(f"{knob} ({rs[0]['unit']})")
     ax.legend(); fig.tight_layout(); fig.savefig(f"{out}/error_vs_time_{knob}.png")
 "#;
-    for py in [".venv/bin/python", "python3"] {
-        let ok = std::process::Command::new(py)
-            .args(["-c", SCRIPT, &out.display().to_string()])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        if ok {
-            return "\n## Plots\n\nError versus time per knob, Pareto front in red: `error_vs_time_<knob>.png`.\n"
-                .into();
-        }
+    if crate::python::run_script(SCRIPT, &[out.display().to_string()]) {
+        return "\n## Plots\n\nError versus time per knob, Pareto front in red: `error_vs_time_<knob>.png`.\n".into();
     }
     "\n## Plots\n\nNot drawn: no Python with matplotlib was found (`pip install matplotlib`; the runs are kept).\n"
         .into()
@@ -253,14 +238,48 @@ fn rms(a: &[f64], b: &[f64]) -> f64 {
     (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / n as f64).sqrt()
 }
 
-pub fn study_accuracy(
-    case: &Path,
-    out: &Path,
-    knob_names: &[String],
-    seeds: u64,
-    jobs: usize,
-    extra: &[String],
-) -> Result<(), CliError> {
+/// The sweep's point of one run: its knob setting and seed, and what its result file holds.
+fn read_point(h5: &Path, knob: &str, (value, label): (f64, &str), seed: u64) -> Result<Point, String> {
+    let f = dem_core::io::ResultFile::open(h5).map_err(|e| e.to_string())?;
+    let stages = f.stages().map_err(|e| e.to_string())?;
+    let a: AnalysisReport = serde_json::from_str(&f.analysis_json().map_err(|e| e.to_string())?.unwrap_or_default())
+        .map_err(|e| format!("{}: no analysis ({e})", h5.display()))?;
+    let fin = f.final_state().map_err(|e| e.to_string())?.ok_or("no final state")?;
+    let wall: f64 = stages.iter().map(|x| x.wall_seconds).sum();
+    Ok(Point {
+        knob: knob.to_string(),
+        value,
+        label: label.to_string(),
+        seed,
+        wall_seconds: wall,
+        particle_steps_per_s: fin.positions.len() as f64 * fin.step as f64 / wall.max(1e-9),
+        porosity: a.porosity_cells_mean,
+        cn_mean: a.cn_mean,
+        cells: a.porosity_cells.iter().flatten().flatten().copied().collect(),
+        rdf: a.rdf_g.clone(),
+    })
+}
+
+/// What `dem study accuracy` was asked.
+pub struct AccuracyArgs<'a> {
+    /// The case.
+    pub case: &'a Path,
+    /// Output folder.
+    pub out: &'a Path,
+    /// Knobs to sweep.
+    pub knobs: &'a [String],
+    /// Seeds per point.
+    pub seeds: u64,
+    /// Runs at once (locally).
+    pub jobs: usize,
+    /// Overrides of the case.
+    pub overrides: &'a [String],
+    /// A Dask scheduler to send the runs to, instead of running them here.
+    pub scheduler: Option<&'a str>,
+}
+
+pub fn study_accuracy(args: &AccuracyArgs) -> Result<(), CliError> {
+    let AccuracyArgs { case, out, knobs: knob_names, seeds, jobs, overrides: extra, scheduler } = *args;
     if seeds < 2 {
         return Err(CliError::input("--seeds: at least 2 (the seed spread is the yardstick)"));
     }
@@ -273,84 +292,53 @@ pub fn study_accuracy(
     // comes from a reference run not yet made). References run first: the protocol knob's
     // GP runs read their box from them.
     // Categorical settings are named by label, numeric ones by value.
-    let file = |knob: &str, (v, label): (f64, &str), s: u64| {
+    let name = |knob: &str, (v, label): (f64, &str), s: u64| {
         let stem = if knob == "protocol" || knob == "law" { label.to_string() } else { format!("{v:e}") };
-        out.join(format!("{knob}_{stem}_s{s}.h5"))
+        format!("{knob}_{stem}_s{s}")
     };
-    let mut phases: [Vec<RunSpec>; 2] = [Vec::new(), Vec::new()];
+    let mut phases: [Vec<Job>; 2] = [Vec::new(), Vec::new()];
+    let mut runs = Vec::new();
     for k in &knobs {
         for (idx, (v, label)) in k.settings.iter().enumerate() {
             for s in 1..=seeds {
-                let reference = file(k.name, (k.settings[0].0, &k.settings[0].1), s);
+                let reference = out.join(format!("{}.h5", name(k.name, (k.settings[0].0, &k.settings[0].1), s)));
                 let text = with_knob(&lc.text, k.name, (*v, label), s, e0, &reference)?;
                 if idx == 0 || k.name != "protocol" {
                     load_case_str(&text, &[], &format!("{} ({}={label})", case.display(), k.name), lc.dir.clone())?;
                 }
-                phases[usize::from(idx > 0)].push((k.name, *v, label.clone(), s, text));
+                let job = Job {
+                    name: name(k.name, (*v, label), s),
+                    label: format!("{}={label} seed {s}", k.name),
+                    case: CaseOf::Text { text, source: k.name.to_string(), dir: lc.dir.clone() },
+                };
+                runs.push((k.name, *v, label.clone(), s, job.result(out)));
+                phases[usize::from(idx > 0)].push(job);
             }
         }
     }
-    let points = Mutex::new(Vec::new());
-    let errors = Mutex::new(Vec::new());
-    for runs in &phases {
-        let next = AtomicUsize::new(0);
-        std::thread::scope(|sc| {
-            for _ in 0..jobs.max(1).min(runs.len()) {
-                sc.spawn(|| {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some((knob, v, label, s, text)) = runs.get(i) else { break };
-                        let h5 = file(knob, (*v, label), *s);
-                        let run = || -> Result<Point, String> {
-                            let lc = load_case_str(text, &[], knob, lc.dir.clone()).map_err(|e| e.to_string())?;
-                            let (a, wall, steps, n): (AnalysisReport, f64, u64, usize) = if h5.exists() {
-                                // Kept from an earlier call: read, do not rerun.
-                                let f = dem_core::io::ResultFile::open(&h5).map_err(|e| e.to_string())?;
-                                let st = f.stages().map_err(|e| e.to_string())?;
-                                let a = serde_json::from_str(
-                                    &f.analysis_json().map_err(|e| e.to_string())?.unwrap_or_default(),
-                                )
-                                .map_err(|e| e.to_string())?;
-                                let fin = f.final_state().map_err(|e| e.to_string())?.ok_or("no final state")?;
-                                (a, st.iter().map(|x| x.wall_seconds).sum(), fin.step, fin.positions.len())
-                            } else {
-                                let d = pool
-                                    .install(|| execute(&lc, &h5, &mut Quiet, &AnalysisOptions::default()))
-                                    .map_err(|e| e.to_string())?;
-                                let n = d.outcome.final_state.positions.len();
-                                (d.analysis, d.outcome.wall_seconds, d.outcome.steps, n)
-                            };
-                            Ok(Point {
-                                knob: knob.to_string(),
-                                value: *v,
-                                label: label.clone(),
-                                seed: *s,
-                                wall_seconds: wall,
-                                particle_steps_per_s: n as f64 * steps as f64 / wall.max(1e-9),
-                                porosity: a.porosity_cells_mean,
-                                cn_mean: a.cn_mean,
-                                cells: a.porosity_cells.iter().flatten().flatten().copied().collect(),
-                                rdf: a.rdf_g.clone(),
-                            })
-                        };
-                        match run() {
-                            Ok(p) => points.lock().unwrap().push(p),
-                            Err(e) => errors.lock().unwrap().push(format!("{knob}={label} seed {s}: {e}")),
-                        }
-                    }
-                });
-            }
-        });
+    let runner = Runner::new(match scheduler {
+        Some(s) => Backend::Dask { scheduler: s.to_string() },
+        None => Backend::Local { jobs },
+    });
+    let mut errors = Vec::new();
+    for batch in &phases {
+        errors.extend(runner.run(out, batch)?);
     }
-    let errors = errors.into_inner().unwrap();
+    let mut points = Vec::new();
+    if errors.is_empty() {
+        for (knob, v, label, s, h5) in &runs {
+            match read_point(h5, knob, (*v, label), *s) {
+                Ok(p) => points.push(p),
+                Err(e) => errors.push(format!("{knob}={label} seed {s}: {e}")),
+            }
+        }
+    }
     if !errors.is_empty() {
         return Err(CliError::failure(format!(
             "the sweep is incomplete (finished runs are kept):\n  {}",
             errors.join("\n  ")
         )));
     }
-    let points = points.into_inner().unwrap();
     let mut rows = Vec::new();
     let mut report = format!("# What accuracy costs in time: {}\n\n", case.display());
     report += &format!(

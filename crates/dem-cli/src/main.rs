@@ -6,9 +6,12 @@
 mod accuracy;
 mod analyze;
 mod check;
+mod dask;
 mod export;
 mod fingerprint;
+mod jobs;
 mod progress;
+mod python;
 mod run;
 mod study;
 
@@ -140,12 +143,16 @@ enum StudyCommand {
         /// Seeds per point (>= 2).
         #[arg(long, default_value_t = 3)]
         seeds: u64,
-        /// Runs at once (one thread each).
+        /// Runs at once here (one thread each); with --scheduler, the cluster's worker threads.
         #[arg(long, default_value_t = 2)]
         jobs: usize,
         /// Override a field of the case (repeatable).
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         set: Vec<String>,
+        /// Send the runs to the Dask cluster of this scheduler (e.g. tcp://host:8786) instead of
+        /// running them here; needs a Python with the `dem` module and dask.distributed.
+        #[arg(long, value_name = "ADDRESS")]
+        scheduler: Option<String>,
     },
     /// The paper's 3x3 comparison: run (resumably), analyse, write OUT/report.md and OUT/summary.json.
     Paper {
@@ -155,7 +162,7 @@ enum StudyCommand {
         /// Output folder.
         #[arg(long, default_value = "out/study")]
         out: PathBuf,
-        /// Cases run at once (one thread each).
+        /// Cases run at once here (one thread each); with --scheduler, the cluster's worker threads.
         #[arg(long, default_value_t = 2)]
         jobs: usize,
         /// full (cases/paper) or quick (cases/quick).
@@ -181,6 +188,10 @@ enum StudyCommand {
         /// with --scale quick).
         #[arg(long)]
         references: Option<PathBuf>,
+        /// Send the runs to the Dask cluster of this scheduler (e.g. tcp://host:8786) instead of
+        /// running them here; needs a Python with the `dem` module and dask.distributed.
+        #[arg(long, value_name = "ADDRESS")]
+        scheduler: Option<String>,
     },
 }
 
@@ -229,11 +240,19 @@ fn main() -> ExitCode {
             (None, None) => Err(CliError::input("give a case file or --resume CHECKPOINT")),
         },
         Command::Check { case, json, set } => check::check(&case, json, &set),
-        Command::Study { which: StudyCommand::Accuracy { case, out, knobs, seeds, jobs, set } } => {
-            accuracy::study_accuracy(&case, &out, &knobs, seeds, jobs, &set)
+        Command::Study { which: StudyCommand::Accuracy { case, out, knobs, seeds, jobs, set, scheduler } } => {
+            accuracy::study_accuracy(&accuracy::AccuracyArgs {
+                case: &case,
+                out: &out,
+                knobs: &knobs,
+                seeds,
+                jobs,
+                overrides: &set,
+                scheduler: scheduler.as_deref(),
+            })
         }
         Command::Study {
-            which: StudyCommand::Paper { cases, out, jobs, scale, laws, set, fast, protocols, references },
+            which: StudyCommand::Paper { cases, out, jobs, scale, laws, set, fast, protocols, references, scheduler },
         } => study::study_paper(&study::PaperArgs {
             cases,
             out,
@@ -245,6 +264,7 @@ fn main() -> ExitCode {
             protocols,
             references: references
                 .unwrap_or_else(|| PathBuf::from(if scale == "quick" { "references/quick" } else { "references" })),
+            scheduler,
         }),
         Command::Fingerprint { packings, references, confidence, material_from, at_rest, json } => {
             fingerprint::fingerprint_command(&fingerprint::Args {

@@ -1,33 +1,17 @@
-//! `dem study paper`: the paper's nine runs (3 laws x FF/GP1/GP2), run over parallel jobs,
-//! analysed, and compared in `OUT/report.md` and `OUT/summary.json`. The three FF runs go
-//! first; each GP box takes its height from the final plate of its law's FF run. Resumable:
-//! a case whose result file exists is not run again, and one that was stopped (Ctrl-C, or
-//! killed after a periodic checkpoint) continues from its checkpoint when that checkpoint is
-//! of the same settings.
+//! `dem study paper`: the paper's nine runs (3 laws x FF/GP1/GP2), run by the job runner
+//! ([`crate::jobs`]: parallel local jobs, or a Dask cluster with `--scheduler`), analysed, and
+//! compared in `OUT/report.md` and `OUT/summary.json`. The three FF runs go first; each GP box
+//! takes its height from the final plate of its law's FF run. Resumable: a case whose result
+//! file exists is not run again, and one that was stopped (Ctrl-C, or killed after a periodic
+//! checkpoint) continues from its checkpoint when that checkpoint is of the same settings.
 
 use crate::CliError;
-use dem_core::analysis::{AnalysisOptions, AnalysisReport, Fingerprint, compare, pair_distances};
-use dem_core::case::{LoadedCase, execute, load_case_file, read_checkpoint, resume_checkpoint};
-use dem_core::io::{CheckpointFile, ResultFile, StageRecord, checkpoint_path};
-use dem_core::protocol::Observer;
+use crate::jobs::{Backend, CaseOf, Job, Runner};
+use dem_core::analysis::{AnalysisReport, Fingerprint, compare, pair_distances};
+use dem_core::case::load_case_file;
+use dem_core::io::{ResultFile, StageRecord};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
-/// The checkpoint `cp` the run of `lc` may continue from: None where there is none; an
-/// error (why not) where it is unreadable or of other settings (another --set, an edited
-/// case), so the run starts over.
-fn resumable(cp: &Path, lc: &LoadedCase) -> Result<Option<CheckpointFile>, String> {
-    if !cp.exists() {
-        return Ok(None);
-    }
-    let old = read_checkpoint(cp).map_err(|e| e.to_string())?;
-    if old.info.resolved_case_json != lc.resolved_json() {
-        return Err("it is of other settings".into());
-    }
-    Ok(Some(old))
-}
 
 const LAWS: [&str; 3] = ["linear", "hertz", "jkr"];
 const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
@@ -50,13 +34,6 @@ fn paper_ff(law: &str) -> (f64, f64) {
         "linear" => (0.377, 6.28),
         "hertz" => (0.380, 6.23),
         _ => (0.376, 6.26),
-    }
-}
-
-struct Stop(Arc<AtomicBool>);
-impl Observer for Stop {
-    fn interrupted(&self) -> bool {
-        self.0.load(Ordering::Relaxed)
     }
 }
 
@@ -111,6 +88,8 @@ pub struct PaperArgs {
     pub protocols: Vec<String>,
     /// Reference packings, `<dir>/<law>_<gp>/` (for the fingerprint columns).
     pub references: PathBuf,
+    /// A Dask scheduler to send the runs to, instead of running them here.
+    pub scheduler: Option<String>,
 }
 
 pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
@@ -147,68 +126,32 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
     for n in &names {
         load_case_file(&case_file(n, &dir, &fast_dir), overrides)?;
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
-    let errors = std::sync::Mutex::new(Vec::new());
+    let runner = Runner::new(match &a.scheduler {
+        Some(s) => Backend::Dask { scheduler: s.clone() },
+        None => Backend::Local { jobs },
+    });
+    let mut errors = Vec::new();
     // FF first; each GP box then takes its height from the final plate of its law's FF run
     // (the paper's protocol: the GP box is the final FF box).
     for phase in ["ff", "gp"] {
-        let batch: Vec<&String> = names.iter().filter(|n| n.ends_with("_ff") == (phase == "ff")).collect();
-        let next = AtomicUsize::new(0);
-        std::thread::scope(|s| {
-            for _ in 0..jobs.min(batch.len()) {
-                s.spawn(|| {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
-                    loop {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        if k >= batch.len() || stop.load(Ordering::Relaxed) {
-                            break;
-                        }
-                        let name = batch[k];
-                        let h5 = out.join(format!("{name}.h5"));
-                        if h5.exists() {
-                            eprintln!("{name}: kept {}", h5.display());
-                            continue;
-                        }
-                        let mut set = overrides.to_vec();
-                        if let Some((law, p)) = name.split_once('_')
-                            && p != "ff"
-                        {
-                            // GP in the box its law's FF run ended in.
-                            let ff = std::path::absolute(out.join(format!("{law}_ff.h5"))).unwrap_or_default();
-                            set.push(format!("container.height_from=\"{}\"", ff.display()));
-                        }
-                        let mut obs = Stop(stop.clone());
-                        let opts = AnalysisOptions::default();
-                        let run = load_case_file(&case_file(name, &dir, &fast_dir), &set).and_then(|lc| {
-                            let cp = checkpoint_path(&h5);
-                            match resumable(&cp, &lc) {
-                                Ok(Some(old)) => {
-                                    eprintln!("{name}: resuming {}", cp.display());
-                                    pool.install(|| resume_checkpoint(old, &cp, &mut obs, &opts))
-                                }
-                                state => {
-                                    if let Err(why) = state {
-                                        eprintln!("{name}: not resuming {} ({why}); starting over", cp.display());
-                                    }
-                                    eprintln!("{name}: running");
-                                    pool.install(|| execute(&lc, &h5, &mut obs, &opts))
-                                }
-                            }
-                        });
-                        match run {
-                            Ok(done) => eprintln!("{name}: done in {:.1} s", done.outcome.wall_seconds),
-                            Err(e) => errors.lock().unwrap().push(format!("{name}: {e}")),
-                        }
-                    }
-                });
-            }
-        });
+        let batch: Vec<Job> = names
+            .iter()
+            .filter(|n| n.ends_with("_ff") == (phase == "ff"))
+            .map(|name| {
+                let mut set = overrides.to_vec();
+                if let Some((law, p)) = name.split_once('_')
+                    && p != "ff"
+                {
+                    // GP in the box its law's FF run ended in.
+                    let ff = std::path::absolute(out.join(format!("{law}_ff.h5"))).unwrap_or_default();
+                    set.push(format!("container.height_from=\"{}\"", ff.display()));
+                }
+                let path = case_file(name, &dir, &fast_dir);
+                Job { name: name.clone(), label: name.clone(), case: CaseOf::File { path, overrides: set } }
+            })
+            .collect();
+        errors.extend(runner.run(out, &batch)?);
     }
-    let errors = errors.into_inner().unwrap();
     if !errors.is_empty() {
         return Err(CliError::failure(format!(
             "the study is incomplete (finished runs are kept):\n  {}",
@@ -322,8 +265,7 @@ fn reference_prints(dir: &Path) -> Result<Option<Vec<Fingerprint>>, CliError> {
 }
 
 /// The paper's Figures 2-5 as PNGs, drawn by the Python module's `dem.plot` when a Python
-/// with it (and matplotlib) is found: `.venv/bin/python`, then `python3`. Returns the
-/// report's section on them.
+/// with it (and matplotlib) is found ([`crate::python`]). Returns the report's section on them.
 fn figures(out: &Path, names: &[String]) -> String {
     const SCRIPT: &str = r#"
 import sys, dem, dem.plot
@@ -335,19 +277,11 @@ for n, r in zip(names, rs):
     dem.plot.cn_map(r, save=f"{out}/fig4_cn_{n}.png")
 dem.plot.runtime_bars(rs, labels=names, save=f"{out}/fig5_runtime.png")
 "#;
-    for py in [".venv/bin/python", "python3"] {
-        let ok = std::process::Command::new(py)
-            .args(["-c", SCRIPT, &out.display().to_string()])
-            .args(names)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        if ok {
-            return "\n## Figures\n\n![RDF (Fig 2)](fig2_rdf.png)\n\n![Run time by stage (Fig 5)](fig5_runtime.png)\n\n\
-                    Mid-height porosity and CN maps (Figs 3-4): `fig3_porosity_<run>.png`, `fig4_cn_<run>.png`.\n"
-                .into();
-        }
+    let args: Vec<String> = std::iter::once(out.display().to_string()).chain(names.iter().cloned()).collect();
+    if crate::python::run_script(SCRIPT, &args) {
+        return "\n## Figures\n\n![RDF (Fig 2)](fig2_rdf.png)\n\n![Run time by stage (Fig 5)](fig5_runtime.png)\n\n\
+                Mid-height porosity and CN maps (Figs 3-4): `fig3_porosity_<run>.png`, `fig4_cn_<run>.png`.\n"
+            .into();
     }
     "\n## Figures\n\nNot drawn: no Python with the `dem` module and matplotlib was found \
      (`pip install ./crates/dem-py[plot]`, then run the study again: the runs are kept).\n"

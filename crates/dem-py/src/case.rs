@@ -1,5 +1,6 @@
-//! Cases from Python: a TOML file, or a dict (handed over as JSON text by the Python layer)
-//! turned into TOML and loaded like a file; `dem.check`.
+//! Cases from Python: a TOML file, a dict (handed over as JSON text by the Python layer)
+//! turned into TOML and loaded like a file, or TOML text with the folder its relative paths
+//! resolve against (a run of a study handed over by the CLI); `dem.check`.
 
 use crate::errors;
 use dem_core::case::{LoadedCase, Readers, Resolved, load_case_file, load_case_str};
@@ -12,15 +13,34 @@ pub enum CaseSource {
     File(PathBuf),
     /// A dict of the same shape as the TOML, as JSON text.
     Json(String),
+    /// TOML text; `source` names it in errors, `dir` resolves its relative paths.
+    Toml { text: String, source: String, dir: PathBuf },
 }
 
 impl CaseSource {
-    /// From the arguments of the native functions: exactly one of the two is given.
+    /// From the arguments of the native functions: exactly one of path, json, toml.
     pub fn from_args(path: Option<PathBuf>, json: Option<String>) -> PyResult<Self> {
-        match (path, json) {
-            (Some(p), None) => Ok(CaseSource::File(p)),
-            (None, Some(j)) => Ok(CaseSource::Json(j)),
-            _ => Err(errors::config("case: give a path to a TOML file or a dict")),
+        Self::from_text_args(path, json, None, None, None)
+    }
+
+    /// As [`CaseSource::from_args`], with TOML text (named `source`, its paths relative to
+    /// `dir`) as a third way.
+    pub fn from_text_args(
+        path: Option<PathBuf>,
+        json: Option<String>,
+        toml: Option<String>,
+        source: Option<String>,
+        dir: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        match (path, json, toml) {
+            (Some(p), None, None) => Ok(CaseSource::File(p)),
+            (None, Some(j), None) => Ok(CaseSource::Json(j)),
+            (None, None, Some(text)) => Ok(CaseSource::Toml {
+                text,
+                source: source.unwrap_or_else(|| "<toml>".into()),
+                dir: dir.unwrap_or_else(|| std::env::current_dir().unwrap_or_default()),
+            }),
+            _ => Err(errors::config("case: give a path to a TOML file, a dict or TOML text")),
         }
     }
 
@@ -33,6 +53,9 @@ impl CaseSource {
                 // Relative paths in a dict case resolve against the current folder.
                 let dir = std::env::current_dir().unwrap_or_default();
                 load_case_str(&text, overrides, "<dict>", dir).map_err(errors::dem)
+            }
+            CaseSource::Toml { text, source, dir } => {
+                load_case_str(text, overrides, source, dir.clone()).map_err(errors::dem)
             }
         }
     }

@@ -20,6 +20,8 @@ use pyo3::prelude::*;
 fn dem_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
+    m.add_function(wrap_pyfunction!(run::run_job, m)?)?;
+    m.add_function(wrap_pyfunction!(run::resume, m)?)?;
     m.add_function(wrap_pyfunction!(case::check, m)?)?;
     m.add_function(wrap_pyfunction!(result::load, m)?)?;
     m.add_function(wrap_pyfunction!(result::snapshot, m)?)?;

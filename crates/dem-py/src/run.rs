@@ -1,4 +1,6 @@
-//! `dem.run`: a case end to end on a worker thread, with the GIL released.
+//! `dem.run`: a case end to end on a worker thread, with the GIL released; `run_job`, the
+//! same from the checkpoint an earlier run of it left (a sweep's run on a Dask worker that
+//! was lost), and `resume`, the run of a checkpoint (`dem run --resume`).
 //!
 //! Python runs signal handlers only on its main thread, and the engine runs inside a rayon
 //! pool on other threads; so the calling thread stays in a loop that waits (GIL released)
@@ -13,7 +15,8 @@ use crate::case::{CaseSource, default_output, resolve};
 use crate::errors;
 use dem_core::DemError;
 use dem_core::analysis::AnalysisOptions;
-use dem_core::case::{LoadedCase, execute, law_name};
+use dem_core::case::{Executed, LoadedCase, Start, execute, law_name};
+use dem_core::io::{checkpoint_path, result_of_checkpoint};
 use dem_core::protocol::{Observer, SimView, StageRecord};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
@@ -60,6 +63,9 @@ impl Observer for Watch {
     }
 }
 
+/// What a run does on its worker thread, inside its pool.
+type Work = Box<dyn FnOnce(&mut Watch) -> dem_core::Result<Executed> + Send>;
+
 /// Runs the case; returns the path of the result file written.
 #[pyfunction]
 #[pyo3(signature = (path=None, json=None, overrides=Vec::new(), progress=false, threads=None, output=None))]
@@ -72,35 +78,118 @@ pub fn run(
     threads: Option<usize>,
     output: Option<PathBuf>,
 ) -> PyResult<PathBuf> {
-    let lc = CaseSource::from_args(path, json)?.load(&overrides)?;
-    // Resolve once up front so bad input fails before any thread or file is made.
-    let res = resolve(&lc)?;
+    let (lc, out, header) = prepare(CaseSource::from_args(path, json)?, &overrides, threads, output)?;
+    let target = out.clone();
+    let work: Work = Box::new(move |w| execute(&lc, &target, w, &AnalysisOptions::default()));
+    run_on_worker(py, &out, progress.then_some(header), threads, progress, work)
+}
+
+/// Runs the case into `output`, from the checkpoint beside it (`output.checkpoint`) when
+/// that is of the same settings; returns the result file and how the run started
+/// (`"ran"` or `"resumed"`). A checkpoint of other settings is left to be replaced (said
+/// on stderr) and the run starts over.
+#[pyfunction]
+#[pyo3(signature = (path=None, json=None, toml=None, source=None, dir=None, overrides=Vec::new(), progress=false, threads=None, output=None))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of a Python function
+pub fn run_job(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    json: Option<String>,
+    toml: Option<String>,
+    source: Option<String>,
+    dir: Option<PathBuf>,
+    overrides: Vec<String>,
+    progress: bool,
+    threads: Option<usize>,
+    output: Option<PathBuf>,
+) -> PyResult<(PathBuf, &'static str)> {
+    let src = CaseSource::from_text_args(path, json, toml, source, dir)?;
+    let (lc, out, header) = prepare(src, &overrides, threads, output)?;
+    let start = py.detach(|| Start::of(&lc, &out));
+    let cp = checkpoint_path(&out);
+    let (how, line) = match &start {
+        Start::Checkpoint(_) => ("resumed", Some(format!("resuming {}", cp.display()))),
+        Start::Over(why) => ("ran", Some(format!("not resuming {} ({why}); starting over", cp.display()))),
+        Start::Fresh => ("ran", progress.then_some(header)),
+    };
+    let target = out.clone();
+    let work: Work = Box::new(move |w| start.run(&lc, &target, w, &AnalysisOptions::default()));
+    Ok((run_on_worker(py, &out, line, threads, progress, work)?, how))
+}
+
+/// Continues the run of checkpoint `checkpoint` into its result file; returns that file.
+#[pyfunction]
+#[pyo3(signature = (checkpoint, progress=false, threads=None))]
+pub fn resume(py: Python<'_>, checkpoint: PathBuf, progress: bool, threads: Option<usize>) -> PyResult<PathBuf> {
+    check_threads(threads)?;
+    if !checkpoint.exists() {
+        return Err(errors::raise(
+            errors::Kind::File,
+            format!(
+                "{}: no such checkpoint (written every output.checkpoint_interval and on Ctrl-C)",
+                checkpoint.display()
+            ),
+        ));
+    }
+    let out = result_of_checkpoint(&checkpoint);
+    let header = format!("resuming {}", checkpoint.display());
+    let work: Work = Box::new(move |w| dem_core::case::resume(&checkpoint, w, &AnalysisOptions::default()));
+    run_on_worker(py, &out, progress.then_some(header), threads, progress, work)
+}
+
+fn check_threads(threads: Option<usize>) -> PyResult<()> {
     if threads == Some(0) {
         return Err(errors::config("threads: must be at least 1"));
     }
+    Ok(())
+}
+
+/// Loads and resolves the case (so that bad input fails before any thread or file is made);
+/// the case, its result file and the line that introduces its run.
+fn prepare(
+    src: CaseSource,
+    overrides: &[String],
+    threads: Option<usize>,
+    output: Option<PathBuf>,
+) -> PyResult<(LoadedCase, PathBuf, String)> {
+    let lc = src.load(overrides)?;
+    let res = resolve(&lc)?;
+    check_threads(threads)?;
     let out = output.unwrap_or_else(|| default_output(&res.name));
+    let header = format!(
+        "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh) -> {}",
+        res.name,
+        res.radii.len(),
+        law_name(&res),
+        res.dt,
+        res.dt / res.rayleigh_dt,
+        out.display()
+    );
+    Ok((lc, out, header))
+}
+
+/// Runs `work` on a worker thread (a pool of `threads`) into `out`, relaying `first` and the
+/// stage lines (with `progress`) to stderr and Ctrl-C to the run; returns the result file.
+fn run_on_worker(
+    py: Python<'_>,
+    out: &Path,
+    first: Option<String>,
+    threads: Option<usize>,
+    progress: bool,
+    work: Work,
+) -> PyResult<PathBuf> {
     let (tx, rx) = channel();
-    if progress {
-        let line = format!(
-            "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh) -> {}",
-            res.name,
-            res.radii.len(),
-            law_name(&res),
-            res.dt,
-            res.dt / res.rayleigh_dt,
-            out.display()
-        );
+    if let Some(line) = first {
         let _ = tx.send(Msg::Line(line));
     }
-    drop(res);
-    let mut partial = out.clone().into_os_string();
+    let mut partial = out.as_os_str().to_owned();
     partial.push(".partial");
     let partial = PathBuf::from(partial);
     let stop = Arc::new(AtomicBool::new(false));
     let watch = Watch { stop: stop.clone(), tx: tx.clone(), progress };
     let worker = std::thread::Builder::new()
         .name("dem-run".into())
-        .spawn(move || work(lc, out, threads, watch, tx))
+        .spawn(move || on_worker(work, threads, watch, tx))
         .map_err(|e| errors::raise(errors::Kind::Base, format!("cannot start the run thread: {e}")))?;
     let outcome = wait(py, &Mutex::new(rx), &stop, &partial);
     let _ = py.detach(|| worker.join());
@@ -108,14 +197,14 @@ pub fn run(
 }
 
 /// The worker thread: builds the pool, runs, reports.
-fn work(lc: LoadedCase, out: PathBuf, threads: Option<usize>, mut watch: Watch, tx: Sender<Msg>) {
+fn on_worker(work: Work, threads: Option<usize>, mut watch: Watch, tx: Sender<Msg>) {
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(t) = threads {
             b = b.num_threads(t);
         }
         let pool = b.build().map_err(|e| DemError::Io(format!("cannot start threads: {e}")))?;
-        pool.install(|| execute(&lc, &out, &mut watch, &AnalysisOptions::default())).map(|done| done.path)
+        pool.install(|| work(&mut watch)).map(|done| done.path)
     }));
     let msg = match run {
         Ok(r) => Msg::Done(r),

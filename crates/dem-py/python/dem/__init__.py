@@ -261,3 +261,4 @@ def analyze(
         rdf_bins=int(rdf_bins),
     )
     return _report(text)
+from .sweep import Finished, Job, Sweep, resume, study_paper, sweep  # noqa: E305,E402,F401

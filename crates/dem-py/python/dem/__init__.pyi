@@ -1,5 +1,5 @@
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Iterator, List, Mapping, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -64,3 +64,59 @@ def analyze(
     rdf_max: float = 3.0,
     rdf_bins: int = 300,
 ) -> Dict[str, Any]: ...
+def resume(checkpoint: PathLike, progress: bool = False, threads: Optional[int] = None) -> Result: ...
+
+class Job:
+    case: Optional[Case]
+    overrides: Overrides
+    toml: Optional[str]
+    source: Optional[str]
+    dir: Optional[PathLike]
+    def __init__(
+        self,
+        case: Optional[Case] = None,
+        overrides: Overrides = None,
+        toml: Optional[str] = None,
+        source: Optional[str] = None,
+        dir: Optional[PathLike] = None,
+    ) -> None: ...
+
+class Finished(NamedTuple):
+    name: str
+    result: Optional[Result]
+    how: str
+    """"kept", "ran", "resumed" or "failed"."""
+    error: Optional[BaseException]
+
+class Sweep(Iterator[Finished]):
+    def __iter__(self) -> Sweep: ...
+    def __next__(self) -> Finished: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> Sweep: ...
+    def __exit__(self, *exc: Any) -> None: ...
+
+def sweep(
+    cases: Union[Mapping[str, Union[Case, Job]], Sequence[Union[Case, Job]]],
+    out: PathLike,
+    client: Optional[Any] = None,
+    overrides: Overrides = None,
+    *,
+    threads: int = 1,
+    retries: int = 1,
+    allowed_failures: int = 3,
+    n_workers: Optional[int] = None,
+) -> Sweep: ...
+def study_paper(
+    out: PathLike,
+    client: Optional[Any] = None,
+    laws: Optional[Sequence[str]] = None,
+    protocols: Optional[Sequence[str]] = None,
+    overrides: Overrides = None,
+    *,
+    scale: str = "full",
+    fast: bool = False,
+    cases: Optional[PathLike] = None,
+    references: Optional[PathLike] = None,
+    n_workers: Optional[int] = None,
+    cli: Optional[PathLike] = None,
+) -> str: ...
