@@ -22,10 +22,11 @@ from conftest import QUICK, ROOT
 
 distributed = pytest.importorskip("distributed")
 
-# 60 particles: about a second of wall time per run; the victim grows 3x slower (~2.5 s)
-# and checkpoints every 2 ms simulated, so a kill lands mid-run after a checkpoint.
-SMALL = {"particles.count": 60}
-VICTIM = {"protocol.growth_time_constant": 6e-3, "output.checkpoint_interval": 0.002}
+# 60 particles, 10 ms simulated: a quarter of a second of wall time per run; the victim
+# grows 3x slower to its end (~2.5 s) and checkpoints every 2 ms simulated, so a kill lands
+# mid-run after a checkpoint.
+SMALL = {"particles.count": 60, "protocol.t_end": 0.01}
+VICTIM = {"protocol.t_end": 0.08, "protocol.growth_time_constant": 6e-3, "output.checkpoint_interval": 0.002}
 STATE = ("positions", "radii", "velocities", "angular_velocities", "box")
 
 
@@ -108,7 +109,8 @@ def test_bad_sweeps_are_refused_before_anything_runs(tmp_path: Path) -> None:
 
 
 def test_resume_continues_a_killed_run_to_the_same_state(cli: Path, tmp_path: Path) -> None:
-    sets = sum((["--set", f"{k}={v}"] for k, v in {**SMALL, **VICTIM}.items()), [])
+    case = {**SMALL, "protocol.t_end": 0.03, "output.checkpoint_interval": 0.002}
+    sets = sum((["--set", f"{k}={v}"] for k, v in case.items()), [])
     h5 = tmp_path / "r.h5"
     child = subprocess.Popen([cli, "run", QUICK, "-o", h5, "--quiet", "--threads", "1", *sets])
     cp = tmp_path / "r.h5.checkpoint"
@@ -119,7 +121,7 @@ def test_resume_continues_a_killed_run_to_the_same_state(cli: Path, tmp_path: Pa
     child.wait()
     assert cp.exists() and not h5.exists(), "the run must be killed mid-run"
     r = dem.resume(cp, threads=2)
-    whole = dem.run(QUICK, overrides={**SMALL, **VICTIM}, threads=1, output=tmp_path / "whole.h5")
+    whole = dem.run(QUICK, overrides=case, threads=1, output=tmp_path / "whole.h5")
     for k in STATE:
         assert np.array_equal(getattr(r, k), getattr(whole, k)), k
     assert r.complete and not cp.exists()
@@ -128,7 +130,8 @@ def test_resume_continues_a_killed_run_to_the_same_state(cli: Path, tmp_path: Pa
 
 
 def _accuracy(cli: Path, out: Path, *extra: str, env: Dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    args = [cli, "study", "accuracy", QUICK, "--knobs", "law", "--seeds", "2", "--set", "particles.count=30"]
+    tiny = ["--set", "particles.count=60", "--set", "protocol.t_end=0.01"]
+    args = [cli, "study", "accuracy", QUICK, "--knobs", "law", "--seeds", "2", *tiny]
     return subprocess.run(
         [*args, "--out", out, *extra], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120
     )
