@@ -234,3 +234,6 @@ def analyze(
         rdf_bins=None if rdf_bins is None else int(rdf_bins),
     )
     return report
+
+
+from .sweep import Finished, Job, Sweep, resume, study_paper, sweep  # noqa: E305,E402,F401
