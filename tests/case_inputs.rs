@@ -195,3 +195,26 @@ fn a_case_beyond_the_memory_is_refused_before_it_allocates() {
     let large = Readers { memory: || Some(4.0 * 1024.0 * 1024.0 * 1024.0), ..Readers::files() };
     assert!(Resolved::new(&lc, &large).is_ok());
 }
+
+#[test]
+fn every_shipped_case_resolves() {
+    // Every case a user is pointed to loads and resolves as written (the GP cases of a study
+    // take their box from an FF result only when it is given on the command line).
+    let mut n = 0;
+    for dir in
+        ["cases/quick", "cases/quick/fast", "cases/paper", "cases/fast", "cases/impact", "cases/hard", "cases/powders"]
+    {
+        let mut files: Vec<_> = std::fs::read_dir(root().join(dir)).unwrap().flatten().map(|e| e.path()).collect();
+        files.sort();
+        for p in files.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
+            // A hard case whose state its test writes first is resolved by that test.
+            if std::fs::read_to_string(p).unwrap().contains("written by tests/") {
+                continue;
+            }
+            let lc = load_case_file(p, &[]).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            Resolved::new(&lc, &Readers::files()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 40, "{n}");
+}

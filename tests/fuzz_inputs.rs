@@ -355,7 +355,7 @@ fn tame(text: &str) -> bool {
 
 fn real_cases() -> Vec<String> {
     let mut v = Vec::new();
-    for dir in ["cases/quick", "cases/paper", "cases/hard", "cases/bad"] {
+    for dir in ["cases/quick", "cases/paper", "cases/hard", "cases/bad", "cases/powders"] {
         let mut files: Vec<_> = std::fs::read_dir(root().join(dir)).unwrap().flatten().map(|e| e.path()).collect();
         files.sort();
         for p in files {

@@ -28,6 +28,15 @@ pub fn print_summary(a: &AnalysisReport) {
     } else {
         println!("  RDF peaks near 1, sqrt 3, 2 d: {}", peaks.join(", "));
     }
+    let sp = &a.size_profile;
+    if sp.segregation_index != 0.0 {
+        let d: Vec<String> = sp.diameter.iter().map(|d| d.map_or("-".into(), |d| format!("{:.1}", d * 1e6))).collect();
+        println!(
+            "  size segregation index {:+.4} (top vs bottom third); mean diameter by layer, bottom up, um: {}",
+            sp.segregation_index,
+            d.join(" ")
+        );
+    }
     for why in &a.absent {
         println!("  absent: {why}");
     }

@@ -226,6 +226,13 @@ impl CliError {
 }
 
 fn main() -> ExitCode {
+    // Output piped into a reader that stops early (`dem run ... | head`) ends the process
+    // quietly, as for any Unix tool, instead of a panic on the failed write: the run itself
+    // is in the result file. Rust ignores SIGPIPE by default; this restores the default.
+    // SAFETY: called before any thread starts; SIG_DFL is a valid disposition.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

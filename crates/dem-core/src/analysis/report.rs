@@ -8,6 +8,7 @@
 use super::coordination::{CoordinationOptions, coordination};
 use super::porosity::porosity;
 use super::rdf::{PEAK_WINDOWS, RdfOptions, RdfPeak, RdfResult, rdf};
+use super::size_profile::{SizeProfile, size_profile};
 use super::spatial_coordination::spatial_coordination;
 use super::spatial_porosity::spatial_porosity;
 use super::{AnalysisError, Packing};
@@ -92,6 +93,10 @@ pub struct AnalysisReport {
     pub rdf_window_peaks: Vec<Option<RdfPeak>>,
     /// Mean diameter (the RDF unit) of the particles inside the container.
     pub mean_diameter: f64,
+    /// Size segregation with height over the grid's `nz` layers (volume-weighted mean
+    /// diameters, the segregation index); empty in reports written before it was measured.
+    #[serde(default)]
+    pub size_profile: SizeProfile,
     /// What this packing cannot give, each as `quantity: why` (the RDF of fewer than two
     /// particles); its fields are then empty (`rdf_r`, `rdf_g`, `rdf_peaks`) or `None`.
     #[serde(default)]
@@ -146,6 +151,7 @@ pub fn analyze(packing: &Packing, o: &AnalysisOptions) -> Result<AnalysisReport,
         rdf_peaks: g.peaks,
         rdf_window_peaks: g.window_peaks,
         mean_diameter: g.mean_diameter,
+        size_profile: size_profile(packing, o.grid[2]),
         absent,
     })
 }

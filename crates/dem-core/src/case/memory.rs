@@ -8,14 +8,16 @@
 //! (~0.5 kB), a checkpoint being written (a copy of the state and its encoding, ~0.9 kB) and
 //! a snapshot being written (~0.1 kB), rounded up; per time-series sample its eight values
 //! held by the recorder, a checkpoint and its encoding. 5000 particles of the anchors' dense
-//! bed, checkpointed every 10 steps, peaked at 25.5 MB against the 29.8 MB estimated.
+//! bed, checkpointed every 10 steps, peaked at 25.5 MB against the 31.8 MB estimated; the
+//! dense bed tiled to 2e5 and 1e6 particles peaked at 2983 and 2846 B per particle with a
+//! checkpoint (`benches/memory/peak_rss.sh`), under the 3.1 kB taken here.
 
 use crate::error::{DemError, Result};
 
 /// The process before the run: code, HDF5, thread stacks, bytes.
 pub const BASE_BYTES: f64 = 16.0 * 1024.0 * 1024.0;
 /// Per particle, dense bed, checkpoint and snapshot being written, bytes.
-pub const BYTES_PER_PARTICLE: f64 = 2600.0;
+pub const BYTES_PER_PARTICLE: f64 = 3100.0;
 /// Per time-series sample, bytes.
 pub const BYTES_PER_SAMPLE: f64 = 256.0;
 
