@@ -8,8 +8,11 @@ mod analyze;
 mod check;
 mod export;
 mod fingerprint;
+mod frames;
 mod progress;
+mod render;
 mod run;
+mod states;
 mod study;
 
 use clap::{Parser, Subcommand};
@@ -90,16 +93,50 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Write a state of a result file (the final one, or snapshot N) as a LAMMPS data file
-    /// (.data) or a CSV (.csv), e.g. a GP run's seeds for a peer engine; or (.h5) the result
-    /// without its snapshots, e.g. to keep as a reference packing.
+    /// Write states of a result file for other tools: a LAMMPS dump (OVITO), VTK .vtu/.pvd
+    /// (ParaView), a CSV or LAMMPS data file (a peer engine's start), or (h5) the result
+    /// without its snapshots. The final state unless --snapshot K or --all-snapshots.
     Export {
         /// The result file.
         result: PathBuf,
+        /// The format (default: from the output's extension: .dump/.lammpstrj, .vtu/.pvd,
+        /// .csv, .data, .h5; a .pvd collects every state).
+        #[arg(long, value_enum)]
+        format: Option<export::Format>,
         /// Snapshot number (0: the first, at the start of the run); default the final state.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "all_snapshots")]
         snapshot: Option<usize>,
-        /// Output file: .data, .csv or .h5.
+        /// Every snapshot, then the final state: frames of one dump, or a .pvd collection.
+        #[arg(long)]
+        all_snapshots: bool,
+        /// Output file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Render a state of a result file as a PNG: shaded spheres in their box, coloured by a
+    /// quantity (viridis, with its colour bar); --all-snapshots writes a frame per state.
+    Render {
+        /// The result file.
+        result: PathBuf,
+        /// Snapshot number; default the final state.
+        #[arg(long, conflicts_with = "all_snapshots")]
+        snapshot: Option<usize>,
+        /// Every snapshot, then the final state, as OUT/frame_0000.png, frame_0001.png...
+        /// (one colour scale and one framing for all).
+        #[arg(long)]
+        all_snapshots: bool,
+        /// The quantity that colours the particles: radius, cn (coordination number), z
+        /// (height), speed.
+        #[arg(long, value_enum, default_value = "radius")]
+        color: render::Quantity,
+        /// The direction of view: iso (from the front, right and above), front (along +y),
+        /// side (along -x), top (down -z). Orthographic.
+        #[arg(long, value_enum, default_value = "iso")]
+        view: render::View,
+        /// Image size in pixels: N (square) or WxH.
+        #[arg(long, default_value = "800")]
+        size: String,
+        /// Output: a .png file, or with --all-snapshots a folder.
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -185,6 +222,7 @@ enum StudyCommand {
 }
 
 /// An error of the command line: what to print and the exit code.
+#[derive(Debug)]
 pub struct CliError {
     message: String,
     code: u8,
@@ -256,7 +294,12 @@ fn main() -> ExitCode {
                 json,
             })
         }
-        Command::Export { result, snapshot, output } => export::export_command(&result, snapshot, &output),
+        Command::Export { result, format, snapshot, all_snapshots, output } => {
+            export::export_command(&export::Args { result, format, snapshot, all_snapshots, output })
+        }
+        Command::Render { result, snapshot, all_snapshots, color, view, size, output } => {
+            render::render_command(&render::Args { result, snapshot, all_snapshots, color, view, size, output })
+        }
         Command::Analyze { result, json, cn_cutoff, grid, rdf_max, rdf_bins } => {
             analyze::analyze_command(&result, json, cn_cutoff, &grid, rdf_max, rdf_bins)
         }

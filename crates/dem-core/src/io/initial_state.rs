@@ -13,6 +13,7 @@
 //! [`IoError`] naming the file, the 1-based line and the reason; nothing panics. Writers
 //! emit Rust's shortest round-trip form of each `f64`, so write-then-read is exact.
 
+use super::atomic::write_atomic;
 use super::{IoError, IoResult};
 use crate::math::{Aabb, Vec3};
 use std::fmt::Write as _;
@@ -221,7 +222,7 @@ pub fn write_csv(path: impl AsRef<Path>, state: &InitialState) -> IoResult<()> {
         }
         out.push('\n');
     }
-    std::fs::write(path, out).map_err(|e| IoError::unwritable(path, e))
+    write_atomic(path, out.as_bytes())
 }
 
 /// Which section of a LAMMPS data file the reader is in.
@@ -596,7 +597,7 @@ pub fn write_lammps_data(path: impl AsRef<Path>, state: &InitialState) -> IoResu
             let _ = writeln!(out, "{} {:e} {:e} {:e} 0 0 0", i + 1, v.x, v.y, v.z);
         }
     }
-    std::fs::write(path, out).map_err(|e| IoError::unwritable(path, e))
+    write_atomic(path, out.as_bytes())
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
-//! Reading the last frame of a LAMMPS / LIGGGHTS text dump (`dump custom` or `write_dump
-//! custom`), so a peer's packing can be analysed and compared like one of ours.
+//! LAMMPS / LIGGGHTS text dumps (`dump custom` or `write_dump custom`): reading the last
+//! frame, so a peer's packing can be analysed and compared like one of ours, and writing
+//! states as frames ([`DumpWriter`]), so OVITO or a peer reads ours.
 //!
 //! A frame is `ITEM: TIMESTEP`, `ITEM: NUMBER OF ATOMS`, `ITEM: BOX BOUNDS` (three lines
 //! `lo hi`, orthogonal boxes only) and `ITEM: ATOMS col...` with one row per atom. The
@@ -7,9 +8,84 @@
 //! read when present (LAMMPS's `f` is the total force: contacts, walls and fixes such as
 //! gravity). Rows are returned sorted by `id` when it is present.
 
+use super::atomic::AtomicFile;
+use super::result_file::Snapshot;
 use super::{IoError, IoResult};
 use crate::math::{Aabb, Vec3};
-use std::path::Path;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The columns [`DumpWriter`] writes, in LAMMPS's names for them (OVITO maps each to its
+/// particle property: Radius, Velocity, Angular Velocity); `type` is the material + 1.
+pub const DUMP_COLUMNS: &str = "id type x y z radius vx vy vz omegax omegay omegaz";
+
+/// Writes states as the frames of one text dump, through `NAME.partial` (renamed by
+/// [`finish`](Self::finish)). Numbers are written in the shortest form that reads back to the
+/// same f64; ids run from 1 in the order of the state; the box is written with fixed
+/// (`ff`) boundaries.
+#[derive(Debug)]
+pub struct DumpWriter {
+    file: AtomicFile,
+    frames: usize,
+}
+
+impl DumpWriter {
+    /// Starts a dump at `path` (written as `path.partial` until finished).
+    pub fn create(path: impl AsRef<Path>) -> IoResult<DumpWriter> {
+        Ok(DumpWriter { file: AtomicFile::create(path)?, frames: 0 })
+    }
+
+    /// Appends `s` as a frame of timestep `s.step`.
+    pub fn push(&mut self, s: &Snapshot) -> IoResult<()> {
+        let n = s.len();
+        for (name, len) in [
+            ("radii", s.radii.len()),
+            ("velocities", s.velocities.len()),
+            ("angular_velocities", s.angular_velocities.len()),
+            ("materials", s.materials.len()),
+        ] {
+            if len != n {
+                return Err(IoError::invalid(self.file.path(), format!("{n} positions but {len} {name}")));
+            }
+        }
+        let mut t = String::with_capacity(n * 200 + 256);
+        let _ = write!(t, "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff ff ff\n", s.step);
+        for k in 0..3 {
+            let _ = writeln!(t, "{:e} {:e}", s.bounds.lo[k], s.bounds.hi[k]);
+        }
+        let _ = writeln!(t, "ITEM: ATOMS {DUMP_COLUMNS}");
+        for i in 0..n {
+            let (x, v, w) = (s.positions[i], s.velocities[i], s.angular_velocities[i]);
+            let _ = writeln!(
+                t,
+                "{} {} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e}",
+                i + 1,
+                u32::from(s.materials[i]) + 1,
+                x.x,
+                x.y,
+                x.z,
+                s.radii[i],
+                v.x,
+                v.y,
+                v.z,
+                w.x,
+                w.y,
+                w.z
+            );
+        }
+        self.file.put(t.as_bytes())?;
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// Moves the finished dump into place; a dump of no frame is refused.
+    pub fn finish(self) -> IoResult<PathBuf> {
+        if self.frames == 0 {
+            return Err(IoError::invalid(self.file.path(), "a dump needs at least one frame"));
+        }
+        self.file.commit()
+    }
+}
 
 /// The last frame of a dump.
 #[derive(Clone, Debug, PartialEq)]
@@ -190,6 +266,48 @@ ITEM: ATOMS id diameter x y z vx vy vz fx fy fz\n2 2e-5 1e-4 2e-4 3e-4 0 0 -1 0 
         assert_eq!(f.velocities.unwrap()[0], Vec3::new(1.0, 2.0, 3.0));
         assert_eq!(f.bounds.hi, Vec3::new(1e-3, 1e-3, 2e-3));
         assert!(is_lammps_dump(write("one.dump", &FRAME.replace("{T}", "0"))));
+    }
+
+    fn state(step: u64, n: usize) -> Snapshot {
+        let f = step as f64;
+        Snapshot {
+            step,
+            time: 1e-6 * f,
+            stage: "grow".into(),
+            positions: (0..n).map(|i| Vec3::new(1e-5 * i as f64, 1.0 / 3.0, f)).collect(),
+            radii: (0..n).map(|i| 1.25e-5 + 1e-9 * i as f64).collect(),
+            velocities: (0..n).map(|i| Vec3::new(-(i as f64), 0.1, 1e-300)).collect(),
+            angular_velocities: (0..n).map(|i| Vec3::new(i as f64, -7.5, 3e5)).collect(),
+            materials: (0..n).map(|i| (i % 2) as u16).collect(),
+            contact_forces: None,
+            bounds: Aabb::from_size(1e-4, 2e-4, 3e-4 + f),
+        }
+    }
+
+    #[test]
+    fn written_frames_read_back_exactly() {
+        let dir = std::env::temp_dir().join(format!("dem-dump-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("out.dump");
+        let mut w = DumpWriter::create(&p).unwrap();
+        w.push(&state(0, 3)).unwrap();
+        w.push(&state(700, 3)).unwrap();
+        assert!(!p.exists(), "the name appears at finish only");
+        w.finish().unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(text.matches("ITEM: TIMESTEP").count(), 2);
+        assert!(text.contains(&format!("ITEM: ATOMS {DUMP_COLUMNS}\n1 1 ")) && text.contains("\n2 2 "));
+        let last = read_lammps_dump(&p).unwrap();
+        let s = state(700, 3);
+        assert_eq!(last.timestep, 700);
+        assert_eq!((last.positions, last.radii, last.bounds), (s.positions, s.radii, s.bounds));
+        assert_eq!(last.velocities, Some(s.velocities));
+        let mut bad = state(1, 3);
+        bad.materials.pop();
+        let mut w = DumpWriter::create(dir.join("bad.dump")).unwrap();
+        assert!(w.push(&bad).unwrap_err().to_string().contains("3 positions but 2 materials"));
+        assert!(w.finish().unwrap_err().to_string().contains("at least one frame"));
+        assert!(!dir.join("bad.dump").exists() && !dir.join("bad.dump.partial").exists());
     }
 
     #[test]

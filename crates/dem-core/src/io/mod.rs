@@ -1,6 +1,7 @@
 //! Input and output of the engine: initial states (CSV, LAMMPS/LIGGGHTS data files), the
-//! HDF5 result file of a run (with its XDMF sidecar for ParaView), and final packings from
-//! either a result file or a peer's dump (for comparisons).
+//! HDF5 result file of a run (with its XDMF sidecar for ParaView), final packings from
+//! either a result file or a peer's dump (for comparisons), and states exported for viewers
+//! (LAMMPS dumps for OVITO, VTK `.vtu`/`.pvd` for ParaView).
 //!
 //! Guarantees shared by every reader and writer here:
 //! - bad input never panics: it returns an [`IoError`] whose `Display` names the file, the
@@ -8,19 +9,23 @@
 //! - all numbers are `f64` and are written in Rust's shortest round-trip form, so a state
 //!   written and read back is bit-for-bit the same.
 
+pub mod atomic;
 pub mod checkpoint;
 pub mod initial_state;
 pub mod lammps_dump;
 pub mod packing_file;
 pub mod recorder;
 pub mod result_file;
+pub mod vtu;
 
+pub use atomic::{AtomicFile, write_atomic};
 pub use checkpoint::{CheckpointFile, checkpoint_path, result_of_checkpoint};
 pub use initial_state::{InitialState, read_csv, read_lammps_data, write_csv, write_lammps_data};
-pub use lammps_dump::{DumpFrame, is_lammps_dump, read_lammps_dump};
+pub use lammps_dump::{DUMP_COLUMNS, DumpFrame, DumpWriter, is_lammps_dump, read_lammps_dump};
 pub use packing_file::{PackingFile, read_packing};
 pub use recorder::{Recorder, snapshot_of, write_analysis};
 pub use result_file::{ResultFile, ResultWriter, RunInfo, Snapshot, StageRecord, TimeSeries};
+pub use vtu::{write_pvd, write_vtu};
 
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -118,6 +123,11 @@ impl IoError {
             | IoError::InvalidData { path, .. } => path,
         }
     }
+}
+
+/// `s` with the five XML special characters escaped, for attribute values and text.
+pub(crate) fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 /// Result alias of this module.

@@ -10,7 +10,9 @@
 //! - `/snapshots/NNNNNN` (000000, 000001...) and `/final`: datasets `positions` (N,3),
 //!   `radii` (N), `velocities` (N,3), `angular_velocities` (N,3), `materials` (N, u16),
 //!   `contact_forces` (N,3; absent in files written before 2026-12-17) and attributes `step` (u64), `time` (f64), `stage` (string), `bounds` ((2,3): lo, hi);
-//! - `/analysis`: attribute `json` (string) and f64 datasets of any shape.
+//! - `/analysis`: attribute `json` (string) and f64 datasets of any shape;
+//! - `/xdmf/vertices_N`: (N,1) u64 0..N-1 for each particle count N of the states, the vertex
+//!   lists of the XDMF sidecar's topologies (absent in files written before 2026-12-18).
 //!
 //! Guarantees:
 //! - a run is written to `NAME.partial` and only renamed to `NAME` by
@@ -27,7 +29,8 @@
 //! - reading a file that is not HDF5, not a result, truncated or corrupt gives an
 //!   [`IoError`] naming the file and the missing or unreadable object, never a panic.
 
-use super::{IoError, IoResult};
+use super::atomic::{partial_path, write_atomic};
+use super::{IoError, IoResult, xml_escape};
 use crate::math::{Aabb, Vec3};
 use hdf5::types::VarLenUnicode;
 use ndarray::{ArrayView1, ArrayView2};
@@ -170,13 +173,6 @@ fn h5(path: &Path, what: impl std::fmt::Display) -> impl FnOnce(hdf5::Error) -> 
 /// [`ResultWriter::finish`] or the drop of a [`ResultFile`].
 fn h5_file(path: &Path, mode: hdf5::file::OpenMode) -> hdf5::Result<hdf5::File> {
     hdf5::File::with_options().with_fapl(|p| p.fclose_degree(hdf5::file::FileCloseDegree::Strong)).open_as(path, mode)
-}
-
-/// `name.partial` beside `name`.
-fn partial_path(final_path: &Path) -> PathBuf {
-    let mut s = final_path.as_os_str().to_owned();
-    s.push(".partial");
-    PathBuf::from(s)
 }
 
 fn vlen(path: &Path, what: &str, s: &str) -> IoResult<VarLenUnicode> {
@@ -448,8 +444,9 @@ impl ResultWriter {
     /// Flushes and closes the file, renames `NAME.partial` to `NAME` and writes the XDMF
     /// sidecar (`NAME` with extension `.xdmf`). Returns the final path.
     pub fn finish(mut self) -> IoResult<PathBuf> {
-        self.flush()?;
         let grids = collect_grids(self.file()?, &self.work_path)?;
+        self.write_vertex_lists(&grids)?;
+        self.flush()?;
         let file = self.file.take().ok_or_else(|| IoError::unwritable(&self.work_path, "file already closed"))?;
         file.close().map_err(h5(&self.work_path, "closing"))?;
         std::fs::rename(&self.work_path, &self.final_path)
@@ -458,11 +455,44 @@ impl ResultWriter {
         let h5_name = self.final_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let text = xdmf_text(&h5_name, &grids);
         // Same write-then-rename as the HDF5 file, so a half-written sidecar never shows.
-        let tmp = partial_path(&xdmf_path);
-        std::fs::write(&tmp, text).map_err(|e| IoError::unwritable(&tmp, e))?;
-        std::fs::rename(&tmp, &xdmf_path).map_err(|e| IoError::unwritable(&xdmf_path, e))?;
+        write_atomic(&xdmf_path, text.as_bytes())?;
         Ok(self.final_path.clone())
     }
+
+    /// `/xdmf/vertices_N` ((N,1) u64, 0..N-1) for each particle count of the grids: the
+    /// sidecar's Polyvertex topologies list their vertices from it, which meshio's XDMF reader
+    /// needs (VTK's would make do with the count alone).
+    fn write_vertex_lists(&self, grids: &[GridRef]) -> IoResult<()> {
+        let f = self.file()?;
+        if !f.link_exists(XDMF_GROUP) {
+            f.create_group(XDMF_GROUP).map_err(h5(&self.work_path, format!("creating /{XDMF_GROUP}")))?;
+        }
+        let g = f.group(XDMF_GROUP).map_err(h5(&self.work_path, format!("/{XDMF_GROUP}")))?;
+        let mut counts: Vec<usize> = grids.iter().map(|g| g.n).collect();
+        counts.sort_unstable();
+        counts.dedup();
+        for n in counts {
+            let name = vertex_list_name(n);
+            if g.link_exists(&name) {
+                continue;
+            }
+            let ids: Vec<u64> = (0..n as u64).collect();
+            let view =
+                ArrayView2::from_shape((n, 1), &ids).map_err(|e| IoError::invalid(&self.work_path, e.to_string()))?;
+            g.new_dataset_builder()
+                .with_data(view)
+                .create(name.as_str())
+                .map_err(h5(&self.work_path, format!("dataset /{XDMF_GROUP}/{name}")))?;
+        }
+        Ok(())
+    }
+}
+
+/// Group of the datasets that only the XDMF sidecar uses.
+const XDMF_GROUP: &str = "xdmf";
+
+fn vertex_list_name(n: usize) -> String {
+    format!("vertices_{n}")
 }
 
 /// One particle grid of the XDMF sidecar.
@@ -472,6 +502,8 @@ struct GridRef {
     group: String,
     time: f64,
     n: usize,
+    /// Whether the group has `contact_forces` (files before 2026-12-17 have none).
+    forces: bool,
 }
 
 /// Lists the snapshot groups in order, then `/final`, with their time and particle count.
@@ -495,18 +527,18 @@ fn collect_grids(f: &hdf5::File, path: &Path) -> IoResult<Vec<GridRef>> {
                 .and_then(|a| a.read_scalar::<f64>())
                 .map_err(h5(path, format!("attribute time of {group}")))?;
             let n = g.dataset("radii").map_err(h5(path, format!("{group}/radii")))?.size();
-            Ok(GridRef { group, time, n })
+            let forces = g.link_exists("contact_forces");
+            Ok(GridRef { group, time, n, forces })
         })
         .collect()
 }
 
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
 /// The XDMF 3 text: a temporal collection of Polyvertex grids, one per snapshot and one for
 /// the final state, whose data stay in the HDF5 file (referenced by its relative name, so the
-/// pair can be moved together).
+/// pair can be moved together). Read by VTK's XDMF reader (ParaView, VisIt) and by meshio's
+/// `TimeSeriesReader`. meshio's time series keep one mesh, the first grid's points, and read
+/// only attributes per step: so the centres are also given as the point attribute `position`
+/// (a second reference to the same dataset, no copy), which moves with each step there too.
 fn xdmf_text(h5_name: &str, grids: &[GridRef]) -> String {
     let file = xml_escape(h5_name);
     let mut x = String::new();
@@ -515,30 +547,40 @@ fn xdmf_text(h5_name: &str, grids: &[GridRef]) -> String {
     x.push_str("    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
     for g in grids {
         let n = g.n;
-        let data = |name: &str, dims: &str| {
+        let item = |path: &str, dims: &str, ty: &str, precision: u8| {
             format!(
-                "<DataItem Dimensions=\"{dims}\" NumberType=\"Float\" Precision=\"8\" \
-                 Format=\"HDF\">{file}:{}/{name}</DataItem>",
-                g.group
+                "<DataItem Dimensions=\"{dims}\" NumberType=\"{ty}\" Precision=\"{precision}\" \
+                 Format=\"HDF\">{file}:{path}</DataItem>"
             )
+        };
+        let float = |name: &str, dims: &str| item(&format!("{}/{name}", g.group), dims, "Float", 8);
+        let (scalar, vector) = (n.to_string(), format!("{n} 3"));
+        let attribute = |x: &mut String, name: &str, kind: &str, data: String| {
+            let _ = write!(
+                x,
+                "        <Attribute Name=\"{name}\" AttributeType=\"{kind}\" Center=\"Node\">\n          {data}\n        </Attribute>\n"
+            );
         };
         let _ = write!(
             x,
             "      <Grid Name=\"{}\" GridType=\"Uniform\">\n\
              \x20       <Time Value=\"{:e}\"/>\n\
-             \x20       <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{n}\" NodesPerElement=\"1\"/>\n\
-             \x20       <Geometry GeometryType=\"XYZ\">\n          {}\n        </Geometry>\n\
-             \x20       <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n          {}\n        </Attribute>\n\
-             \x20       <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n          {}\n        </Attribute>\n\
-             \x20       <Attribute Name=\"angular_velocity\" AttributeType=\"Vector\" Center=\"Node\">\n          {}\n        </Attribute>\n\
-             \x20     </Grid>\n",
+             \x20       <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{n}\" NodesPerElement=\"1\">\n          {}\n        </Topology>\n\
+             \x20       <Geometry GeometryType=\"XYZ\">\n          {}\n        </Geometry>\n",
             xml_escape(g.group.trim_start_matches('/')),
             g.time,
-            data("positions", &format!("{n} 3")),
-            data("radii", &n.to_string()),
-            data("velocities", &format!("{n} 3")),
-            data("angular_velocities", &format!("{n} 3")),
+            item(&format!("/{XDMF_GROUP}/{}", vertex_list_name(n)), &format!("{n} 1"), "UInt", 8),
+            float("positions", &vector),
         );
+        attribute(&mut x, "position", "Vector", float("positions", &vector));
+        attribute(&mut x, "radius", "Scalar", float("radii", &scalar));
+        attribute(&mut x, "velocity", "Vector", float("velocities", &vector));
+        attribute(&mut x, "angular_velocity", "Vector", float("angular_velocities", &vector));
+        attribute(&mut x, "material", "Scalar", item(&format!("{}/materials", g.group), &scalar, "UInt", 2));
+        if g.forces {
+            attribute(&mut x, "contact_force", "Vector", float("contact_forces", &vector));
+        }
+        x.push_str("      </Grid>\n");
     }
     x.push_str("    </Grid>\n  </Domain>\n</Xdmf>\n");
     x
@@ -740,6 +782,22 @@ impl ResultFile {
         self.read_state("final").map(Some)
     }
 
+    /// The step of snapshot `i` (its attribute alone, without reading the particles).
+    pub fn snapshot_step(&self, i: usize) -> IoResult<u64> {
+        let name = format!("snapshots/{i:06}");
+        let g = self.file.group(&name).map_err(h5(&self.path, format!("/{name}")))?;
+        self.attr_scalar(&g, "step")
+    }
+
+    /// The step of the final state, `None` when there is none.
+    pub fn final_step(&self) -> IoResult<Option<u64>> {
+        if !self.file.link_exists("final") {
+            return Ok(None);
+        }
+        let g = self.group("final")?;
+        self.attr_scalar(&g, "step").map(Some)
+    }
+
     fn read_state(&self, name: &str) -> IoResult<Snapshot> {
         let g = self.file.group(name).map_err(h5(&self.path, format!("/{name}")))?;
         let radii: Vec<f64> = self.read_1d(&g, "radii", None)?;
@@ -934,7 +992,9 @@ mod tests {
         assert_eq!(r.snapshot_count().unwrap(), 3);
         for k in 0..3 {
             assert_eq!(r.snapshot(k).unwrap(), snapshot(k, 7 + k));
+            assert_eq!(r.snapshot_step(k).unwrap(), 1000 * k as u64);
         }
+        assert_eq!(r.final_step().unwrap(), Some(3000));
         let msg = r.snapshot(3).unwrap_err().to_string();
         assert!(msg.contains("no snapshot 3") && msg.contains("has 3"), "{msg}");
         assert_eq!(r.final_state().unwrap(), Some(snapshot(3, 11)));
@@ -1097,10 +1157,34 @@ mod tests {
             assert!(x.contains(&format!("<Time Value=\"{:e}\"/>", 1e-5 * k as f64)));
         }
         assert!(x.contains("run.h5:/final/positions<") && x.contains("Dimensions=\"11 3\""));
-        assert!(x.contains("Name=\"radius\"") && x.contains("Name=\"velocity\""));
+        for name in ["position", "radius", "velocity", "angular_velocity", "material"] {
+            assert_eq!(x.matches(&format!("Name=\"{name}\"")).count(), 4, "{name}");
+        }
+        // Snapshots 0 and 2 have contact forces, snapshot 1 and the final state none.
+        assert_eq!(x.matches("Name=\"contact_force\"").count(), 2);
+        assert!(x.contains("run.h5:/snapshots/000002/contact_forces<"));
+        assert!(!x.contains("run.h5:/snapshots/000001/contact_forces") && !x.contains("/final/contact_forces"));
+        // Each topology lists its vertices from a dataset of its particle count.
+        for n in [7, 8, 9, 11] {
+            assert!(
+                x.contains(&format!(
+                    "Dimensions=\"{n} 1\" NumberType=\"UInt\" Precision=\"8\" Format=\"HDF\">run.h5:/xdmf/vertices_{n}<"
+                )),
+                "{n}"
+            );
+        }
         // The data it names exist with the stated shapes.
         let r = ResultFile::open(&path).unwrap();
         assert_eq!(r.snapshot(2).unwrap().len(), 9);
+        for n in [7usize, 8, 9, 11] {
+            let ds = r.file.dataset(&format!("xdmf/vertices_{n}")).unwrap();
+            assert_eq!(ds.shape(), [n, 1]);
+            assert_eq!(ds.read_raw::<u64>().unwrap(), (0..n as u64).collect::<Vec<_>>());
+        }
+        // Reopening (to rewrite the analysis) keeps the vertex lists and the sidecar.
+        drop(r);
+        ResultWriter::open_existing(&path).unwrap().finish().unwrap();
+        assert_eq!(std::fs::read_to_string(d.join("run.xdmf")).unwrap(), x);
         assert!(check_xml("<a><b></a></b>").is_err());
     }
 
