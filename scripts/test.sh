@@ -15,7 +15,8 @@ cargo clippy --release --workspace --all-targets -q -- -D warnings
 # millions of steps, and the release artifacts (with the bundled HDF5) serve the CLI and the
 # Python wheel below, so nothing is built twice.
 cargo test --release --workspace --exclude dem-py
-# Python (dask for the sweeps, meshio, ase and vtk as independent readers of the exports):
+# Python (dask for the sweeps, meshio (with h5py for XDMF), ase and vtk as independent readers
+# of the exports):
 # the module `dem` built (release, PEP 517 via maturin) into .venv, then its tests.
 # Cargo's target dir is shared with the release CLI build below, so the bundled HDF5 is built
 # once; reruns only re-link the extension (seconds). maturin is installed into .venv and the
@@ -24,7 +25,7 @@ target="${CARGO_TARGET_DIR:-$PWD/target}"
 case "$target" in /*) ;; *) target="$PWD/$target" ;; esac
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check "maturin>=1.16,<2" pytest scipy \
-    "dask[distributed]" meshio ase vtk
+    "dask[distributed]" meshio h5py ase vtk
 # The CLI, for the tests that compare its results with Python's.
 CARGO_TARGET_DIR="$target" cargo build --release -q -p dem-cli
 PATH="$PWD/.venv/bin:$PATH" CARGO_TARGET_DIR="$target" \

@@ -62,3 +62,30 @@ def test_runtime_bars_stack_each_run_in_its_stage_order(quick_result: dem.Result
     assert len(set(colour_of.values())) == len(colour_of), "two stages share a colour"
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert legend == list(dict.fromkeys(s["name"] for r in runs for s in r.stages))
+
+
+def test_timeseries_draws_one_panel_per_quantity_present(quick_result: dem.Result, tmp_path: Path) -> None:
+    import copy
+
+    import numpy as np
+
+    out = tmp_path / "timeseries.png"
+    fig = dem.plot.timeseries(quick_result, save=out, figsize=(6.0, 6.0), dpi=60)
+    assert _png_size(out) == (360, 360)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels == ["kinetic energy / J", "contacts", "mean CN", "plate / mm"]
+    ts = quick_result.timeseries
+    cn = fig.axes[2].get_lines()[0]
+    assert np.array_equal(cn.get_xdata(), ts["time"] * 1e3)
+    assert np.array_equal(cn.get_ydata(), ts["coordination"])
+    assert np.array_equal(fig.axes[3].get_lines()[0].get_ydata(), ts["plate_z"] * 1e3)
+    assert fig.axes[0].get_yscale() == "log"
+    # A series with no sample gets no panel; the file's own names work too.
+    old = copy.copy(quick_result)
+    old.timeseries = {**ts, "dt": np.full_like(ts["dt"], np.nan)}
+    fig = dem.plot.timeseries(old, quantities=("coordination", "dt", "plate_z", "max_speed"))
+    assert [ax.get_ylabel() for ax in fig.axes] == ["mean CN", "plate / mm", "max speed / (m/s)"]
+    with pytest.raises(ValueError, match="quantities: unknown \\['mass'\\]"):
+        dem.plot.timeseries(quick_result, quantities=("cn", "mass"))
+    with pytest.raises(ValueError, match="quantities: none of"):
+        dem.plot.timeseries(old, quantities=("dt",))

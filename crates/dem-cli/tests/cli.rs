@@ -618,3 +618,188 @@ fn study_protocols_run_ff_and_the_runs_asked_only() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--protocols: unknown run \"gp3\""));
 }
+
+/// A small result in `dir`: the quick GP1 case with 60 particles for 3 ms (growing), a
+/// snapshot every 1.2 ms (0, 1.2, 2.4 ms) and the final state at 3 ms (about half a second).
+fn small_result(dir: &Path) -> PathBuf {
+    let h5 = dir.join("small.h5");
+    let out = dem(&[
+        "run",
+        "cases/quick/hertz_gp1.toml",
+        "-o",
+        h5.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+        "--set",
+        "particles.count=60",
+        "--set",
+        "protocol.t_end=0.003",
+        "--set",
+        "output.snapshot_interval=0.0012",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    h5
+}
+
+/// Runs `dem` expecting failure with `code`; returns stderr, which must name `flag`.
+fn refused(args: &[&str], code: i32, flag: &str) -> String {
+    let out = dem(args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+    assert!(err.contains(flag) && !err.contains("panicked"), "{args:?}: {err}");
+    err
+}
+
+/// The entries of `dir` (names), sorted.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn export_writes_each_format_and_refuses_bad_requests() {
+    let d = tmp("export-formats");
+    let h5 = small_result(&d);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let file = dem_core::io::ResultFile::open(&h5).unwrap();
+    let (n_snap, last) = (file.snapshot_count().unwrap(), file.final_state().unwrap().unwrap());
+    assert_eq!(n_snap, 3);
+    assert!(last.time > 2.9e-3, "the final state comes after the last snapshot");
+    drop(file);
+    // A dump of the final state reads back (the engine's reader, as `dem fingerprint` uses it).
+    let dump = d.join("final.dump");
+    let out = dem(&["export", &s(&h5), "-o", &s(&dump)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let f = dem_core::io::read_lammps_dump(&dump).unwrap();
+    assert_eq!((f.timestep, &f.positions, &f.radii, f.bounds), (last.step, &last.positions, &last.radii, last.bounds));
+    assert_eq!(f.velocities.as_ref(), Some(&last.velocities));
+    // Every state as frames of one dump, explicit format, any extension.
+    let all = d.join("all.txt");
+    let out = dem(&["export", &s(&h5), "--format", "lammps-dump", "--all-snapshots", "-o", &s(&all)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&all).unwrap();
+    assert_eq!(text.matches("ITEM: TIMESTEP").count(), n_snap + 1, "every snapshot and the final state");
+    assert_eq!(dem_core::io::read_lammps_dump(&all).unwrap(), f, "its last frame is the final state");
+    // A .pvd collection of .vtu frames in the folder named after it.
+    let pvd = d.join("movie.pvd");
+    let out = dem(&["export", &s(&h5), "-o", &s(&pvd)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let frames: Vec<String> = (0..=n_snap).map(|k| format!("frame_{k:04}.vtu")).collect();
+    assert_eq!(listing(&d.join("movie")), frames);
+    let collection = std::fs::read_to_string(&pvd).unwrap();
+    assert_eq!(collection.matches("<DataSet ").count(), n_snap + 1);
+    assert!(collection.contains("file=\"movie/frame_0000.vtu\""));
+    let vtu = std::fs::read_to_string(d.join("movie").join(&frames[n_snap])).unwrap();
+    assert!(vtu.contains("NumberOfPoints=\"60\"") && vtu.contains("Name=\"coordination\""));
+    // Bad requests: each names its flag, leaves nothing behind and the source intact.
+    let before = listing(&d);
+    let x = |name: &str| s(&d.join(name));
+    refused(&["export", &s(&h5), "--format", "obj", "-o", &x("a.obj")], 2, "--format");
+    refused(&["export", &s(&h5), "--format", "vtu", "-o", &x("a.csv")], 2, "--format vtu");
+    refused(&["export", &s(&h5), "-o", &x("a.txt")], 2, "--format");
+    let err = refused(&["export", &s(&h5), "--snapshot", "99", "-o", &x("a.dump")], 2, "--snapshot 99");
+    assert!(err.contains(&format!("{n_snap} snapshots")), "{err}");
+    refused(&["export", &s(&h5), "--all-snapshots", "-o", &x("a.csv")], 2, "--all-snapshots");
+    refused(&["export", &s(&h5), "--all-snapshots", "-o", &x("a.vtu")], 2, "--all-snapshots");
+    refused(&["export", &s(&h5), "--snapshot", "1", "-o", &x("a.pvd")], 2, "--snapshot");
+    refused(&["export", &s(&h5), "--snapshot", "1", "-o", &x("a.h5")], 2, "--snapshot");
+    refused(&["export", &s(&h5), "--snapshot", "1", "--all-snapshots", "-o", &x("a.dump")], 2, "--all-snapshots");
+    let same = d.join(".").join("small.h5");
+    refused(&["export", &s(&h5), "-o", &s(&same)], 2, "would overwrite its source");
+    refused(&["export", &s(&h5), "--format", "h5", "-o", &s(&same)], 2, "would overwrite its source");
+    refused(&["export", &s(&h5), "-o", &x("no/such/dir/a.dump")], 1, "-o");
+    assert_eq!(listing(&d), before, "a refused export writes nothing");
+    assert_eq!(dem_core::io::ResultFile::open(&h5).unwrap().final_state().unwrap().unwrap(), last);
+}
+
+/// A decoded 8-bit RGB PNG.
+struct Png {
+    width: usize,
+    height: usize,
+    px: Vec<[u8; 3]>,
+}
+
+fn read_png(path: &Path) -> Png {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut reader = png::Decoder::new(file).read_info().unwrap();
+    let mut buf = vec![0u8; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
+    let px = buf[..info.buffer_size()].chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    Png { width: info.width as usize, height: info.height as usize, px }
+}
+
+/// `dem render`'s background, where no particle, edge or label is.
+const BACKGROUND: [u8; 3] = [245, 245, 245];
+
+#[test]
+fn render_draws_shaded_spheres_in_the_box_and_refuses_bad_requests() {
+    let d = tmp("render");
+    let h5 = small_result(&d);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let frame = d.join("frame.png");
+    let out = dem(&["render", &s(&h5), "--size", "320x240", "-o", &s(&frame)]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("colour: radius (m) from"), "the legend line: {stdout}");
+    let img = read_png(&frame);
+    assert_eq!((img.width, img.height), (320, 240));
+    for (x, y) in [(0, 0), (319, 0), (0, 239), (319, 239)] {
+        assert_eq!(img.px[y * 320 + x], BACKGROUND, "corner {x},{y}");
+    }
+    let distinct: std::collections::HashSet<[u8; 3]> = img.px.iter().copied().collect();
+    assert!(distinct.len() > 300, "shaded spheres, not flat: {} colours", distinct.len());
+    // Coloured by height, seen from the front: the upper particles are the bright end of
+    // viridis (yellow, much green), the lower ones the dark end (purple, little green).
+    let z = d.join("z.png");
+    let out = dem(&["render", &s(&h5), "--color", "z", "--view", "front", "--size", "300", "-o", &s(&z)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = read_png(&z);
+    // Particle pixels: coloured (grey are the background, the edges and the labels).
+    let coloured = |c: &[u8; 3]| c.iter().max().unwrap() - c.iter().min().unwrap() > 20;
+    let rows: Vec<usize> = (0..img.height).filter(|&y| img.px[y * 300..(y + 1) * 300].iter().any(coloured)).collect();
+    let (top, bottom) = (rows[0], rows[rows.len() - 1]);
+    let band = (bottom - top) / 4;
+    let mean_green = |y0: usize, y1: usize| {
+        let v: Vec<f64> = (y0..y1)
+            .flat_map(|y| img.px[y * 300..(y + 1) * 300].iter())
+            .filter(|c| coloured(c))
+            .map(|c| c[1] as f64)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (g_top, g_bottom) = (mean_green(top, top + band), mean_green(bottom - band, bottom + 1));
+    assert!(g_top > g_bottom + 60.0, "green at the top {g_top:.0}, at the bottom {g_bottom:.0}");
+    // A frame sequence of every state; a stale frame of a longer earlier sequence goes,
+    // other files stay.
+    let frames = d.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    std::fs::write(frames.join("frame_0099.png"), "old").unwrap();
+    std::fs::write(frames.join("notes.txt"), "mine").unwrap();
+    let out = dem(&["render", &s(&h5), "--all-snapshots", "--size", "200", "-o", &s(&frames)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let n = dem_core::io::ResultFile::open(&h5).unwrap().snapshot_count().unwrap() + 1;
+    let mut expected: Vec<String> = (0..n).map(|k| format!("frame_{k:04}.png")).collect();
+    expected.push("notes.txt".into());
+    assert_eq!(listing(&frames), expected);
+    // The particles grow: each frame has more particle pixels than the one before.
+    let covered: Vec<usize> = (0..n)
+        .map(|k| read_png(&frames.join(format!("frame_{k:04}.png"))).px.iter().filter(|c| coloured(c)).count())
+        .collect();
+    assert!(covered.windows(2).all(|w| w[1] > w[0]), "particle pixels per frame {covered:?}");
+    // Bad requests.
+    let before = listing(&d);
+    let x = |name: &str| s(&d.join(name));
+    refused(&["render", &s(&h5), "--color", "mass", "-o", &x("a.png")], 2, "--color");
+    refused(&["render", &s(&h5), "--view", "oblique", "-o", &x("a.png")], 2, "--view");
+    refused(&["render", &s(&h5), "--snapshot", "99", "-o", &x("a.png")], 2, "--snapshot 99");
+    refused(&["render", &s(&h5), "--size", "10", "-o", &x("a.png")], 2, "--size 10");
+    refused(&["render", &s(&h5), "-o", &x("a.jpg")], 2, "-o");
+    refused(&["render", &s(&h5), "--all-snapshots", "-o", &x("a.png")], 2, "-o");
+    refused(&["render", &s(&h5), "-o", &x("no/such/dir/a.png")], 1, "-o");
+    refused(&["render", &s(&d.join("missing.h5")), "-o", &x("a.png")], 2, "missing.h5");
+    assert_eq!(listing(&d), before, "a refused render writes nothing");
+}

@@ -113,8 +113,13 @@ fn draw(s: &Snapshot, values: &[f64], range: &Range, camera: &Camera, layout: &L
     }
     let mut img = canvas.downsample(SUPERSAMPLE);
     legend.draw(&mut img, layout.legend_x, layout.bar);
-    let caption = format!("t = {:.4e} s   {}   {} particles", s.time, s.stage, s.len());
-    legend::text(&mut img, &caption, (layout.margin, layout.margin / 2), legend.scale);
+    // The longest caption that fits the width.
+    let time = format!("t = {:.4e} s", s.time);
+    let captions = [format!("{time}   {}   {} particles", s.stage, s.len()), format!("{time}   {}", s.stage), time];
+    let room = layout.width.saturating_sub(2 * layout.margin);
+    if let Some(caption) = captions.iter().find(|c| font::text_width(c, legend.scale) <= room) {
+        legend::text(&mut img, caption, (layout.margin, layout.margin / 2), legend.scale);
+    }
     img
 }
 

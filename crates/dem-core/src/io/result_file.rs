@@ -506,8 +506,14 @@ struct GridRef {
     forces: bool,
 }
 
-/// Lists the snapshot groups in order, then `/final`, with their time and particle count.
+/// Lists the snapshot groups in order, then `/final` unless it is the last snapshot's step
+/// (a run that ends on a snapshot: the same state twice would be two grids at one time), with
+/// their time and particle count.
 fn collect_grids(f: &hdf5::File, path: &Path) -> IoResult<Vec<GridRef>> {
+    let step = |group: &str| -> IoResult<u64> {
+        let g = f.group(group).map_err(h5(path, group))?;
+        g.attr("step").and_then(|a| a.read_scalar::<u64>()).map_err(h5(path, format!("attribute step of {group}")))
+    };
     let mut groups: Vec<String> = Vec::new();
     if f.link_exists("snapshots") {
         let g = f.group("snapshots").map_err(h5(path, "/snapshots"))?;
@@ -516,7 +522,13 @@ fn collect_grids(f: &hdf5::File, path: &Path) -> IoResult<Vec<GridRef>> {
         groups.extend(names.into_iter().map(|n| format!("/snapshots/{n}")));
     }
     if f.link_exists("final") {
-        groups.push("/final".into());
+        let repeated = match groups.last() {
+            Some(last) => step(last)? == step("/final")?,
+            None => false,
+        };
+        if !repeated {
+            groups.push("/final".into());
+        }
     }
     groups
         .into_iter()
@@ -534,7 +546,7 @@ fn collect_grids(f: &hdf5::File, path: &Path) -> IoResult<Vec<GridRef>> {
 }
 
 /// The XDMF 3 text: a temporal collection of Polyvertex grids, one per snapshot and one for
-/// the final state, whose data stay in the HDF5 file (referenced by its relative name, so the
+/// the final state (see [`collect_grids`]), whose data stay in the HDF5 file (referenced by its relative name, so the
 /// pair can be moved together). Read by VTK's XDMF reader (ParaView, VisIt) and by meshio's
 /// `TimeSeriesReader`. meshio's time series keep one mesh, the first grid's points, and read
 /// only attributes per step: so the centres are also given as the point attribute `position`
@@ -1181,6 +1193,17 @@ mod tests {
             assert_eq!(ds.shape(), [n, 1]);
             assert_eq!(ds.read_raw::<u64>().unwrap(), (0..n as u64).collect::<Vec<_>>());
         }
+        // A run that ends on a snapshot gives its state once.
+        let p2 = d.join("ends-on-a-snapshot.h5");
+        let mut w = ResultWriter::create(&p2).unwrap();
+        w.write_info(&info()).unwrap();
+        w.append_snapshot(&snapshot(0, 7)).unwrap();
+        w.append_snapshot(&snapshot(1, 8)).unwrap();
+        w.write_final(&snapshot(1, 8)).unwrap();
+        w.finish().unwrap();
+        let x2 = std::fs::read_to_string(d.join("ends-on-a-snapshot.xdmf")).unwrap();
+        assert_eq!(x2.matches("<Grid Name=").count(), 3, "the collection and two states");
+        assert!(x2.contains("/snapshots/000001/positions<") && !x2.contains("/final/"));
         // Reopening (to rewrite the analysis) keeps the vertex lists and the sidecar.
         drop(r);
         ResultWriter::open_existing(&path).unwrap().finish().unwrap();

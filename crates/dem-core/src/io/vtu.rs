@@ -19,7 +19,8 @@ use std::path::Path;
 /// VTK's cell type of a vertex.
 const VTK_VERTEX: u8 = 1;
 
-/// A `<DataArray>` of ASCII values, one tuple per line.
+/// A `<DataArray>` of ASCII values, one tuple per line. Scalars get no `NumberOfComponents`
+/// (VTK's default is 1): meshio reads an explicit 1 as an (N, 1) array.
 fn data_array<T>(
     out: &mut String,
     ty: &str,
@@ -28,11 +29,9 @@ fn data_array<T>(
     values: &[T],
     fmt: impl Fn(&mut String, &T),
 ) {
-    let _ = writeln!(
-        out,
-        "        <DataArray type=\"{ty}\" Name=\"{}\" NumberOfComponents=\"{components}\" format=\"ascii\">",
-        xml_escape(name)
-    );
+    let components = if components == 1 { String::new() } else { format!(" NumberOfComponents=\"{components}\"") };
+    let _ =
+        writeln!(out, "        <DataArray type=\"{ty}\" Name=\"{}\"{components} format=\"ascii\">", xml_escape(name));
     for v in values {
         out.push_str("          ");
         fmt(out, v);
@@ -175,6 +174,9 @@ mod tests {
         assert_eq!(values(&x, "offsets"), ["1", "2", "3"]);
         assert_eq!(values(&x, "types"), ["1", "1", "1"]);
         assert_eq!(values(&x, "contact_force").len(), 9);
+        assert!(
+            x.contains("Name=\"velocity\" NumberOfComponents=\"3\" format") && x.contains("Name=\"radius\" format")
+        );
         let y = &values(&x, "positions")[4];
         assert_eq!(y.parse::<f64>().unwrap(), 1.0 / 3.0, "{y} reads back exactly");
     }

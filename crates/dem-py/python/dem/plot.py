@@ -8,6 +8,8 @@ figure state is touched) and writes a PNG when given ``save=path``; the PNG is
 - :func:`porosity_map`: mid-height x-y slice of the cell porosities (Fig 3).
 - :func:`cn_map`: mean coordination number per x-y cell of the mid-height band (Fig 4).
 - :func:`runtime_bars`: wall time by stage, stacked bars (Fig 5).
+- :func:`timeseries`: the run's sampled histories (kinetic energy, contacts, CN, plate...)
+  against time, one panel each, with the stage boundaries.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from . import Result, analyze
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["rdf", "porosity_map", "cn_map", "runtime_bars"]
+__all__ = ["rdf", "porosity_map", "cn_map", "runtime_bars", "timeseries"]
 
 Size = Tuple[float, float]
 Results = Union[Result, Sequence[Result]]
@@ -162,5 +164,72 @@ def runtime_bars(
     ax.set_title("Run time by stage")
     if stages:
         ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    return _finish(fig, save)
+
+
+# Quantities of :func:`timeseries`: name -> (key of Result.timeseries, axis label, factor, log).
+_SERIES: Dict[str, Tuple[str, str, float, bool]] = {
+    "kinetic_energy": ("kinetic_energy", "kinetic energy / J", 1.0, True),
+    "contacts": ("contacts", "contacts", 1.0, False),
+    "cn": ("coordination", "mean CN", 1.0, False),
+    "plate": ("plate_z", "plate / mm", 1e3, False),
+    "max_overlap": ("max_overlap", "max overlap / m", 1.0, True),
+    "max_speed": ("max_speed", "max speed / (m/s)", 1.0, True),
+    "dt": ("dt", "dt / s", 1.0, True),
+}
+# The result file's own names for the same series.
+_ALIASES = {"coordination": "cn", "plate_z": "plate"}
+
+
+def timeseries(
+    result: Result,
+    quantities: Sequence[str] = ("kinetic_energy", "contacts", "cn", "plate"),
+    save: Optional[Union[str, "os.PathLike[str]"]] = None,
+    figsize: Size = (6.4, 6.4),
+    dpi: float = 100,
+) -> "Figure":
+    """The run's sampled histories against time (ms), one panel per quantity, sharing the
+    time axis, with a dotted line where each stage ended.
+
+    ``quantities`` are names of :data:`Result.timeseries` series: ``kinetic_energy``,
+    ``contacts``, ``cn`` (mean coordination number, 2 contacts / N; also ``coordination``),
+    ``plate`` (height of the top wall or plate, mm; also ``plate_z``), ``max_overlap``,
+    ``max_speed``, ``dt``. Energies, overlaps, speeds and steps are drawn on log axes (their
+    zeros left out). A quantity with no finite sample (e.g. ``dt`` of files that predate it)
+    gets no panel; an unknown name is a ``ValueError``.
+    """
+    names = [_ALIASES.get(q, q) for q in quantities]
+    unknown = [q for q, n in zip(quantities, names) if n not in _SERIES]
+    if unknown:
+        raise ValueError(f"quantities: unknown {unknown}; known: {sorted(_SERIES) + sorted(_ALIASES)}")
+    ts = result.timeseries
+    t = np.asarray(ts["time"], dtype=np.float64) * 1e3
+
+    def values(name: str) -> np.ndarray:
+        key, _, factor, log = _SERIES[name]
+        v = np.asarray(ts[key], dtype=np.float64) * factor
+        return np.where(v > 0, v, np.nan) if log else v
+
+    present = [n for n in dict.fromkeys(names) if np.isfinite(values(n)).any()]
+    if not present:
+        raise ValueError(f"quantities: none of {list(quantities)} has a sample in {result.path}")
+    fig = _figure(figsize, dpi)
+    axes = fig.subplots(len(present), 1, sharex=True, squeeze=False)[:, 0]
+    ends = np.cumsum([s["sim_time"] for s in result.stages]) * 1e3
+    for ax, name in zip(axes, present):
+        _, label, _, log = _SERIES[name]
+        ax.plot(t, values(name), lw=1.0, color="C0")
+        if log:
+            ax.set_yscale("log")
+        for end in ends[:-1]:
+            ax.axvline(end, color="0.6", lw=0.8, ls=":")
+        ax.set_ylabel(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+    for end, s in zip(ends, result.stages):
+        axes[0].annotate(s["name"], (end, 1.0), xycoords=("data", "axes fraction"), fontsize=7,
+                         ha="right", va="bottom", color="0.4")
+    axes[-1].set_xlabel("time / ms")
+    fig.suptitle(f"Time series: {result.name}", fontsize=10)
     fig.tight_layout()
     return _finish(fig, save)
