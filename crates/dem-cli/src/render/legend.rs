@@ -25,13 +25,9 @@ pub struct Legend {
 }
 
 impl Legend {
-    pub fn new(q: Quantity, r: Range, image_height: usize) -> Legend {
-        Legend {
-            title: q.label().to_string(),
-            lo: q.format(r.lo),
-            hi: q.format(r.hi),
-            scale: (image_height / 400).max(1),
-        }
+    /// The legend of `q` over `r` for an image whose shorter side is `side` pixels.
+    pub fn new(q: Quantity, r: Range, side: usize) -> Legend {
+        Legend { title: q.label().to_string(), lo: q.format(r.lo), hi: q.format(r.hi), scale: (side / 400).max(1) }
     }
 
     /// Height of a line of text, with its spacing.

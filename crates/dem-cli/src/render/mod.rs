@@ -35,8 +35,8 @@ const BACKGROUND: [f32; 3] = [245.0 / 255.0; 3];
 const EDGE: [f32; 3] = [0.3, 0.3, 0.3];
 /// Drawn this many times larger, then averaged down.
 const SUPERSAMPLE: usize = 2;
-/// Sizes `--size` accepts, per side.
-const SIZES: std::ops::RangeInclusive<usize> = 64..=8192;
+/// Sizes `--size` accepts, per side (4096 x 4096 draws into 1.3 GB: 2x supersampled).
+const SIZES: std::ops::RangeInclusive<usize> = 64..=4096;
 
 /// The arguments of `dem render`.
 pub struct Args {
@@ -77,13 +77,15 @@ struct Layout {
 
 impl Layout {
     fn new(width: usize, height: usize, legend: &Legend) -> Layout {
-        let margin = (height / 40).max(6);
+        let margin = (width.min(height) / 40).max(6);
         let line = legend.line_height();
+        // At most half the width for the legend, at most a third of the height for the caption.
         let panel = legend.width(margin).min(width / 2);
-        let top = margin + line;
-        let scene = (margin as f64, top as f64, (width - panel - margin) as f64, (height - top - margin) as f64);
-        let bar = (height / 5 + line, height - height / 5);
-        Layout { width, height, margin, scene, legend_x: width - panel + margin, bar }
+        let top = (margin + line).min(height / 3);
+        let (scene_w, scene_h) = (width - panel - margin, height.saturating_sub(top + margin).max(1));
+        let scene = (margin as f64, top as f64, scene_w as f64, scene_h as f64);
+        let bar = ((height / 5 + line).min(height / 2), height - height / 5);
+        Layout { width, height, margin, scene, legend_x: (width - panel + margin).min(width - 1), bar }
     }
 }
 
@@ -187,7 +189,7 @@ pub fn render_command(a: &Args) -> Result<(), CliError> {
     if range.lo > range.hi {
         range = Range { lo: 0.0, hi: 0.0 };
     }
-    let legend = Legend::new(a.color, range, height);
+    let legend = Legend::new(a.color, range, width.min(height));
     let layout = Layout::new(width, height, &legend);
     let camera = Camera::fit(a.view, &bounds, layout.scene);
     for (k, &s) in states.iter().enumerate() {
@@ -228,7 +230,7 @@ mod tests {
     fn sizes_are_n_or_w_by_h_within_bounds() {
         assert_eq!(parse_size("800").ok(), Some((800, 800)));
         assert_eq!(parse_size("1024x768").ok(), Some((1024, 768)));
-        for bad in ["0", "10", "800x", "x", "99999", "-5", "1e3"] {
+        for bad in ["0", "10", "800x", "x", "5000", "-5", "1e3"] {
             let e = parse_size(bad).err().unwrap();
             assert!(e.message.starts_with(&format!("--size {bad}:")), "{}", e.message);
         }
