@@ -14,7 +14,7 @@
 
 use crate::CliError;
 use crate::frames;
-use crate::states::{Selection, Source, StateRef, coordination_of, refuse_overwriting};
+use crate::states::{Selection, Source, StateRef, coordination_of, describe, refuse_overwriting};
 use clap::ValueEnum;
 use dem_core::analysis::{AnalysisOptions, Packing, analyze};
 use dem_core::case::Case;
@@ -152,15 +152,7 @@ pub fn export_command(a: &Args) -> Result<(), CliError> {
             written.map_err(fail)?;
         }
     }
-    let what = match states.as_slice() {
-        [StateRef::Final] => "the final state".to_string(),
-        [StateRef::Snapshot(k)] => format!("snapshot {k}"),
-        _ => format!(
-            "{} states (every snapshot{})",
-            states.len(),
-            if states.contains(&StateRef::Final) { " and the final state" } else { "" }
-        ),
-    };
+    let what = describe(&states);
     println!("{}: {what} written as {} to {}", a.result.display(), format.name(), a.output.display());
     Ok(())
 }

@@ -99,6 +99,20 @@ impl Source {
     }
 }
 
+/// What a list of states is, in words: "the final state", "snapshot 2", "5 states (every
+/// snapshot and the final state)".
+pub fn describe(states: &[StateRef]) -> String {
+    match states {
+        [StateRef::Final] => "the final state".to_string(),
+        [StateRef::Snapshot(k)] => format!("snapshot {k}"),
+        _ => format!(
+            "{} states (every snapshot{})",
+            states.len(),
+            if states.contains(&StateRef::Final) { " and the final state" } else { "" }
+        ),
+    }
+}
+
 /// Refuses an output that is the source itself (the same file under any name).
 pub fn refuse_overwriting(source: &Path, out: &Path) -> Result<(), CliError> {
     let same = match (std::fs::canonicalize(source), std::fs::canonicalize(out)) {

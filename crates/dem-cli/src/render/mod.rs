@@ -19,7 +19,7 @@ pub use quantity::Quantity;
 
 use crate::CliError;
 use crate::frames;
-use crate::states::{Selection, Source, StateRef, refuse_overwriting};
+use crate::states::{Selection, Source, describe, refuse_overwriting};
 use camera::Camera;
 use colormap::viridis;
 use dem_core::io::{AtomicFile, IoError, Snapshot};
@@ -201,10 +201,9 @@ pub fn render_command(a: &Args) -> Result<(), CliError> {
         let path = if sequence { a.output.join(frames::frame_name(k, "png")) } else { a.output.clone() };
         write_png(&path, &img).map_err(|e| CliError::failure(format!("-o {}: {e}", a.output.display())))?;
     }
-    let what = match states.as_slice() {
-        [StateRef::Final] => "the final state".to_string(),
-        [StateRef::Snapshot(k)] => format!("snapshot {k}"),
-        _ => format!("{} frames, frame_0000.png to {}", states.len(), frames::frame_name(states.len() - 1, "png")),
+    let what = match states.len() {
+        1 => describe(&states),
+        n => format!("{}: frame_0000.png to {}", describe(&states), frames::frame_name(n - 1, "png")),
     };
     if sequence {
         let stale = frames::remove_stale(&a.output, states.len(), "png")?;
