@@ -18,6 +18,16 @@ const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
 /// The fast presets' runs: `<law>_<gp>_fast`, from `<fast dir>/<law>_<gp>.toml`.
 const FAST: [&str; 2] = ["gp1_fast", "gp2_fast"];
 
+/// The JKR FF run that ends at the GP boxes' height, beside the one compressed by the ratio
+/// (`<dir>/jkr_ff_same_volume.toml`): the paper says all runs end in the same volume, but
+/// the adhesive bed settles looser, so the ratio leaves it looser than the GP boxes.
+const SAME_VOLUME: &str = "jkr_ff_same_volume";
+
+/// Whether run `name` is of the FF phase (its GP runs take their box from `<law>_ff`).
+fn is_ff(name: &str) -> bool {
+    name.ends_with("_ff") || name == SAME_VOLUME
+}
+
 /// The case file of run `name`.
 fn case_file(name: &str, dir: &Path, fast_dir: &Path) -> PathBuf {
     match name.strip_suffix("_fast") {
@@ -121,7 +131,12 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
     if !protocols.contains(&"ff") {
         protocols.insert(0, "ff");
     }
-    let names: Vec<String> = laws.iter().flat_map(|l| protocols.iter().map(move |p| format!("{l}_{p}"))).collect();
+    let mut names: Vec<String> = laws.iter().flat_map(|l| protocols.iter().map(move |p| format!("{l}_{p}"))).collect();
+    if let Some(k) = names.iter().position(|n| n == "jkr_ff")
+        && dir.join(format!("{SAME_VOLUME}.toml")).is_file()
+    {
+        names.insert(k + 1, SAME_VOLUME.to_string());
+    }
     // Check every case before running any.
     for n in &names {
         load_case_file(&case_file(n, &dir, &fast_dir), overrides)?;
@@ -136,11 +151,11 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
     for phase in ["ff", "gp"] {
         let batch: Vec<Job> = names
             .iter()
-            .filter(|n| n.ends_with("_ff") == (phase == "ff"))
+            .filter(|n| is_ff(n) == (phase == "ff"))
             .map(|name| {
                 let mut set = overrides.to_vec();
-                if let Some((law, p)) = name.split_once('_')
-                    && p != "ff"
+                if let Some((law, _)) = name.split_once('_')
+                    && !is_ff(name)
                 {
                     // GP in the box its law's FF run ended in.
                     let ff = std::path::absolute(out.join(format!("{law}_ff.h5"))).unwrap_or_default();
@@ -199,7 +214,7 @@ pub fn study_paper(a: &PaperArgs) -> Result<(), CliError> {
             .map(|r| (r.porosity_cells_mean, r.cn_mean, r.wall_seconds));
         if let Some((fp, fc, ft)) = ff {
             let ff_print = crate::fingerprint::fingerprint_of(&out.join(format!("{law}_ff.h5")), None)?.fingerprint;
-            for r in rows.iter_mut().filter(|r| r.law == law && r.protocol != "ff") {
+            for r in rows.iter_mut().filter(|r| r.law == law && !is_ff(&r.case)) {
                 r.rel_err_porosity_cells = Some(r.porosity_cells_mean / fp - 1.0);
                 r.rel_err_cn = Some(r.cn_mean / fc - 1.0);
                 r.ff_over_gp_time = Some(ft / r.wall_seconds);
@@ -340,5 +355,34 @@ fn report(rows: &[Row], dir: &Path, quick: bool) -> String {
     }
     s += "\nThe paper: macroscopic porosity 0.387 in all runs, GP1/GP2 within 1% (porosity) and 0.2-1.4% (CN) of FF, \
           GP about 4x faster than FF.\n";
+    s += &jkr_readings(rows);
+    s
+}
+
+/// The JKR FF row read both ways, beside the paper's: compressed by the ratio from its looser
+/// settled bed, and compressed to the GP boxes' height (the paper's "same volume").
+fn jkr_readings(rows: &[Row]) -> String {
+    let ratio = rows.iter().find(|r| r.case == "jkr_ff");
+    let same = rows.iter().find(|r| r.case == SAME_VOLUME);
+    let (Some(ratio), Some(same)) = (ratio, same) else { return String::new() };
+    let (pp, pc) = paper_ff("jkr");
+    let mut s = "\n## JKR FF, both readings of the paper's end state\n\n\
+                 | reading | box height mm | porosity | cells mean | CN |\n|---|---|---|---|---|\n"
+        .to_string();
+    for (label, r) in
+        [("by the compaction ratio 0.943 (`jkr_ff`)", ratio), ("to the GP boxes' height (`jkr_ff_same_volume`)", same)]
+    {
+        s += &format!(
+            "| {label} | {:.4} | {:.4} | {:.4} | {:.3} |\n",
+            1e3 * r.box_height,
+            r.porosity,
+            r.porosity_cells_mean,
+            r.cn_mean
+        );
+    }
+    s += &format!("| the paper | 0.4745 | 0.387 | {pp} | {pc} |\n");
+    s += "\nThe paper ends all nine runs in the same box; the adhesive bed settles looser than the others, so the \
+          ratio leaves it in a taller box. The JKR GP runs above take their box from `jkr_ff`; the paper's GP cases as \
+          written (`cases/paper/jkr_gp1.toml`, `jkr_gp2.toml`: 0.4745 mm) are the same-volume reading's.\n";
     s
 }

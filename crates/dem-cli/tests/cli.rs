@@ -371,7 +371,11 @@ fn reduced_quick_study_reports_every_run_and_column() {
     }
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
     let rows = v.as_array().unwrap();
-    assert_eq!(rows.len(), 15);
+    // The fifteen, and JKR's FF compressed to the GP boxes' height, read beside its ratio run.
+    assert_eq!(rows.len(), 16);
+    assert!(report.contains("| jkr_ff_same_volume |") && report.contains("## JKR FF, both readings"), "{report}");
+    let same = rows.iter().find(|r| r["case"] == "jkr_ff_same_volume").unwrap();
+    assert!((same["box_height"].as_f64().unwrap() - 0.2059e-3).abs() < 1e-12, "{same}");
     for law in ["linear", "hertz", "jkr"] {
         for p in ["ff", "gp1", "gp2", "gp1_fast", "gp2_fast"] {
             let name = format!("{law}_{p}");

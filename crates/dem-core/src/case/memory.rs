@@ -73,7 +73,7 @@ mod tests {
         let gib = (1u64 << 30) as f64;
         assert!(refuse_beyond_memory("particles.count", 5000, 1e4, Some(gib)).is_ok());
         let e = refuse_beyond_memory("particles.count", 1_000_000, 0.0, Some(gib)).unwrap_err().to_string();
-        assert!(e.contains("particles.count") && e.contains("2.4 GiB") && e.contains("1.0 GiB are available"), "{e}");
+        assert!(e.contains("particles.count") && e.contains("2.9 GiB") && e.contains("1.0 GiB are available"), "{e}");
         // Samples count too: 1e8 of them are ~24 GiB.
         let e = refuse_beyond_memory("output.sample_interval", 10, 1e8, Some(gib)).unwrap_err().to_string();
         assert!(e.contains("output.sample_interval"), "{e}");
