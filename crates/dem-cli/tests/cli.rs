@@ -396,7 +396,7 @@ fn reduced_quick_study_reports_every_run_and_column() {
     // Resumable: a second call keeps every run.
     let out = dem(&args);
     assert!(out.status.success());
-    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 15);
+    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("kept").count(), 16);
     // One law's row alone: its three runs, kept, and only they in the report.
     let out = dem(&[&args[..], &["--laws", "hertz"]].concat());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -38,15 +38,8 @@ impl DumpWriter {
     /// Appends `s` as a frame of timestep `s.step`.
     pub fn push(&mut self, s: &Snapshot) -> IoResult<()> {
         let n = s.len();
-        for (name, len) in [
-            ("radii", s.radii.len()),
-            ("velocities", s.velocities.len()),
-            ("angular_velocities", s.angular_velocities.len()),
-            ("materials", s.materials.len()),
-        ] {
-            if len != n {
-                return Err(IoError::invalid(self.file.path(), format!("{n} positions but {len} {name}")));
-            }
+        if let Some(why) = s.length_mismatch() {
+            return Err(IoError::invalid(self.file.path(), why));
         }
         let mut t = String::with_capacity(n * 200 + 256);
         let _ = write!(t, "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff ff ff\n", s.step);

@@ -166,6 +166,20 @@ impl Snapshot {
     pub fn is_empty(&self) -> bool {
         self.positions.is_empty()
     }
+
+    /// Why the per-particle arrays cannot be written together (`None`: one value each).
+    pub fn length_mismatch(&self) -> Option<String> {
+        let n = self.positions.len();
+        [
+            ("radii", self.radii.len()),
+            ("velocities", self.velocities.len()),
+            ("angular_velocities", self.angular_velocities.len()),
+            ("materials", self.materials.len()),
+        ]
+        .into_iter()
+        .find(|&(_, len)| len != n)
+        .map(|(name, len)| format!("{n} positions but {len} {name}"))
+    }
 }
 
 /// Maps an HDF5 error about object `what` of file `path`; a truncated file is reported as
@@ -320,19 +334,9 @@ impl ResultWriter {
 
     /// Writes one particle state into a new group at `path` (`snapshots/NNNNNN` or `final`).
     fn write_state(&self, group_path: &str, s: &Snapshot) -> IoResult<()> {
-        let n = s.positions.len();
-        for (name, len) in [
-            ("radii", s.radii.len()),
-            ("velocities", s.velocities.len()),
-            ("angular_velocities", s.angular_velocities.len()),
-            ("materials", s.materials.len()),
-        ] {
-            if len != n {
-                return Err(IoError::invalid(
-                    &self.work_path,
-                    format!("/{group_path}: {n} positions but {len} {name}"),
-                ));
-            }
+        let n = s.len();
+        if let Some(why) = s.length_mismatch() {
+            return Err(IoError::invalid(&self.work_path, format!("/{group_path}: {why}")));
         }
         let f = self.file()?;
         let g = f.create_group(group_path).map_err(h5(&self.work_path, format!("creating /{group_path}")))?;
