@@ -207,8 +207,9 @@ fn every_shipped_case_resolves() {
         let mut files: Vec<_> = std::fs::read_dir(root().join(dir)).unwrap().flatten().map(|e| e.path()).collect();
         files.sort();
         for p in files.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
-            // A hard case whose state its test writes first is resolved by that test.
-            if std::fs::read_to_string(p).unwrap().contains("written by tests/") {
+            // A hard case whose state its test writes first ("written by tests/hard_cases.rs
+            // as NAME.csv") is resolved by that test.
+            if std::fs::read_to_string(p).unwrap().contains("tests/hard_cases.rs as ") {
                 continue;
             }
             let lc = load_case_file(p, &[]).unwrap_or_else(|e| panic!("{}: {e}", p.display()));

@@ -27,7 +27,7 @@ def cli_result(cli: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_cli_and_python_results_are_identical(quick_result: dem.Result, cli_result: Path) -> None:
     c = dem.load(cli_result)
     p = quick_result
-    for k in ("positions", "radii", "velocities", "angular_velocities", "materials", "box"):
+    for k in ("positions", "radii", "velocities", "angular_velocities", "materials", "bounds"):
         assert np.array_equal(getattr(c, k), getattr(p, k)), k
     for k in p.timeseries:
         assert np.array_equal(c.timeseries[k], p.timeseries[k]), k

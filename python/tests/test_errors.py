@@ -85,11 +85,11 @@ BOX = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
         ((POS[:, :2], RAD, BOX), r"positions: expected an array of shape \(N, 3\), got shape \(20, 2\)"),
         ((POS, RAD[:19], BOX), r"length mismatch: `positions` has 20 entries but `radii` has 19"),
         ((POS, RAD.reshape(4, 5), BOX), r"radii: expected an array of shape \(N\)"),
-        ((POS, RAD, BOX[0]), r"box: expected an array of shape \(2, 3\), got shape \(3\)"),
+        ((POS, RAD, BOX[0]), r"bounds: expected an array of shape \(2, 3\), got shape \(3\)"),
         ((np.where(np.arange(60).reshape(20, 3) == 7, np.nan, POS), RAD, BOX), r"`positions` \(entry 2\) is not finite"),
         ((POS, -RAD, BOX), r"`radii` \(entry 0\) must be > 0"),
         ((POS, RAD, BOX[::-1]), r"`container` is empty on axis 0"),
-        ((POS, RAD, [[0, 0, 0], [1, 1, np.inf]]), r"box: corners must be finite"),
+        ((POS, RAD, [[0, 0, 0], [1, 1, np.inf]]), r"bounds: corners must be finite"),
         ((POS, ["a"] * 20, BOX), r"radii: not an array of numbers"),
     ],
 )

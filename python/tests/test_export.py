@@ -32,7 +32,7 @@ def _states(r: dem.Result) -> List[State]:
     then the final state unless it is the last snapshot's step."""
     states = [r.snapshot(i) for i in range(r.snapshot_count)]
     if not states or states[-1]["step"] != r.step:
-        final = {k: getattr(r, k) for k in ("positions", "radii", "velocities", "angular_velocities", "materials", "box")}
+        final = {k: getattr(r, k) for k in ("positions", "radii", "velocities", "angular_velocities", "materials", "bounds")}
         states.append({**final, "step": r.step, "time": r.time})
     return states
 
@@ -101,7 +101,7 @@ def test_vtu_reads_back_in_meshio_and_vtk(cli: Path, quick_result: dem.Result, t
     arrays = _point_arrays(grid)
     _same_as_state(vtk_to_numpy(grid.GetPoints().GetData()), arrays, s)
     # The coordination written per particle is the analysis's: same histogram, same mean.
-    a = dem.analyze(s["positions"], s["radii"], s["box"])
+    a = dem.analyze(s["positions"], s["radii"], s["bounds"])
     cn = arrays["coordination"]
     assert np.array_equal(np.bincount(cn, minlength=len(a["cn_histogram"])), a["cn_histogram"])
     assert cn.mean() == pytest.approx(a["cn_mean"], rel=1e-12)
@@ -130,7 +130,7 @@ def test_lammps_dump_reads_back_in_ase(cli: Path, quick_result: dem.Result, tmp_
         assert np.array_equal(atoms.get_positions(), s["positions"])
         assert np.allclose(atoms.get_velocities() / per_ase, s["velocities"], rtol=1e-15, atol=0.0)
         assert np.array_equal(atoms.arrays["type"], s["materials"] + 1)
-        lo, hi = s["box"]
+        lo, hi = s["bounds"]
         assert np.array_equal(np.diag(atoms.cell.array), hi - lo)
         assert np.array_equal(atoms.get_celldisp().ravel(), lo)
     # The columns ASE drops (radius, angular velocity), read by numpy from the last frame.

@@ -30,10 +30,10 @@ def test_quick_case_arrays(quick_result: dem.Result) -> None:
     _f64(r.radii, (n,))
     _f64(r.velocities, (n, 3))
     _f64(r.angular_velocities, (n, 3))
-    _f64(r.box, (2, 3))
-    assert np.all(r.box[0] < r.box[1])
+    _f64(r.bounds, (2, 3))
+    assert np.all(r.bounds[0] < r.bounds[1])
     assert np.all(r.radii > 0)
-    lo, hi = r.box
+    lo, hi = r.bounds
     assert np.all((r.positions >= lo) & (r.positions <= hi))
     assert r.complete and r.time == pytest.approx(0.003, rel=1e-3)
     assert [s["name"] for s in r.stages] == ["seed", "grow"]
@@ -59,7 +59,7 @@ def test_snapshots(quick_result: dem.Result) -> None:
     assert r.snapshot_count >= 3
     first, last = r.snapshot(0), r.snapshot(-1)
     _f64(first["positions"], (60, 3))
-    _f64(first["box"], (2, 3))
+    _f64(first["bounds"], (2, 3))
     assert first["time"] == 0.0 and last["time"] > first["time"]
     # Radii grow during GP.
     assert np.all(last["radii"] >= first["radii"])
@@ -160,3 +160,12 @@ def test_gil_released_while_running(tmp_path: Path) -> None:
     wall = sum(s["wall_seconds"] for s in r.stages)
     # A free GIL lets the counter tick (about once a millisecond) while the engine runs.
     assert ticks > 0.1 * wall / 0.001, (ticks, wall)
+
+
+def test_result_bounds_has_the_hdf5_name_and_box_is_its_deprecated_alias(quick_result: dem.Result) -> None:
+    r = quick_result
+    assert r.bounds.shape == (2, 3)
+    with pytest.warns(DeprecationWarning, match="Result.bounds"):
+        old = r.box
+    assert np.array_equal(old, r.bounds)
+    assert "bounds" in r.snapshot(0) and "box" not in r.snapshot(0)

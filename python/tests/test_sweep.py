@@ -27,7 +27,7 @@ distributed = pytest.importorskip("distributed")
 # mid-run after a checkpoint.
 SMALL = {"particles.count": 60, "protocol.t_end": 0.01}
 VICTIM = {"protocol.t_end": 0.08, "protocol.growth_time_constant": 6e-3, "output.checkpoint_interval": 0.002}
-STATE = ("positions", "radii", "velocities", "angular_velocities", "box")
+STATE = ("positions", "radii", "velocities", "angular_velocities", "bounds")
 
 
 @pytest.fixture(scope="module")

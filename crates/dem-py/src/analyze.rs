@@ -39,13 +39,13 @@ pub fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// Analyses the packing; returns the report as a dict of numpy arrays and plain values.
 /// An option left `None` takes the engine's default ([`AnalysisOptions::default`]).
 #[pyfunction]
-#[pyo3(signature = (positions, radii, r#box, cn_cutoff=None, grid=None, rdf_max=None, rdf_bins=None))]
+#[pyo3(signature = (positions, radii, bounds, cn_cutoff=None, grid=None, rdf_max=None, rdf_bins=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn analyze<'py>(
     py: Python<'py>,
     positions: PyReadonlyArrayDyn<'_, f64>,
     radii: PyReadonlyArrayDyn<'_, f64>,
-    r#box: PyReadonlyArrayDyn<'_, f64>,
+    bounds: PyReadonlyArrayDyn<'_, f64>,
     cn_cutoff: Option<f64>,
     grid: Option<(usize, usize, usize)>,
     rdf_max: Option<f64>,
@@ -53,13 +53,13 @@ pub fn analyze<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("positions", &positions, &[None, Some(3)])?;
     check_shape("radii", &radii, &[None])?;
-    check_shape("box", &r#box, &[Some(2), Some(3)])?;
+    check_shape("bounds", &bounds, &[Some(2), Some(3)])?;
     let p = positions.as_array();
     let pos: Vec<Vec3> = p.outer_iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect();
     let rad: Vec<f64> = radii.as_array().iter().copied().collect();
-    let b: Vec<f64> = r#box.as_array().iter().copied().collect();
+    let b: Vec<f64> = bounds.as_array().iter().copied().collect();
     if let Some(v) = b.iter().find(|v| !v.is_finite()) {
-        return Err(errors::config(format!("box: corners must be finite, got {v}")));
+        return Err(errors::config(format!("bounds: corners must be finite, got {v}")));
     }
     let container = Aabb::new(Vec3::new(b[0], b[1], b[2]), Vec3::new(b[3], b[4], b[5]));
     let d = AnalysisOptions::default();

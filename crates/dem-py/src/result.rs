@@ -34,7 +34,7 @@ fn put_state(d: &Bound<'_, PyDict>, s: &Snapshot) -> PyResult<()> {
     }
     let b = s.bounds;
     let corners = ndarray::arr2(&[[b.lo.x, b.lo.y, b.lo.z], [b.hi.x, b.hi.y, b.hi.z]]);
-    d.set_item("box", corners.into_pyarray(py))?;
+    d.set_item("bounds", corners.into_pyarray(py))?;
     d.set_item("step", s.step)?;
     d.set_item("time", s.time)?;
     d.set_item("stage", &s.stage)?;

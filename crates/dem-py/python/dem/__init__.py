@@ -89,7 +89,7 @@ class Result:
     velocities: np.ndarray
     angular_velocities: np.ndarray
     materials: np.ndarray
-    box: np.ndarray
+    bounds: np.ndarray
     stages: List[Dict[str, Any]]
     timeseries: Dict[str, np.ndarray]
     case: Dict[str, Any]
@@ -103,7 +103,7 @@ class Result:
 
     def __init__(self, raw: Dict[str, Any]) -> None:
         self.path = os.fspath(raw["path"])
-        for k in ("positions", "radii", "velocities", "angular_velocities", "materials", "box"):
+        for k in ("positions", "radii", "velocities", "angular_velocities", "materials", "bounds"):
             setattr(self, k, raw[k])
         self.stages = raw["stages"]
         self.timeseries = raw["timeseries"]
@@ -122,12 +122,20 @@ class Result:
 
     def snapshot(self, i: int) -> Dict[str, Any]:
         """Snapshot ``i`` (0-based; negative counts from the end) as a dict of arrays
-        (positions, radii, velocities, angular_velocities, materials, box) and step, time, stage."""
+        (positions, radii, velocities, angular_velocities, materials, bounds) and step, time, stage."""
         if i < 0:
             i += self.snapshot_count
         if not 0 <= i < self.snapshot_count:
             raise IndexError(f"snapshot {i} out of range: {self.path} has {self.snapshot_count} snapshot(s)")
         return _dem.snapshot(self.path, i)
+
+    @property
+    def box(self) -> np.ndarray:
+        """The container's corners: the former name of :attr:`bounds`."""
+        import warnings
+
+        warnings.warn("Result.box is now Result.bounds (the HDF5 name)", DeprecationWarning, stacklevel=2)
+        return self.bounds
 
     def __len__(self) -> int:
         return int(self.radii.shape[0])
@@ -192,7 +200,7 @@ def _array(name: str, value: Any) -> np.ndarray:
 def analyze(
     positions: Any,
     radii: Any = None,
-    box: Any = None,
+    bounds: Any = None,
     cn_cutoff: Optional[float] = None,
     grid: Optional[Tuple[int, int, int]] = None,
     rdf_max: Optional[float] = None,
@@ -200,7 +208,7 @@ def analyze(
 ) -> Dict[str, Any]:
     """Analyse a packing: porosity (global and per cell), coordination, RDF.
 
-    ``positions`` (N, 3), ``radii`` (N,) and ``box`` (2, 3: lower and upper corner), in any
+    ``positions`` (N, 3), ``radii`` (N,) and ``bounds`` (2, 3: lower and upper corner), in any
     consistent unit; or a :class:`Result` as the first argument (its final state). Options
     left ``None`` take the engine's defaults, :data:`ANALYSIS_DEFAULTS` (CN cutoff 1.01 of
     r_i + r_j, a 10 x 10 x 14 grid, the RDF to 3 diameters in 300 bins). Returns the keys of
@@ -209,11 +217,11 @@ def analyze(
     ``rdf_g``, ``cn_histogram``.
     """
     if isinstance(positions, Result):
-        if radii is not None or box is not None:
-            raise ConfigError("analyze: give either a Result or positions, radii and box")
-        positions, radii, box = positions.positions, positions.radii, positions.box
-    if radii is None or box is None:
-        raise ConfigError("analyze: radii and box are required with positions")
+        if radii is not None or bounds is not None:
+            raise ConfigError("analyze: give either a Result or positions, radii and bounds")
+        positions, radii, bounds = positions.positions, positions.radii, positions.bounds
+    if radii is None or bounds is None:
+        raise ConfigError("analyze: radii and bounds are required with positions")
     g = None
     if grid is not None:
         try:
@@ -227,7 +235,7 @@ def analyze(
     report: Dict[str, Any] = _dem.analyze(
         _array("positions", positions),
         _array("radii", radii),
-        _array("box", box),
+        _array("bounds", bounds),
         cn_cutoff=None if cn_cutoff is None else float(cn_cutoff),
         grid=g,
         rdf_max=None if rdf_max is None else float(rdf_max),

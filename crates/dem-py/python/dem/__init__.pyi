@@ -27,7 +27,9 @@ class Result:
     angular_velocities: F64
     """(N, 3) rad/s."""
     materials: npt.NDArray[np.uint16]
-    box: F64
+    bounds: F64
+    @property
+    def box(self) -> F64: ...
     """(2, 3): lower and upper corner of the container at the end, m."""
     stages: List[Dict[str, Any]]
     """name, steps, sim_time, wall_seconds, end_reason of each stage."""
@@ -59,7 +61,7 @@ def check(case: Case, overrides: Overrides = None) -> Dict[str, Any]: ...
 def analyze(
     positions: Union[Result, npt.ArrayLike],
     radii: Optional[npt.ArrayLike] = None,
-    box: Optional[npt.ArrayLike] = None,
+    bounds: Optional[npt.ArrayLike] = None,
     cn_cutoff: Optional[float] = None,
     grid: Optional[Tuple[int, int, int]] = None,
     rdf_max: Optional[float] = None,

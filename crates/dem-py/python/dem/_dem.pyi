@@ -34,7 +34,7 @@ def snapshot(path: str, i: int) -> Dict[str, Any]: ...
 def analyze(
     positions: npt.NDArray[np.float64],
     radii: npt.NDArray[np.float64],
-    box: npt.NDArray[np.float64],
+    bounds: npt.NDArray[np.float64],
     cn_cutoff: Optional[float] = None,
     grid: Optional[Tuple[int, int, int]] = None,
     rdf_max: Optional[float] = None,

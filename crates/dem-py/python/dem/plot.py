@@ -95,7 +95,7 @@ def rdf(
 def _map(result: Result, key: str, title: str, cbar: str, cmap: str, save: Any, figsize: Size, dpi: float) -> "Figure":
     a = _analysis(result)
     m = np.ma.masked_invalid(np.asarray(a[key], dtype=np.float64))
-    lo, hi = result.box
+    lo, hi = result.bounds
     fig = _figure(figsize, dpi)
     ax = fig.add_subplot()
     # m is [nx][ny]: rows along x; imshow wants rows along y.
