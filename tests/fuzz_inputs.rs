@@ -213,7 +213,7 @@ fn value_for(k: &'static str) -> BoxedStrategy<String> {
         | "relax_until_quiescent" => any::<bool>().prop_map(|b| b.to_string()).boxed(),
         "size" | "origin" | "gravity_acceleration" => prop::collection::vec(float_lit(), 3).prop_map(|v| format!("[{}]", v.join(", "))).boxed(),
         "distribution" => (
-            prop::sample::select(vec!["uniform", "lognormal", "normal"]),
+            prop::sample::select(vec!["uniform", "lognormal", "sieve", "normal"]),
             float_lit(),
             float_lit(),
             float_lit(),
@@ -228,6 +228,7 @@ fn value_for(k: &'static str) -> BoxedStrategy<String> {
                     ["0.5", "1.0", "0.9"][d.len() % 3].parse::<f64>().unwrap() * a.parse::<f64>().unwrap_or(1.0),
                     ["2.0", "1.0", "1.1"][c.len() % 3].parse::<f64>().unwrap() * a.parse::<f64>().unwrap_or(1.0),
                 ),
+                "sieve" => format!("{{ kind = \"sieve\", classes = [[{a}, {b}, {c}], [{b}, {d}, 0.5]] }}"),
                 _ => format!("{{ kind = \"{kind}\", sigma = {a} }}"),
             })
             .boxed(),
