@@ -85,6 +85,11 @@ def test_timeseries_draws_one_panel_per_quantity_present(quick_result: dem.Resul
     old.timeseries = {**ts, "dt": np.full_like(ts["dt"], np.nan)}
     fig = dem.plot.timeseries(old, quantities=("coordination", "dt", "plate_z", "max_speed"))
     assert [ax.get_ylabel() for ax in fig.axes] == ["mean CN", "plate / mm", "max speed / (m/s)"]
+    # The plate's force, and each stage with a span named over its middle.
+    fig = dem.plot.timeseries(quick_result, quantities=("plate_force",))
+    assert np.array_equal(fig.axes[0].get_lines()[0].get_ydata(), ts["plate_force"])
+    named = [t.get_text() for t in fig.axes[0].texts]
+    assert named == [s["name"] for s in quick_result.stages if s["sim_time"] > 0], named
     with pytest.raises(ValueError, match="quantities: unknown \\['mass'\\]"):
         dem.plot.timeseries(quick_result, quantities=("cn", "mass"))
     with pytest.raises(ValueError, match="quantities: none of"):

@@ -174,6 +174,7 @@ _SERIES: Dict[str, Tuple[str, str, float, bool]] = {
     "contacts": ("contacts", "contacts", 1.0, False),
     "cn": ("coordination", "mean CN", 1.0, False),
     "plate": ("plate_z", "plate / mm", 1e3, False),
+    "plate_force": ("plate_force", "plate force / N", 1.0, False),
     "max_overlap": ("max_overlap", "max overlap / m", 1.0, True),
     "max_speed": ("max_speed", "max speed / (m/s)", 1.0, True),
     "dt": ("dt", "dt / s", 1.0, True),
@@ -190,11 +191,12 @@ def timeseries(
     dpi: float = 100,
 ) -> "Figure":
     """The run's sampled histories against time (ms), one panel per quantity, sharing the
-    time axis, with a dotted line where each stage ended.
+    time axis, with a dotted line where each stage ended and its name over its middle.
 
     ``quantities`` are names of :data:`Result.timeseries` series: ``kinetic_energy``,
     ``contacts``, ``cn`` (mean coordination number, 2 contacts / N; also ``coordination``),
-    ``plate`` (height of the top wall or plate, mm; also ``plate_z``), ``max_overlap``,
+    ``plate`` (height of the top wall or plate, mm; also ``plate_z``), ``plate_force`` (the
+    particles' force on it, N), ``max_overlap``,
     ``max_speed``, ``dt``. Energies, overlaps, speeds and steps are drawn on log axes (their
     zeros left out). A quantity with no finite sample (e.g. ``dt`` of files that predate it)
     gets no panel; an unknown name is a ``ValueError``.
@@ -226,9 +228,11 @@ def timeseries(
             ax.axvline(end, color="0.6", lw=0.8, ls=":")
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
-    for end, s in zip(ends, result.stages):
-        axes[0].annotate(s["name"], (end, 1.0), xycoords=("data", "axes fraction"), fontsize=7,
-                         ha="right", va="bottom", color="0.4")
+    starts = np.concatenate([[0.0], ends[:-1]])
+    for start, end, s in zip(starts, ends, result.stages):
+        if end > start:  # a stage of no time (generate, seed) has no span to name
+            axes[0].annotate(s["name"], (0.5 * (start + end), 1.0), xycoords=("data", "axes fraction"),
+                             fontsize=7, ha="center", va="bottom", color="0.4")
     axes[-1].set_xlabel("time / ms")
     fig.suptitle(f"Time series: {result.name}", fontsize=10)
     fig.tight_layout()
