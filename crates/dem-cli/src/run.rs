@@ -4,7 +4,7 @@ use crate::CliError;
 use crate::analyze::print_summary;
 use crate::progress::Progress;
 use dem_core::analysis::AnalysisOptions;
-use dem_core::case::{Executed, Readers, Resolved, execute, law_name, load_case_file};
+use dem_core::case::{Executed, Readers, Resolved, execute, load_case_file, run_header};
 use std::path::{Path, PathBuf};
 
 pub fn run(
@@ -21,16 +21,7 @@ pub fn run(
     let out = output.unwrap_or_else(|| PathBuf::from("out").join(format!("{}.h5", res.name)));
     let pool = pool(threads)?;
     let mut progress = Progress::new(t_end, res.radii.len(), quiet);
-    progress.println(&format!(
-        "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh), {} thread(s) -> {}",
-        res.name,
-        res.radii.len(),
-        law_name(&res),
-        res.dt,
-        res.dt / res.rayleigh_dt,
-        pool.current_num_threads(),
-        out.display()
-    ));
+    progress.println(&format!("{}, {} thread(s) -> {}", run_header(&res), pool.current_num_threads(), out.display()));
     let done = with_interrupt(&mut progress, &out, |progress| {
         pool.install(|| execute(&lc, &out, progress, &AnalysisOptions::default()))
     })?;

@@ -15,7 +15,7 @@ use crate::case::{CaseSource, default_output, resolve};
 use crate::errors;
 use dem_core::DemError;
 use dem_core::analysis::AnalysisOptions;
-use dem_core::case::{Executed, LoadedCase, Start, execute, law_name};
+use dem_core::case::{Executed, LoadedCase, Start, execute, run_header};
 use dem_core::io::{checkpoint_path, result_of_checkpoint};
 use dem_core::protocol::{Observer, SimView, StageRecord};
 use pyo3::exceptions::PyKeyboardInterrupt;
@@ -156,15 +156,7 @@ fn prepare(
     let res = resolve(&lc)?;
     check_threads(threads)?;
     let out = output.unwrap_or_else(|| default_output(&res.name));
-    let header = format!(
-        "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh) -> {}",
-        res.name,
-        res.radii.len(),
-        law_name(&res),
-        res.dt,
-        res.dt / res.rayleigh_dt,
-        out.display()
-    );
+    let header = format!("{} -> {}", run_header(&res), out.display());
     Ok((lc, out, header))
 }
 

@@ -14,6 +14,6 @@ pub mod start;
 pub use execute::{Executed, execute, read_checkpoint, resume, resume_checkpoint};
 pub use load::{LoadedCase, apply_override, case_from_table, load_case_file, load_case_str};
 pub use resolve::{CheckReport, GivenState, Readers, Resolved};
-pub use run::{RunOutcome, law_name, resume_resolved, run_resolved};
+pub use run::{RunOutcome, law_name, resume_resolved, run_header, run_resolved};
 pub use schema::*;
 pub use start::Start;

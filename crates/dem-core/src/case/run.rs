@@ -88,6 +88,18 @@ pub fn law_name(res: &Resolved) -> String {
     }
 }
 
+/// The line a run starts with, in the CLI and in Python: name, particles, law, step.
+pub fn run_header(res: &Resolved) -> String {
+    format!(
+        "{}: {} particles, {}, dt {:.3e} s ({:.3} of Rayleigh)",
+        res.name,
+        res.radii.len(),
+        law_name(res),
+        res.dt,
+        res.dt / res.rayleigh_dt
+    )
+}
+
 /// A simulation and protocol ready to run: fresh, or restored from a checkpoint.
 struct Prepared<L: ContactLaw, P> {
     sim: Simulation<L>,
