@@ -21,37 +21,61 @@ pub struct SizeProfile {
     pub segregation_index: f64,
 }
 
-/// Volume-weighted mean diameter of `(z, r)` pairs, `None` when empty.
-fn mean_diameter<'a>(it: impl Iterator<Item = (&'a f64, &'a f64)>) -> Option<f64> {
-    let (mut w, mut wd) = (0.0, 0.0);
-    for (_, r) in it {
+/// A volume-weighted mean diameter, accumulated one sphere at a time.
+#[derive(Clone, Copy, Default)]
+struct MeanDiameter {
+    volume: f64,
+    volume_diameter: f64,
+}
+
+impl MeanDiameter {
+    fn add(&mut self, r: f64) {
         let v = r * r * r;
-        w += v;
-        wd += v * 2.0 * r;
+        self.volume += v;
+        self.volume_diameter += v * 2.0 * r;
     }
-    (w > 0.0).then(|| wd / w)
+
+    /// `None` when no sphere was added.
+    fn value(&self) -> Option<f64> {
+        (self.volume > 0.0).then(|| self.volume_diameter / self.volume)
+    }
 }
 
 /// The profile over `layers` equal layers of the container's height.
 pub fn size_profile(p: &Packing, layers: usize) -> SizeProfile {
     let c = p.container();
     let (lo, h) = (c.lo.z, c.size().z);
-    let zs: Vec<f64> = p.positions().iter().map(|x| x.z).collect();
-    let rad = p.radii();
     let layers = layers.max(1);
     let dz = h / layers as f64;
     let layer_of = |z: f64| (((z - lo) / dz).floor().max(0.0) as usize).min(layers - 1);
-    let diameter = (0..layers).map(|k| mean_diameter(zs.iter().zip(rad).filter(|(z, _)| layer_of(**z) == k))).collect();
-    let (bottom, top) = zs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &z| (a.min(z), b.max(z)));
+    let (bottom, top) =
+        p.positions().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x.z), b.max(x.z)));
     let third = (top - bottom) / 3.0;
-    let all = mean_diameter(zs.iter().zip(rad));
-    let low = mean_diameter(zs.iter().zip(rad).filter(|(z, _)| **z < bottom + third));
-    let high = mean_diameter(zs.iter().zip(rad).filter(|(z, _)| **z > top - third));
-    let segregation_index = match (all, low, high) {
+    let (mut by_layer, mut all, mut low, mut high) = (
+        vec![MeanDiameter::default(); layers],
+        MeanDiameter::default(),
+        MeanDiameter::default(),
+        MeanDiameter::default(),
+    );
+    for (x, &r) in p.positions().iter().zip(p.radii()) {
+        by_layer[layer_of(x.z)].add(r);
+        all.add(r);
+        if x.z < bottom + third {
+            low.add(r);
+        }
+        if x.z > top - third {
+            high.add(r);
+        }
+    }
+    let segregation_index = match (all.value(), low.value(), high.value()) {
         (Some(a), Some(l), Some(t)) if third > 0.0 => (t - l) / a,
         _ => 0.0,
     };
-    SizeProfile { z: (0..layers).map(|k| lo + (k as f64 + 0.5) * dz).collect(), diameter, segregation_index }
+    SizeProfile {
+        z: (0..layers).map(|k| lo + (k as f64 + 0.5) * dz).collect(),
+        diameter: by_layer.iter().map(MeanDiameter::value).collect(),
+        segregation_index,
+    }
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@
 //! Any stage ends the run at `t_end`.
 
 use super::{Protocol, Quiescence, Stage, StageClock, StageRecord, bed_top, steps, steps_until};
+use crate::analysis::sphere_box::sphere_volume;
 use crate::analysis::{Packing, porosity};
 use crate::contact::ContactLaw;
 use crate::effects::{Gravity, NoGrowth};
@@ -165,8 +166,7 @@ impl FreeFall {
             None => b.lo.z + self.params.compaction_ratio * (h - b.lo.z),
             Some(CompressionTarget::Height(z)) => z,
             Some(CompressionTarget::Porosity(e)) => {
-                let solid: f64 =
-                    sim.particles.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+                let solid: f64 = sim.particles.radius.iter().map(|&r| sphere_volume(r)).sum();
                 b.lo.z + solid / (area * (1.0 - e))
             }
             Some(CompressionTarget::Pressure { pressure, gain, max_velocity, .. }) => {
