@@ -22,6 +22,7 @@ mod body;
 mod drift;
 mod forces;
 mod gather;
+mod hertz_lanes;
 mod kick;
 mod lanes;
 mod pairs;

@@ -3,6 +3,9 @@
 
 use super::body::Body;
 use super::forces::Inputs;
+use super::hertz_lanes;
+#[cfg(target_arch = "x86_64")]
+use super::hertz_lanes::Quad;
 use super::plan::CrossOut;
 use super::policy::BLOCK;
 use super::threads::for_blocks;
@@ -83,7 +86,7 @@ impl<H> Span<'_, H> {
 
 /// Pairs evaluated per batch: their geometry first (square roots and divisions of several
 /// pairs in flight at once), then their laws.
-const BATCH: usize = 8;
+pub(super) const BATCH: usize = 8;
 
 crate::isa::multiversion! {
     /// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in
@@ -107,7 +110,13 @@ fn block_pairs_body<L: ContactLaw>(inp: &Inputs, reach: f64, mut span: Span<L::H
         2 => true,
         _ => near[0] != u32::MAX && SPARSE * near[0] < pairs,
     };
-    near[0] = if sparse { sparse_pairs::<L>(inp, reach, rows, span) } else { dense_pairs::<L>(inp, reach, rows, span) };
+    // The law's four-lane kernel, where it has one and the processor the registers.
+    let wide = cfg!(target_arch = "x86_64") && hertz_lanes::as_hertz::<L>(&mut []).is_some() && crate::isa::avx2();
+    near[0] = if sparse {
+        sparse_pairs::<L>(inp, reach, wide, rows, span)
+    } else {
+        dense_pairs::<L>(inp, reach, wide, rows, span)
+    };
 }
 
 /// A block's first particle, its end, and its rows' pairs (first and second particles).
@@ -135,7 +144,7 @@ fn rows<'a, 's, L: ContactLaw>(inp: &Inputs<'a>, span: Span<'s, L::History>) -> 
 /// Pass 1 for one block pair by pair, a batch of eight at a time (a batch all out of reach
 /// costs its distances only). Returns how many were within reach.
 #[inline(always)]
-fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, rows: Rows, span: Span<L::History>) -> u32 {
+fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
     let (Rows { a, end, is, js }, Span { force, torque, history: hist, cross, .. }) = (rows, span);
     let mut cross = cross.iter_mut();
     let mut pre = [Pre::default(); BATCH];
@@ -155,15 +164,11 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, rows: Rows, span: Span<L
             }
             continue;
         }
-        batch_geometry::<L>(inp.bodies, is, js, reach, &mut pre);
-        for (((p, &i), &j), h) in pre.iter().zip(is).zip(js).zip(hist) {
-            let o = if p.near {
-                within += 1;
-                evaluate::<L>(p, inp.table, h, inp.dt)
-            } else {
-                *h = Default::default();
-                PairOut::default()
-            };
+        let (mut out, mut near) = ([PairOut::default(); BATCH], [false; BATCH]);
+        let hk: [usize; BATCH] = std::array::from_fn(|l| l);
+        evaluate_batch::<L>(inp, reach, wide, is, js, hist, &hk, &mut pre, &mut out, &mut near);
+        within += near[..is.len()].iter().filter(|&&n| n).count() as u32;
+        for ((o, &i), &j) in out.iter().zip(is).zip(js) {
             let li = i as usize - a;
             force[li] += o.force;
             if L::ROTATES {
@@ -197,7 +202,7 @@ const SPARSE: u32 = 3;
 /// in pair order, the others' histories and cross shares cleared; then only they are
 /// evaluated, in full batches. Returns how many were within reach.
 #[inline(always)]
-fn sparse_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, rows: Rows, span: Span<L::History>) -> u32 {
+fn sparse_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
     let (Rows { a, end, is, js }, Span { force, torque, history: hist, cross, .. }) = (rows, span);
     let bodies = inp.bodies;
     // The next cross slot: cross pairs take them in pair order.
@@ -231,10 +236,11 @@ fn sparse_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, rows: Rows, span: Span<
                 (bi[l], bj[l]) = (is[k as usize], js[k as usize]);
             }
             let n = b1 - b0;
-            batch_geometry::<L>(bodies, &bi[..n], &bj[..n], reach, &mut pre);
-            for (l, p) in pre[..n].iter().enumerate() {
-                let (k, s) = (near_k[b0 + l] as usize, near_slot[b0 + l]);
-                let o = evaluate::<L>(p, inp.table, &mut hist[k], inp.dt);
+            let hk: [usize; BATCH] = std::array::from_fn(|l| if l < n { near_k[b0 + l] as usize } else { 0 });
+            let (mut out, mut within) = ([PairOut::default(); BATCH], [false; BATCH]);
+            evaluate_batch::<L>(inp, reach, wide, &bi[..n], &bj[..n], hist, &hk, &mut pre, &mut out, &mut within);
+            for (l, o) in out[..n].iter().enumerate() {
+                let s = near_slot[b0 + l];
                 let li = bi[l] as usize - a;
                 force[li] += o.force;
                 if L::ROTATES {
@@ -272,24 +278,24 @@ const LOCAL: u32 = u32::MAX;
 
 /// What a listed pair exerts.
 #[derive(Clone, Copy, Debug, Default)]
-struct PairOut {
+pub(super) struct PairOut {
     /// Force on the first particle (the second gets its opposite).
-    force: Vec3,
+    pub(super) force: Vec3,
     /// normal x tangential force; torques are l_i and l_j times it.
-    torque_dir: Vec3,
-    l_i: f64,
-    l_j: f64,
+    pub(super) torque_dir: Vec3,
+    pub(super) l_i: f64,
+    pub(super) l_j: f64,
 }
 
 /// A pair's geometry, computed ahead of its law.
 #[derive(Clone, Copy, Debug)]
-struct Pre {
-    g: ContactGeometry,
+pub(super) struct Pre {
+    pub(super) g: ContactGeometry,
     l_i: f64,
     l_j: f64,
     materials: (u16, u16),
     /// Within the law's reach.
-    near: bool,
+    pub(super) near: bool,
 }
 
 impl Default for Pre {
@@ -312,7 +318,13 @@ fn near(bi: &Body, bj: &Body, reach: f64) -> bool {
 /// which the compiler packs two to an instruction; the arithmetic, hence every result, is
 /// that of one pair at a time.
 #[inline(always)]
-fn batch_geometry<L: ContactLaw>(bodies: &[Body], is: &[u32], js: &[u32], reach: f64, pre: &mut [Pre; BATCH]) {
+pub(super) fn batch_geometry<L: ContactLaw>(
+    bodies: &[Body],
+    is: &[u32],
+    js: &[u32],
+    reach: f64,
+    pre: &mut [Pre; BATCH],
+) {
     let k = is.len().min(BATCH);
     // Lanes beyond the batch hold harmless values (unit distance, unit masses).
     let (mut d, mut dist2) = ([Vec3::zeros(); BATCH], [1.0f64; BATCH]);
@@ -366,9 +378,86 @@ fn batch_geometry<L: ContactLaw>(bodies: &[Body], is: &[u32], js: &[u32], reach:
     }
 }
 
+/// The outputs of a batch of pairs (at most [`BATCH`], their histories at `hk` in `hist`) and
+/// whether each is within reach: with `wide`, four at a time in the law's lane kernel
+/// ([`hertz_lanes`]), a group of four with a pair in its edge window and any other law pair
+/// by pair. Both ways give the same bits.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn evaluate_batch<L: ContactLaw>(
+    inp: &Inputs,
+    reach: f64,
+    wide: bool,
+    is: &[u32],
+    js: &[u32],
+    hist: &mut [L::History],
+    hk: &[usize; BATCH],
+    pre: &mut [Pre; BATCH],
+    out: &mut [PairOut; BATCH],
+    near: &mut [bool; BATCH],
+) {
+    let n = is.len();
+    let groups = n.div_ceil(4);
+    let mut done = [false; BATCH / 4];
+    #[cfg(target_arch = "x86_64")]
+    if wide && let Some(hh) = hertz_lanes::as_hertz::<L>(hist) {
+        for (g, done) in done.iter_mut().enumerate().take(groups) {
+            let (g0, m) = (4 * g, (n - 4 * g).min(4));
+            // Lanes beyond the batch repeat its first pair (computed, not written).
+            let pick = |l: usize| if l < m { g0 + l } else { g0 };
+            let q = Quad {
+                is: std::array::from_fn(|l| is[pick(l)]),
+                js: std::array::from_fn(|l| js[pick(l)]),
+                hk: std::array::from_fn(|l| hk[pick(l)]),
+                n: m,
+            };
+            // SAFETY: `wide` holds only where `crate::isa::avx2()` said the processor has AVX2 and FMA.
+            *done = unsafe {
+                hertz_lanes::hertz_mindlin4(
+                    inp.bodies,
+                    &q,
+                    reach,
+                    inp.table,
+                    hh,
+                    inp.dt,
+                    &mut out[g0..g0 + m],
+                    &mut near[g0..g0 + m],
+                )
+            };
+        }
+    }
+    let one_by_one = |g0: usize,
+                      g1: usize,
+                      pre: &mut [Pre; BATCH],
+                      out: &mut [PairOut; BATCH],
+                      near: &mut [bool; BATCH],
+                      hist: &mut [L::History]| {
+        batch_geometry::<L>(inp.bodies, &is[g0..g1], &js[g0..g1], reach, pre);
+        for (l, p) in pre[..g1 - g0].iter().enumerate() {
+            let h = &mut hist[hk[g0 + l]];
+            near[g0 + l] = p.near;
+            out[g0 + l] = if p.near {
+                evaluate::<L>(p, inp.table, h, inp.dt)
+            } else {
+                *h = Default::default();
+                PairOut::default()
+            };
+        }
+    };
+    if !wide {
+        one_by_one(0, n, pre, out, near, hist);
+        return;
+    }
+    for (g, &done) in done.iter().enumerate().take(groups) {
+        if !done {
+            one_by_one(4 * g, (4 * g + 4).min(n), pre, out, near, hist);
+        }
+    }
+}
+
 /// The law of a pair within reach.
 #[inline(always)]
-fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f64) -> PairOut {
+pub(super) fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f64) -> PairOut {
     match L::evaluate(table.pair(p.materials.0, p.materials.1), &p.g, h, dt) {
         Some(ContactForce { force, torque_dir, .. }) => PairOut { force, torque_dir, l_i: p.l_i, l_j: p.l_j },
         None => PairOut::default(),

@@ -1,0 +1,497 @@
+//! The paper's Hertz-Mindlin law ([`HertzLaw`]) four pairs at a time in AVX2 registers:
+//! geometry, normal force, dashpot and Mindlin's spring with its Coulomb cap, one pair a
+//! lane, for pass 1's batches.
+//!
+//! The pairs' bodies are loaded as rows ([pos radius] [vel mass] [omega -]) and turned into
+//! lanes by a 4 x 4 transpose; every quantity of the pair-by-pair code
+//! (`super::pairs::batch_geometry`, then `HertzLaw::evaluate` on its interior path) is then
+//! one register for four pairs, computed by the same operations in the same order (no
+//! fused multiply-add), so each lane's result is that pair's bits (tested). Branches become
+//! masks: a lane out of reach or apart gets no force and a cleared history; the tangential
+//! spring's rotation into the tangent plane and the Coulomb cap are blends, their square
+//! roots and divisions taken only when a lane needs them. A lane in its edge window (a
+//! pair touching or parting within this step, whose force is a window mean) is rare and is
+//! left to the pair-by-pair code: the kernel then reports that it did nothing.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+use super::body::Body;
+use super::pairs::PairOut;
+use crate::contact::{ContactLaw, HertzLaw, TangentialHistory};
+use crate::material::{PairParams, PairTable};
+use crate::math::Vec3;
+use std::any::TypeId;
+
+/// A contact history of [`HertzLaw`].
+pub(super) type HertzHistory = <HertzLaw as ContactLaw>::History;
+
+/// The histories of `L`'s pairs as [`HertzLaw`]'s, when `L` is that law (a test the
+/// compiler settles for each `L`).
+#[inline(always)]
+pub(super) fn as_hertz<L: ContactLaw>(h: &mut [L::History]) -> Option<&mut [HertzHistory]> {
+    if TypeId::of::<L>() == TypeId::of::<HertzLaw>() {
+        // SAFETY: `L` is `HertzLaw`, so `L::History` is `HertzHistory`: same type, same layout.
+        Some(unsafe { &mut *(h as *mut [L::History] as *mut [HertzHistory]) })
+    } else {
+        None
+    }
+}
+
+/// Four pairs: their particles and, for each, the index of its history.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Quad {
+    pub is: [u32; 4],
+    pub js: [u32; 4],
+    pub hk: [usize; 4],
+    /// Lanes in use (1..=4); the others repeat lane 0 and write nothing.
+    pub n: usize,
+}
+
+/// Evaluates the four pairs of `q`: writes their outputs into `out[..q.n]`, their
+/// within-reach flags into `near[..q.n]` and their histories, and returns true; or, when a
+/// lane within reach is in its edge window, touches nothing and returns false.
+///
+/// # Safety
+/// The processor must have AVX2 and FMA (`crate::isa::avx2`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn hertz_mindlin4(
+    bodies: &[Body],
+    q: &Quad,
+    reach: f64,
+    table: &PairTable,
+    hist: &mut [HertzHistory],
+    dt: f64,
+    out: &mut [PairOut],
+    near: &mut [bool],
+) -> bool {
+    let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
+    let valid = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(q.n as i64), _mm256_setr_epi64x(0, 1, 2, 3)));
+    // SAFETY: each row is 4 doubles of a 32-byte aligned `Body` (repr(C): pos, radius,
+    // vel, mass, omega, material and padding); the last lane of the third row is not used.
+    let [xi, yi, zi, ri] = unsafe { rows(&bi, 0) };
+    let [vxi, vyi, vzi, mi] = unsafe { rows(&bi, 4) };
+    let [wxi, wyi, wzi, _] = unsafe { rows(&bi, 8) };
+    let [xj, yj, zj, rj] = unsafe { rows(&bj, 0) };
+    let [vxj, vyj, vzj, mj] = unsafe { rows(&bj, 4) };
+    let [wxj, wyj, wzj, _] = unsafe { rows(&bj, 8) };
+
+    // The geometry, as `batch_geometry`.
+    let (dx, dy, dz) = (_mm256_sub_pd(xj, xi), _mm256_sub_pd(yj, yi), _mm256_sub_pd(zj, zi));
+    let dist2 = dot(dx, dy, dz, dx, dy, dz);
+    let touch = _mm256_add_pd(ri, rj);
+    let rr = _mm256_mul_pd(ri, rj);
+    let (mm, msum) = (_mm256_mul_pd(mi, mj), _mm256_add_pd(mi, mj));
+    let one = _mm256_set1_pd(1.0);
+    let zero = _mm256_setzero_pd();
+    let dist = _mm256_sqrt_pd(dist2);
+    let inv = _mm256_div_pd(one, dist);
+    let r_eff = _mm256_div_pd(rr, touch);
+    let m_eff = _mm256_div_pd(mm, msum);
+    let overlap = _mm256_sub_pd(touch, dist);
+    let a = _mm256_sqrt_pd(_mm256_mul_pd(r_eff, _mm256_max_pd(overlap, zero)));
+    let sam = _mm256_sqrt_pd(_mm256_mul_pd(a, m_eff));
+    // Coincident centres have no line of centres; any direction pushes them apart.
+    let apart = _mm256_cmp_pd::<_CMP_GT_OQ>(dist, zero);
+    let nx = _mm256_blendv_pd(one, _mm256_mul_pd(dx, inv), apart);
+    let ny = _mm256_and_pd(_mm256_mul_pd(dy, inv), apart);
+    let nz = _mm256_and_pd(_mm256_mul_pd(dz, inv), apart);
+    let half = _mm256_set1_pd(0.5);
+    let l_i = _mm256_sub_pd(ri, _mm256_mul_pd(half, overlap));
+    let l_j = _mm256_sub_pd(rj, _mm256_mul_pd(half, overlap));
+    let sx = _mm256_add_pd(_mm256_mul_pd(l_i, wxi), _mm256_mul_pd(l_j, wxj));
+    let sy = _mm256_add_pd(_mm256_mul_pd(l_i, wyi), _mm256_mul_pd(l_j, wyj));
+    let sz = _mm256_add_pd(_mm256_mul_pd(l_i, wzi), _mm256_mul_pd(l_j, wzj));
+    let (cx, cy, cz) = cross(sx, sy, sz, nx, ny, nz);
+    let vrx = _mm256_add_pd(_mm256_sub_pd(vxi, vxj), cx);
+    let vry = _mm256_add_pd(_mm256_sub_pd(vyi, vyj), cy);
+    let vrz = _mm256_add_pd(_mm256_sub_pd(vzi, vzj), cz);
+    let far = _mm256_add_pd(touch, _mm256_set1_pd(reach));
+    let within = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(dist2, _mm256_mul_pd(far, far)), valid);
+
+    // The law's cases, as `Law::evaluate` and `Hertz::eval`.
+    let vn = dot(vrx, vry, vrz, nx, ny, nz);
+    let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vn);
+    let h = _mm256_mul_pd(_mm256_mul_pd(half, abs), _mm256_set1_pd(dt));
+    let none = _mm256_or_pd(
+        _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, neg(h)),
+        _mm256_and_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(h, zero), _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, zero)),
+    );
+    let interior = _mm256_cmp_pd::<_CMP_GE_OQ>(overlap, _mm256_mul_pd(_mm256_set1_pd(8.0), h));
+    let touching = _mm256_andnot_pd(none, within);
+    if _mm256_movemask_pd(_mm256_andnot_pd(interior, touching)) != 0 {
+        return false;
+    }
+    let live = _mm256_and_pd(touching, interior);
+
+    let p = Params::of(table, &bi, &bj);
+    // Hertz inside the contact.
+    let (h2, o2) = (_mm256_mul_pd(h, h), _mm256_mul_pd(overlap, overlap));
+    let corrected = _mm256_cmp_pd::<_CMP_GT_OQ>(h2, _mm256_mul_pd(_mm256_set1_pd(1e-8), o2));
+    let qq = if _mm256_movemask_pd(_mm256_and_pd(corrected, live)) != 0 {
+        _mm256_and_pd(_mm256_div_pd(h2, o2), corrected)
+    } else {
+        zero
+    };
+    let c15 = _mm256_add_pd(
+        one,
+        _mm256_mul_pd(qq, _mm256_add_pd(_mm256_set1_pd(0.125), _mm256_mul_pd(qq, _mm256_set1_pd(0.004_687_5)))),
+    );
+    let c025 = _mm256_add_pd(
+        one,
+        _mm256_mul_pd(
+            qq,
+            _mm256_add_pd(_mm256_set1_pd(-0.031_25), _mm256_mul_pd(qq, _mm256_set1_pd(-0.007_519_531_25))),
+        ),
+    );
+    let stiffness = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), p.e_star), a);
+    let f_el = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(2.0 / 3.0), stiffness), overlap), c15);
+    let scale = _mm256_mul_pd(_mm256_mul_pd(p.sqrt_2e_star, sam), c025);
+    // The dashpot, which may not pull (`Viscous<true>`).
+    let f_d = _mm256_mul_pd(_mm256_mul_pd(p.eta_n, scale), vn);
+    let fn_total = _mm256_max_pd(_mm256_add_pd(f_el, f_d), _mm256_min_pd(f_el, zero));
+    let push = neg(fn_total);
+    let (mut fx, mut fy, mut fz) = (_mm256_mul_pd(push, nx), _mm256_mul_pd(push, ny), _mm256_mul_pd(push, nz));
+
+    // Mindlin's spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
+    let vtx = _mm256_sub_pd(vrx, _mm256_mul_pd(vn, nx));
+    let vty = _mm256_sub_pd(vry, _mm256_mul_pd(vn, ny));
+    let vtz = _mm256_sub_pd(vrz, _mm256_mul_pd(vn, nz));
+    let kt = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(8.0), p.g_star), a);
+    let ct = _mm256_mul_pd(_mm256_mul_pd(p.eta_t, p.sqrt_8g_star), sam);
+    let (h0, h1, h2_, h3) = (hist[q.hk[0]].1.xi, hist[q.hk[1]].1.xi, hist[q.hk[2]].1.xi, hist[q.hk[3]].1.xi);
+    let mut ex = _mm256_setr_pd(h0[0], h1[0], h2_[0], h3[0]);
+    let mut ey = _mm256_setr_pd(h0[1], h1[1], h2_[1], h3[1]);
+    let mut ez = _mm256_setr_pd(h0[2], h1[2], h2_[2], h3[2]);
+    let len2 = dot(ex, ey, ez, ex, ey, ez);
+    let xn = dot(ex, ey, ez, nx, ny, nz);
+    let px = _mm256_sub_pd(ex, _mm256_mul_pd(xn, nx));
+    let py = _mm256_sub_pd(ey, _mm256_mul_pd(xn, ny));
+    let pz = _mm256_sub_pd(ez, _mm256_mul_pd(xn, nz));
+    let stored = _mm256_cmp_pd::<_CMP_GT_OQ>(len2, zero);
+    let turned = _mm256_and_pd(
+        _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_mul_pd(xn, xn), _mm256_mul_pd(_mm256_set1_pd(1e-12), len2)),
+        stored,
+    );
+    // Rescaled to the stored length where the normal turned enough to matter (none of it
+    // left: zero).
+    let (px, py, pz) = if _mm256_movemask_pd(_mm256_and_pd(turned, live)) != 0 {
+        let plen2 = dot(px, py, pz, px, py, pz);
+        let s = _mm256_sqrt_pd(_mm256_div_pd(len2, plen2));
+        let kept = _mm256_cmp_pd::<_CMP_GT_OQ>(plen2, zero);
+        (rescaled(px, s, kept, turned), rescaled(py, s, kept, turned), rescaled(pz, s, kept, turned))
+    } else {
+        (px, py, pz)
+    };
+    ex = _mm256_blendv_pd(ex, px, stored);
+    ey = _mm256_blendv_pd(ey, py, stored);
+    ez = _mm256_blendv_pd(ez, pz, stored);
+    let dtv = _mm256_set1_pd(dt);
+    ex = _mm256_add_pd(ex, _mm256_mul_pd(vtx, dtv));
+    ey = _mm256_add_pd(ey, _mm256_mul_pd(vty, dtv));
+    ez = _mm256_add_pd(ez, _mm256_mul_pd(vtz, dtv));
+    let nkt = neg(kt);
+    let (ctx, cty, ctz) = (_mm256_mul_pd(ct, vtx), _mm256_mul_pd(ct, vty), _mm256_mul_pd(ct, vtz));
+    let mut tx = _mm256_sub_pd(_mm256_mul_pd(nkt, ex), ctx);
+    let mut ty = _mm256_sub_pd(_mm256_mul_pd(nkt, ey), cty);
+    let mut tz = _mm256_sub_pd(_mm256_mul_pd(nkt, ez), ctz);
+    let cap = _mm256_mul_pd(p.friction, _mm256_andnot_pd(_mm256_set1_pd(-0.0), fn_total));
+    let f2 = dot(tx, ty, tz, tx, ty, tz);
+    let sliding = _mm256_cmp_pd::<_CMP_GT_OQ>(f2, _mm256_mul_pd(cap, cap));
+    if _mm256_movemask_pd(_mm256_and_pd(sliding, live)) != 0 {
+        let s = _mm256_div_pd(cap, _mm256_sqrt_pd(f2));
+        tx = _mm256_blendv_pd(tx, _mm256_mul_pd(tx, s), sliding);
+        ty = _mm256_blendv_pd(ty, _mm256_mul_pd(ty, s), sliding);
+        tz = _mm256_blendv_pd(tz, _mm256_mul_pd(tz, s), sliding);
+        let springy = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(kt, zero), sliding);
+        ex = _mm256_blendv_pd(ex, spring_back(tx, ctx, kt, springy), sliding);
+        ey = _mm256_blendv_pd(ey, spring_back(ty, cty, kt, springy), sliding);
+        ez = _mm256_blendv_pd(ez, spring_back(tz, ctz, kt, springy), sliding);
+    }
+    fx = _mm256_add_pd(fx, tx);
+    fy = _mm256_add_pd(fy, ty);
+    fz = _mm256_add_pd(fz, tz);
+    let (ux, uy, uz) = cross(nx, ny, nz, tx, ty, tz);
+
+    let (fx, fy, fz, ux, uy, uz) = (lanes(fx), lanes(fy), lanes(fz), lanes(ux), lanes(uy), lanes(uz));
+    let (ex, ey, ez, l_i, l_j) = (lanes(ex), lanes(ey), lanes(ez), lanes(l_i), lanes(l_j));
+    let (live, within) = (_mm256_movemask_pd(live), _mm256_movemask_pd(within));
+    for l in 0..q.n {
+        near[l] = within >> l & 1 == 1;
+        let h = &mut hist[q.hk[l]];
+        if live >> l & 1 == 1 {
+            out[l] = PairOut {
+                force: Vec3::new(fx[l], fy[l], fz[l]),
+                torque_dir: Vec3::new(ux[l], uy[l], uz[l]),
+                l_i: l_i[l],
+                l_j: l_j[l],
+            };
+            h.1 = TangentialHistory { xi: [ex[l], ey[l], ez[l]] };
+        } else {
+            out[l] = PairOut::default();
+            *h = Default::default();
+        }
+    }
+    true
+}
+
+/// The pair constants the kernel uses, a lane per pair.
+#[cfg(target_arch = "x86_64")]
+struct Params {
+    e_star: __m256d,
+    g_star: __m256d,
+    eta_n: __m256d,
+    eta_t: __m256d,
+    friction: __m256d,
+    sqrt_2e_star: __m256d,
+    sqrt_8g_star: __m256d,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Params {
+    /// The constants of each lane's pair of materials; one broadcast when all four lanes
+    /// are the same pair (a one-material bed).
+    #[inline(always)]
+    fn of(table: &PairTable, bi: &[&Body; 4], bj: &[&Body; 4]) -> Self {
+        let p: [&PairParams; 4] = std::array::from_fn(|l| table.pair(bi[l].material, bj[l].material));
+        let same = p.iter().all(|&x| std::ptr::eq(x, p[0]));
+        macro_rules! lane {
+            ($f:ident) => {
+                // SAFETY: register operations only, in the caller's AVX2 context.
+                unsafe {
+                    if same { _mm256_set1_pd(p[0].$f) } else { _mm256_setr_pd(p[0].$f, p[1].$f, p[2].$f, p[3].$f) }
+                }
+            };
+        }
+        Params {
+            e_star: lane!(e_star),
+            g_star: lane!(g_star),
+            eta_n: lane!(eta_n),
+            eta_t: lane!(eta_t),
+            friction: lane!(friction),
+            sqrt_2e_star: lane!(sqrt_2e_star),
+            sqrt_8g_star: lane!(sqrt_8g_star),
+        }
+    }
+}
+
+/// Four bodies' rows at `offset` (0: pos radius, 4: vel mass, 8: omega -), as lanes.
+///
+/// # Safety
+/// AVX2; `offset` is 0, 4 or 8.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn rows(b: &[&Body; 4], offset: usize) -> [__m256d; 4] {
+    // SAFETY: a Body is 12 doubles, 32-byte aligned (see `Body`).
+    unsafe {
+        let row = |k: usize| _mm256_load_pd((b[k] as *const Body as *const f64).add(offset));
+        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+        let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+        let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+        [
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ]
+    }
+}
+
+/// The spring's stretch back from the capped force `t` (and the dashpot's share `c`):
+/// -(t + c) / kt where `springy`, else zero.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn spring_back(t: __m256d, c: __m256d, kt: __m256d, springy: __m256d) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe { _mm256_and_pd(_mm256_div_pd(neg(_mm256_add_pd(t, c)), kt), springy) }
+}
+
+/// A projected component `p` rescaled by `s` where `turned` (zero where not `kept`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn rescaled(p: __m256d, s: __m256d, kept: __m256d, turned: __m256d) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe { _mm256_blendv_pd(p, _mm256_and_pd(_mm256_mul_pd(p, s), kept), turned) }
+}
+
+/// -v, exactly (the sign flipped, as Rust's `-`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn neg(v: __m256d) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe { _mm256_xor_pd(v, _mm256_set1_pd(-0.0)) }
+}
+
+/// Four lanes as an array.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn lanes(v: __m256d) -> [f64; 4] {
+    let mut a = [0.0f64; 4];
+    // SAFETY: `a` holds four doubles.
+    unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
+    a
+}
+
+/// `a . b` as nalgebra sums it: (ax bx + ay by) + az bz.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn dot(ax: __m256d, ay: __m256d, az: __m256d, bx: __m256d, by: __m256d, bz: __m256d) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe { _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ax, bx), _mm256_mul_pd(ay, by)), _mm256_mul_pd(az, bz)) }
+}
+
+/// `a x b` as nalgebra computes it.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn cross(ax: __m256d, ay: __m256d, az: __m256d, bx: __m256d, by: __m256d, bz: __m256d) -> (__m256d, __m256d, __m256d) {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe {
+        (
+            _mm256_sub_pd(_mm256_mul_pd(ay, bz), _mm256_mul_pd(az, by)),
+            _mm256_sub_pd(_mm256_mul_pd(az, bx), _mm256_mul_pd(ax, bz)),
+            _mm256_sub_pd(_mm256_mul_pd(ax, by), _mm256_mul_pd(ay, bx)),
+        )
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::material::{Material, MixingOptions, WallMaterial};
+    use crate::step::pairs::{BATCH, Pre, batch_geometry, evaluate};
+
+    /// Uniform numbers in [0, 1) from `seed` (xorshift): scattered, and the same every run.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn bits(o: &PairOut, h: &HertzHistory) -> Vec<u64> {
+        let v = [o.force, o.torque_dir].into_iter().flat_map(|v| [v.x, v.y, v.z]);
+        v.chain([o.l_i, o.l_j]).chain(h.1.xi).map(f64::to_bits).collect()
+    }
+
+    /// Pairs of every kind the pass meets (deep, ordinary, barely touching, apart within
+    /// reach, beyond it, coincident, in the edge window), two materials, stored springs
+    /// along the tangent plane, turned out of it and long enough to slide, in full and
+    /// partial quads: each lane's force, torque arms and history are the pair-by-pair
+    /// code's bit for bit, and the kernel declines exactly the quads with a pair in its
+    /// edge window.
+    #[test]
+    fn four_lanes_are_the_pair_by_pair_law_bit_for_bit() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 here: nothing to compare");
+            return;
+        }
+        let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..Material::paper() };
+        let table =
+            PairTable::new(&[Material::paper(), soft], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
+                (0.3, 0.3)
+            })
+            .unwrap();
+        let (dt, reach, r) = (1e-8, 1e-9, 1e-5);
+        let mut u = uniform(0x9e37_79b9_7f4a_7c15);
+        let mut unit = || {
+            let v = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5);
+            v / v.norm()
+        };
+        let (mut bodies, mut hist, mut edge) = (Vec::new(), Vec::new(), Vec::new());
+        let n_pairs = 400;
+        let mut w = uniform(0x2545_f491_4f6c_dd1d);
+        for k in 0..n_pairs {
+            let (ri, rj) = (r * (1.0 + 0.3 * w()), r * (1.0 + 0.3 * w()));
+            let (vi, vj) = (unit() * 1e-2 * w(), unit() * 1e-2 * w());
+            let (wi, wj) = (unit() * 30.0 * w(), unit() * 30.0 * w());
+            let dir = unit();
+            // Separation beyond touch, by kind; an edge-window pair only now and then.
+            let kind = k % 9;
+            let overlap = match kind {
+                0 => 2e-2 * r,
+                1 | 2 => 1e-3 * r * (0.1 + w()),
+                3 if k % 27 == 3 => 1e-9 * r,
+                3 => 1e-4 * r,
+                4 => -0.5 * reach,
+                5 => -2.0 * reach,
+                6 => ri + rj,
+                7 if k % 45 == 7 => 1e-13,
+                _ => 3e-4 * r,
+            };
+            let pi = Vec3::new(w(), w(), w()) * 1e-3;
+            let pj = pi + dir * (ri + rj - overlap);
+            let (mi, mj) = (1e-11 * (1.0 + w()), 1e-11 * (1.0 + w()));
+            let (ma, mb) = ((k % 5 == 0) as u16, (k % 7 == 0) as u16);
+            bodies.push(Body::new(pi, ri, vi, mi, wi, ma));
+            bodies.push(Body::new(pj, rj, vj, mj, wj, mb));
+            let t = unit();
+            let tangent = t - t.dot(&dir) * dir;
+            let xi = match k % 4 {
+                0 => Vec3::zeros(),
+                1 => tangent * 1e-9,
+                2 => t * 1e-9,
+                _ => t * 1e-5,
+            };
+            hist.push(((), TangentialHistory { xi: xi.into() }));
+            edge.push((kind == 7 && k % 45 == 7) || (kind == 3 && k % 27 == 3));
+        }
+        let (mut taken, mut declined, mut edges) = (0, 0, 0);
+        let mut k0 = 0;
+        while k0 < n_pairs {
+            let m = 1 + (k0 / 4) % 4;
+            let m = m.min(n_pairs - k0);
+            let pick = |l: usize| k0 + if l < m { l } else { 0 };
+            let q = Quad {
+                is: std::array::from_fn(|l| 2 * pick(l) as u32),
+                js: std::array::from_fn(|l| 2 * pick(l) as u32 + 1),
+                hk: std::array::from_fn(pick),
+                n: m,
+            };
+            let mut lanes_hist = hist.clone();
+            let (mut out, mut near) = ([PairOut::default(); 4], [false; 4]);
+            // SAFETY: AVX2 and FMA checked above.
+            let done = unsafe {
+                hertz_mindlin4(&bodies, &q, reach, &table, &mut lanes_hist, dt, &mut out[..m], &mut near[..m])
+            };
+            let mut pre = [Pre::default(); BATCH];
+            batch_geometry::<HertzLaw>(&bodies, &q.is[..m], &q.js[..m], reach, &mut pre);
+            // In its edge window: within reach, not apart by more than half its overlap change
+            // this step, and touching by less than four times it (`Hertz::eval`).
+            let in_window = |p: &Pre| {
+                let h = 0.5 * p.g.v_rel.dot(&p.g.normal).abs() * dt;
+                let o = p.g.overlap;
+                p.near && o > -h && !(h == 0.0 && o <= 0.0) && o < 8.0 * h
+            };
+            let has_edge = pre[..m].iter().any(in_window);
+            edges += (k0..k0 + m).filter(|&k| edge[k]).count();
+            assert_eq!(done, !has_edge, "pairs {k0}..{}: the kernel declines a quad iff it has an edge pair", k0 + m);
+            if done {
+                taken += 1;
+                for l in 0..m {
+                    let k = k0 + l;
+                    let mut h = hist[k];
+                    let want = if pre[l].near {
+                        evaluate::<HertzLaw>(&pre[l], &table, &mut h, dt)
+                    } else {
+                        h = Default::default();
+                        PairOut::default()
+                    };
+                    assert_eq!(near[l], pre[l].near, "pair {k}: within reach");
+                    assert_eq!(bits(&out[l], &lanes_hist[k]), bits(&want, &h), "pair {k} (kind {})", k % 9);
+                }
+            } else {
+                declined += 1;
+                assert_eq!(lanes_hist, hist, "a declined quad leaves the histories alone");
+            }
+            k0 += m;
+        }
+        assert!(
+            taken > 100 && declined >= edges.min(1),
+            "{taken} quads in lanes, {declined} declined, {edges} edge pairs"
+        );
+    }
+}
