@@ -22,9 +22,10 @@ mod body;
 mod drift;
 mod forces;
 mod gather;
-mod hertz_lanes;
 mod kick;
 mod lanes;
+#[cfg(target_arch = "x86_64")]
+mod law_lanes;
 mod pairs;
 mod plan;
 pub mod policy;

@@ -3,9 +3,8 @@
 
 use super::body::Body;
 use super::forces::Inputs;
-use super::hertz_lanes;
 #[cfg(target_arch = "x86_64")]
-use super::hertz_lanes::Quad;
+use super::law_lanes;
 use super::plan::CrossOut;
 use super::policy::BLOCK;
 use super::threads::for_blocks;
@@ -111,7 +110,10 @@ fn block_pairs_body<L: ContactLaw>(inp: &Inputs, reach: f64, mut span: Span<L::H
         _ => near[0] != u32::MAX && SPARSE * near[0] < pairs,
     };
     // The law's four-lane kernel, where it has one and the processor the registers.
-    let wide = cfg!(target_arch = "x86_64") && hertz_lanes::as_hertz::<L>(&mut []).is_some() && crate::isa::avx2();
+    #[cfg(target_arch = "x86_64")]
+    let wide = law_lanes::has_lanes::<L>() && crate::isa::avx2();
+    #[cfg(not(target_arch = "x86_64"))]
+    let wide = false;
     near[0] = if sparse {
         sparse_pairs::<L>(inp, reach, wide, rows, span)
     } else {
@@ -380,7 +382,7 @@ pub(super) fn batch_geometry<L: ContactLaw>(
 
 /// The outputs of a batch of pairs (at most [`BATCH`], their histories at `hk` in `hist`) and
 /// whether each is within reach: with `wide`, four at a time in the law's lane kernel
-/// ([`hertz_lanes`]), a group of four with a pair in its edge window and any other law pair
+/// ([`super::law_lanes`]), a group of four with a pair in its edge window and any other law pair
 /// by pair. Both ways give the same bits.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -397,33 +399,16 @@ fn evaluate_batch<L: ContactLaw>(
     near: &mut [bool; BATCH],
 ) {
     let n = is.len();
-    let groups = n.div_ceil(4);
     let mut done = [false; BATCH / 4];
     #[cfg(target_arch = "x86_64")]
-    if wide && let Some(hh) = hertz_lanes::as_hertz::<L>(hist) {
-        for (g, done) in done.iter_mut().enumerate().take(groups) {
-            let (g0, m) = (4 * g, (n - 4 * g).min(4));
-            // Lanes beyond the batch repeat its first pair (computed, not written).
-            let pick = |l: usize| if l < m { g0 + l } else { g0 };
-            let q = Quad {
-                is: std::array::from_fn(|l| is[pick(l)]),
-                js: std::array::from_fn(|l| js[pick(l)]),
-                hk: std::array::from_fn(|l| hk[pick(l)]),
-                n: m,
-            };
-            // SAFETY: `wide` holds only where `crate::isa::avx2()` said the processor has AVX2 and FMA.
-            *done = unsafe {
-                hertz_lanes::hertz_mindlin4(
-                    inp.bodies,
-                    &q,
-                    reach,
-                    inp.table,
-                    hh,
-                    inp.dt,
-                    &mut out[g0..g0 + m],
-                    &mut near[g0..g0 + m],
-                )
-            };
+    if wide {
+        use crate::contact::{HertzLaw, LinearLaw};
+        // SAFETY (both calls): `wide` holds only where `crate::isa::avx2()` said the
+        // processor has AVX2 and FMA.
+        if let Some(hh) = law_lanes::as_law::<L, HertzLaw>(hist) {
+            unsafe { law_lanes::groups::<HertzLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
+        } else if let Some(hh) = law_lanes::as_law::<L, LinearLaw>(hist) {
+            unsafe { law_lanes::groups::<LinearLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
         }
     }
     let one_by_one = |g0: usize,
@@ -448,7 +433,7 @@ fn evaluate_batch<L: ContactLaw>(
         one_by_one(0, n, pre, out, near, hist);
         return;
     }
-    for (g, &done) in done.iter().enumerate().take(groups) {
+    for (g, &done) in done.iter().enumerate().take(n.div_ceil(4)) {
         if !done {
             one_by_one(4 * g, (4 * g + 4).min(n), pre, out, near, hist);
         }

@@ -20,6 +20,19 @@ pub struct StiffnessCache {
     k: f64,
 }
 
+impl StiffnessCache {
+    /// A cache holding stiffness `k` for argument `x` (for the lane kernels, which compute
+    /// both as [`LinearSpring`] does).
+    pub(crate) fn new(x: f64, k: f64) -> Self {
+        StiffnessCache { x, k }
+    }
+
+    /// The argument and the stiffness held.
+    pub(crate) fn get(&self) -> (f64, f64) {
+        (self.x, self.k)
+    }
+}
+
 impl LinearSpring {
     /// X of eq 6 (see [`StiffnessCache`]).
     #[inline(always)]

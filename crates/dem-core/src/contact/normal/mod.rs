@@ -7,6 +7,7 @@ mod linear;
 pub use hertz::Hertz;
 pub use jkr::Jkr;
 pub use linear::LinearSpring;
+pub(crate) use linear::StiffnessCache;
 
 use super::ContactGeometry;
 use crate::material::PairParams;

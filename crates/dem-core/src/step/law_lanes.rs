@@ -1,10 +1,10 @@
-//! The paper's Hertz-Mindlin law ([`HertzLaw`]) four pairs at a time in AVX2 registers:
-//! geometry, normal force, dashpot and Mindlin's spring with its Coulomb cap, one pair a
-//! lane, for pass 1's batches.
+//! The paper's Hertz-Mindlin and linear spring-dashpot laws ([`HertzLaw`], [`LinearLaw`])
+//! four pairs at a time in AVX2 registers: geometry, normal force, dashpot and tangential
+//! spring with its Coulomb cap, one pair a lane, for pass 1's batches.
 //!
 //! The pairs' bodies are loaded as rows ([pos radius] [vel mass] [omega -]) and turned into
 //! lanes by a 4 x 4 transpose; every quantity of the pair-by-pair code
-//! (`super::pairs::batch_geometry`, then `HertzLaw::evaluate` on its interior path) is then
+//! (`super::pairs::batch_geometry`, then the law's `evaluate` on its interior path) is then
 //! one register for four pairs, computed by the same operations in the same order (no
 //! fused multiply-add), so each lane's result is that pair's bits (tested). Branches become
 //! masks: a lane out of reach or apart gets no force and a cleared history; the tangential
@@ -13,28 +13,205 @@
 //! pair touching or parting within this step, whose force is a window mean) is rare and is
 //! left to the pair-by-pair code: the kernel then reports that it did nothing.
 
-#[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
 use super::body::Body;
-use super::pairs::PairOut;
-use crate::contact::{ContactLaw, HertzLaw, TangentialHistory};
+use super::forces::Inputs;
+use super::pairs::{BATCH, PairOut};
+use crate::contact::normal::StiffnessCache;
+use crate::contact::{ContactLaw, HertzLaw, LinearLaw, TangentialHistory};
 use crate::material::{PairParams, PairTable};
 use crate::math::Vec3;
 use std::any::TypeId;
 
-/// A contact history of [`HertzLaw`].
-pub(super) type HertzHistory = <HertzLaw as ContactLaw>::History;
-
-/// The histories of `L`'s pairs as [`HertzLaw`]'s, when `L` is that law (a test the
-/// compiler settles for each `L`).
+/// The histories of `L`'s pairs as `K`'s, when `L` is `K` (a test the compiler settles for
+/// each `L`).
 #[inline(always)]
-pub(super) fn as_hertz<L: ContactLaw>(h: &mut [L::History]) -> Option<&mut [HertzHistory]> {
-    if TypeId::of::<L>() == TypeId::of::<HertzLaw>() {
-        // SAFETY: `L` is `HertzLaw`, so `L::History` is `HertzHistory`: same type, same layout.
-        Some(unsafe { &mut *(h as *mut [L::History] as *mut [HertzHistory]) })
+pub(super) fn as_law<L: ContactLaw, K: ContactLaw>(h: &mut [L::History]) -> Option<&mut [K::History]> {
+    if TypeId::of::<L>() == TypeId::of::<K>() {
+        // SAFETY: `L` is `K`, so `L::History` is `K::History`: same type, same layout.
+        Some(unsafe { &mut *(h as *mut [L::History] as *mut [K::History]) })
     } else {
         None
+    }
+}
+
+/// Whether `L` has a lane kernel.
+#[inline(always)]
+pub(super) fn has_lanes<L: ContactLaw>() -> bool {
+    let id = TypeId::of::<L>();
+    id == TypeId::of::<HertzLaw>() || id == TypeId::of::<LinearLaw>()
+}
+
+/// Runs the groups of four of a batch of pairs (at most [`BATCH`]) through `K`'s kernel,
+/// marking in `done` those it evaluated (see [`law4`]).
+///
+/// # Safety
+/// AVX2 and FMA.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) unsafe fn groups<K: LaneLaw>(
+    inp: &Inputs,
+    reach: f64,
+    is: &[u32],
+    js: &[u32],
+    hk: &[usize; BATCH],
+    hist: &mut [K::History],
+    out: &mut [PairOut; BATCH],
+    near: &mut [bool; BATCH],
+    done: &mut [bool; BATCH / 4],
+) {
+    let n = is.len();
+    for (g, done) in done.iter_mut().enumerate().take(n.div_ceil(4)) {
+        let (g0, m) = (4 * g, (n - 4 * g).min(4));
+        // Lanes beyond the batch repeat its first pair (computed, not written).
+        let pick = |l: usize| if l < m { g0 + l } else { g0 };
+        let q = Quad {
+            is: std::array::from_fn(|l| is[pick(l)]),
+            js: std::array::from_fn(|l| js[pick(l)]),
+            hk: std::array::from_fn(|l| hk[pick(l)]),
+            n: m,
+        };
+        let (out, near) = (&mut out[g0..g0 + m], &mut near[g0..g0 + m]);
+        // SAFETY: the caller has AVX2 and FMA.
+        *done = unsafe { law4::<K>(inp.bodies, &q, reach, inp.table, hist, inp.dt, out, near) };
+    }
+}
+
+/// What differs between the laws the kernel runs: the normal force inside the contact, its
+/// dashpot's tension rule, the tangential spring's coefficients and the history they keep.
+pub(super) trait LaneLaw: ContactLaw {
+    /// Whether the dashpot may not pull (`Viscous<true>`).
+    const NO_TENSION: bool;
+    /// The normal part inside the contact, for the lanes of `g` (`live`: those in use).
+    ///
+    /// # Safety
+    /// AVX2 and FMA.
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal;
+    /// The tangential spring's stored stretch.
+    fn stretch(h: &Self::History) -> [f64; 3];
+    /// A live contact's history: its new stretch, and lane `l` of the normal part's state.
+    fn keep(h: &mut Self::History, xi: [f64; 3], n: &Normal, l: usize);
+}
+
+/// What the normal part hands on, four lanes of each.
+pub(super) struct Normal {
+    /// Elastic force (positive repulsive).
+    f_el: __m256d,
+    /// sqrt(S m*) of the dashpot.
+    scale: __m256d,
+    /// Tangential stiffness and dashpot coefficient.
+    kt: __m256d,
+    ct: __m256d,
+    /// State the part keeps per contact (the linear law's stiffness and its argument).
+    state: [[f64; 4]; 2],
+}
+
+/// The geometry of four contacts, as the normal part sees it.
+pub(super) struct Inside {
+    overlap: __m256d,
+    r_eff: __m256d,
+    m_eff: __m256d,
+    /// Hertz's contact radius sqrt(R* delta) and sqrt(a m*).
+    a: __m256d,
+    sam: __m256d,
+    /// Half the overlap change of this step.
+    h: __m256d,
+}
+
+impl LaneLaw for HertzLaw {
+    const NO_TENSION: bool = true;
+
+    #[inline(always)]
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, _: &[Self::History], _: &[usize; 4]) -> Normal {
+        // SAFETY: register operations only, in the caller's AVX2 context.
+        unsafe {
+            let zero = _mm256_setzero_pd();
+            let (h2, o2) = (_mm256_mul_pd(g.h, g.h), _mm256_mul_pd(g.overlap, g.overlap));
+            let corrected = _mm256_cmp_pd::<_CMP_GT_OQ>(h2, _mm256_mul_pd(_mm256_set1_pd(1e-8), o2));
+            let q = if _mm256_movemask_pd(_mm256_and_pd(corrected, live)) != 0 {
+                _mm256_and_pd(_mm256_div_pd(h2, o2), corrected)
+            } else {
+                zero
+            };
+            let c15 = series(q, 0.125, 0.004_687_5);
+            let c025 = series(q, -0.031_25, -0.007_519_531_25);
+            let stiffness = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), p.e_star), g.a);
+            let f_el =
+                _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(2.0 / 3.0), stiffness), g.overlap), c15);
+            Normal {
+                f_el,
+                scale: _mm256_mul_pd(_mm256_mul_pd(p.sqrt_2e_star, g.sam), c025),
+                kt: _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(8.0), p.g_star), g.a),
+                ct: _mm256_mul_pd(_mm256_mul_pd(p.eta_t, p.sqrt_8g_star), g.sam),
+                state: [[0.0; 4]; 2],
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn stretch(h: &Self::History) -> [f64; 3] {
+        h.1.xi
+    }
+
+    #[inline(always)]
+    fn keep(h: &mut Self::History, xi: [f64; 3], _: &Normal, _: usize) {
+        h.1 = TangentialHistory { xi };
+    }
+}
+
+impl LaneLaw for LinearLaw {
+    const NO_TENSION: bool = false;
+
+    #[inline(always)]
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal {
+        // SAFETY: register operations only, in the caller's AVX2 context.
+        unsafe {
+            // Eq 6's argument X, as `LinearSpring::stiffness_argument`; the stiffness from
+            // the contact's cache where X is the one it holds, else X^(1/5) lane by lane.
+            let e2 = _mm256_mul_pd(p.e_star, p.e_star);
+            let v2 = _mm256_mul_pd(p.impact_velocity, p.impact_velocity);
+            let x = _mm256_mul_pd(_mm256_set1_pd(15.0 / 16.0), _mm256_mul_pd(e2, e2));
+            let x = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(x, v2), _mm256_mul_pd(g.r_eff, g.r_eff)), g.m_eff);
+            let x = lanes(x);
+            let live = _mm256_movemask_pd(live);
+            let k: [f64; 4] = std::array::from_fn(|l| {
+                let (cx, ck) = hist[hk[l]].0.get();
+                if live >> l & 1 == 0 || x[l] == cx { ck } else { 16.0 / 15.0 * x[l].powf(0.2) }
+            });
+            let kv = _mm256_loadu_pd(k.as_ptr());
+            // Inside the contact the window means of delta_+ and of the step are delta and 1.
+            let root = _mm256_sqrt_pd(_mm256_mul_pd(kv, g.m_eff));
+            Normal {
+                f_el: _mm256_mul_pd(kv, g.overlap),
+                scale: root,
+                kt: _mm256_mul_pd(p.kt_ratio, kv),
+                ct: _mm256_mul_pd(_mm256_mul_pd(p.ct_ratio, p.eta_n), root),
+                state: [x, k],
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn stretch(h: &Self::History) -> [f64; 3] {
+        h.1.xi
+    }
+
+    #[inline(always)]
+    fn keep(h: &mut Self::History, xi: [f64; 3], n: &Normal, l: usize) {
+        *h = (StiffnessCache::new(n.state[0][l], n.state[1][l]), TangentialHistory { xi });
+    }
+}
+
+/// 1 + q (c2 + q c4), as `Hertz::eval` writes its window-mean series.
+#[inline(always)]
+fn series(q: __m256d, c2: f64, c4: f64) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe {
+        _mm256_add_pd(
+            _mm256_set1_pd(1.0),
+            _mm256_mul_pd(q, _mm256_add_pd(_mm256_set1_pd(c2), _mm256_mul_pd(q, _mm256_set1_pd(c4)))),
+        )
     }
 }
 
@@ -54,15 +231,14 @@ pub(super) struct Quad {
 ///
 /// # Safety
 /// The processor must have AVX2 and FMA (`crate::isa::avx2`).
-#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn hertz_mindlin4(
+pub(super) unsafe fn law4<K: LaneLaw>(
     bodies: &[Body],
     q: &Quad,
     reach: f64,
     table: &PairTable,
-    hist: &mut [HertzHistory],
+    hist: &mut [K::History],
     dt: f64,
     out: &mut [PairOut],
     near: &mut [bool],
@@ -111,7 +287,8 @@ pub(super) unsafe fn hertz_mindlin4(
     let far = _mm256_add_pd(touch, _mm256_set1_pd(reach));
     let within = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(dist2, _mm256_mul_pd(far, far)), valid);
 
-    // The law's cases, as `Law::evaluate` and `Hertz::eval`.
+    // The law's cases, as `Law::evaluate` and the normal part's `eval` (Hertz's and the
+    // linear spring's are the same).
     let vn = dot(vrx, vry, vrz, nx, ny, nz);
     let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vn);
     let h = _mm256_mul_pd(_mm256_mul_pd(half, abs), _mm256_set1_pd(dt));
@@ -127,44 +304,24 @@ pub(super) unsafe fn hertz_mindlin4(
     let live = _mm256_and_pd(touching, interior);
 
     let p = Params::of(table, &bi, &bj);
-    // Hertz inside the contact.
-    let (h2, o2) = (_mm256_mul_pd(h, h), _mm256_mul_pd(overlap, overlap));
-    let corrected = _mm256_cmp_pd::<_CMP_GT_OQ>(h2, _mm256_mul_pd(_mm256_set1_pd(1e-8), o2));
-    let qq = if _mm256_movemask_pd(_mm256_and_pd(corrected, live)) != 0 {
-        _mm256_and_pd(_mm256_div_pd(h2, o2), corrected)
-    } else {
-        zero
-    };
-    let c15 = _mm256_add_pd(
-        one,
-        _mm256_mul_pd(qq, _mm256_add_pd(_mm256_set1_pd(0.125), _mm256_mul_pd(qq, _mm256_set1_pd(0.004_687_5)))),
-    );
-    let c025 = _mm256_add_pd(
-        one,
-        _mm256_mul_pd(
-            qq,
-            _mm256_add_pd(_mm256_set1_pd(-0.031_25), _mm256_mul_pd(qq, _mm256_set1_pd(-0.007_519_531_25))),
-        ),
-    );
-    let stiffness = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), p.e_star), a);
-    let f_el = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(2.0 / 3.0), stiffness), overlap), c15);
-    let scale = _mm256_mul_pd(_mm256_mul_pd(p.sqrt_2e_star, sam), c025);
-    // The dashpot, which may not pull (`Viscous<true>`).
-    let f_d = _mm256_mul_pd(_mm256_mul_pd(p.eta_n, scale), vn);
-    let fn_total = _mm256_max_pd(_mm256_add_pd(f_el, f_d), _mm256_min_pd(f_el, zero));
+    let inside = Inside { overlap, r_eff, m_eff, a, sam, h };
+    // SAFETY: the caller has AVX2 and FMA.
+    let normal = unsafe { K::normal(&p, &inside, live, hist, &q.hk) };
+    let f_d = _mm256_mul_pd(_mm256_mul_pd(p.eta_n, normal.scale), vn);
+    let f_total = _mm256_add_pd(normal.f_el, f_d);
+    let fn_total = if K::NO_TENSION { _mm256_max_pd(f_total, _mm256_min_pd(normal.f_el, zero)) } else { f_total };
     let push = neg(fn_total);
     let (mut fx, mut fy, mut fz) = (_mm256_mul_pd(push, nx), _mm256_mul_pd(push, ny), _mm256_mul_pd(push, nz));
 
-    // Mindlin's spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
+    // The tangential spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
     let vtx = _mm256_sub_pd(vrx, _mm256_mul_pd(vn, nx));
     let vty = _mm256_sub_pd(vry, _mm256_mul_pd(vn, ny));
     let vtz = _mm256_sub_pd(vrz, _mm256_mul_pd(vn, nz));
-    let kt = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(8.0), p.g_star), a);
-    let ct = _mm256_mul_pd(_mm256_mul_pd(p.eta_t, p.sqrt_8g_star), sam);
-    let (h0, h1, h2_, h3) = (hist[q.hk[0]].1.xi, hist[q.hk[1]].1.xi, hist[q.hk[2]].1.xi, hist[q.hk[3]].1.xi);
-    let mut ex = _mm256_setr_pd(h0[0], h1[0], h2_[0], h3[0]);
-    let mut ey = _mm256_setr_pd(h0[1], h1[1], h2_[1], h3[1]);
-    let mut ez = _mm256_setr_pd(h0[2], h1[2], h2_[2], h3[2]);
+    let (kt, ct) = (normal.kt, normal.ct);
+    let [h0, h1, h2, h3] = q.hk.map(|k| K::stretch(&hist[k]));
+    let mut ex = _mm256_setr_pd(h0[0], h1[0], h2[0], h3[0]);
+    let mut ey = _mm256_setr_pd(h0[1], h1[1], h2[1], h3[1]);
+    let mut ez = _mm256_setr_pd(h0[2], h1[2], h2[2], h3[2]);
     let len2 = dot(ex, ey, ez, ex, ey, ez);
     let xn = dot(ex, ey, ez, nx, ny, nz);
     let px = _mm256_sub_pd(ex, _mm256_mul_pd(xn, nx));
@@ -228,7 +385,7 @@ pub(super) unsafe fn hertz_mindlin4(
                 l_i: l_i[l],
                 l_j: l_j[l],
             };
-            h.1 = TangentialHistory { xi: [ex[l], ey[l], ez[l]] };
+            K::keep(h, [ex[l], ey[l], ez[l]], &normal, l);
         } else {
             out[l] = PairOut::default();
             *h = Default::default();
@@ -238,8 +395,10 @@ pub(super) unsafe fn hertz_mindlin4(
 }
 
 /// The pair constants the kernel uses, a lane per pair.
-#[cfg(target_arch = "x86_64")]
-struct Params {
+pub(super) struct Params {
+    impact_velocity: __m256d,
+    kt_ratio: __m256d,
+    ct_ratio: __m256d,
     e_star: __m256d,
     g_star: __m256d,
     eta_n: __m256d,
@@ -249,7 +408,6 @@ struct Params {
     sqrt_8g_star: __m256d,
 }
 
-#[cfg(target_arch = "x86_64")]
 impl Params {
     /// The constants of each lane's pair of materials; one broadcast when all four lanes
     /// are the same pair (a one-material bed).
@@ -266,6 +424,9 @@ impl Params {
             };
         }
         Params {
+            impact_velocity: lane!(impact_velocity),
+            kt_ratio: lane!(kt_ratio),
+            ct_ratio: lane!(ct_ratio),
             e_star: lane!(e_star),
             g_star: lane!(g_star),
             eta_n: lane!(eta_n),
@@ -281,7 +442,6 @@ impl Params {
 ///
 /// # Safety
 /// AVX2; `offset` is 0, 4 or 8.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn rows(b: &[&Body; 4], offset: usize) -> [__m256d; 4] {
     // SAFETY: a Body is 12 doubles, 32-byte aligned (see `Body`).
@@ -301,7 +461,6 @@ unsafe fn rows(b: &[&Body; 4], offset: usize) -> [__m256d; 4] {
 
 /// The spring's stretch back from the capped force `t` (and the dashpot's share `c`):
 /// -(t + c) / kt where `springy`, else zero.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn spring_back(t: __m256d, c: __m256d, kt: __m256d, springy: __m256d) -> __m256d {
     // SAFETY: register operations only, in the caller's AVX2 context.
@@ -309,7 +468,6 @@ fn spring_back(t: __m256d, c: __m256d, kt: __m256d, springy: __m256d) -> __m256d
 }
 
 /// A projected component `p` rescaled by `s` where `turned` (zero where not `kept`).
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn rescaled(p: __m256d, s: __m256d, kept: __m256d, turned: __m256d) -> __m256d {
     // SAFETY: register operations only, in the caller's AVX2 context.
@@ -317,7 +475,6 @@ fn rescaled(p: __m256d, s: __m256d, kept: __m256d, turned: __m256d) -> __m256d {
 }
 
 /// -v, exactly (the sign flipped, as Rust's `-`).
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn neg(v: __m256d) -> __m256d {
     // SAFETY: register operations only, in the caller's AVX2 context.
@@ -325,7 +482,6 @@ fn neg(v: __m256d) -> __m256d {
 }
 
 /// Four lanes as an array.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn lanes(v: __m256d) -> [f64; 4] {
     let mut a = [0.0f64; 4];
@@ -335,7 +491,6 @@ fn lanes(v: __m256d) -> [f64; 4] {
 }
 
 /// `a . b` as nalgebra sums it: (ax bx + ay by) + az bz.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn dot(ax: __m256d, ay: __m256d, az: __m256d, bx: __m256d, by: __m256d, bz: __m256d) -> __m256d {
     // SAFETY: register operations only, in the caller's AVX2 context.
@@ -343,7 +498,6 @@ fn dot(ax: __m256d, ay: __m256d, az: __m256d, bx: __m256d, by: __m256d, bz: __m2
 }
 
 /// `a x b` as nalgebra computes it.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn cross(ax: __m256d, ay: __m256d, az: __m256d, bx: __m256d, by: __m256d, bz: __m256d) -> (__m256d, __m256d, __m256d) {
     // SAFETY: register operations only, in the caller's AVX2 context.
@@ -356,11 +510,11 @@ fn cross(ax: __m256d, ay: __m256d, az: __m256d, bx: __m256d, by: __m256d, bz: __
     }
 }
 
-#[cfg(all(test, target_arch = "x86_64"))]
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::material::{Material, MixingOptions, WallMaterial};
-    use crate::step::pairs::{BATCH, Pre, batch_geometry, evaluate};
+    use crate::step::pairs::{Pre, batch_geometry, evaluate};
 
     /// Uniform numbers in [0, 1) from `seed` (xorshift): scattered, and the same every run.
     fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
@@ -372,23 +526,29 @@ mod tests {
         }
     }
 
-    fn bits(o: &PairOut, h: &HertzHistory) -> Vec<u64> {
+    fn bits<H: std::fmt::Debug>(o: &PairOut, h: &H) -> (Vec<u64>, String) {
         let v = [o.force, o.torque_dir].into_iter().flat_map(|v| [v.x, v.y, v.z]);
-        v.chain([o.l_i, o.l_j]).chain(h.1.xi).map(f64::to_bits).collect()
+        (v.chain([o.l_i, o.l_j]).map(f64::to_bits).collect(), format!("{h:?}"))
     }
 
-    /// Pairs of every kind the pass meets (deep, ordinary, barely touching, apart within
-    /// reach, beyond it, coincident, in the edge window), two materials, stored springs
-    /// along the tangent plane, turned out of it and long enough to slide, in full and
-    /// partial quads: each lane's force, torque arms and history are the pair-by-pair
-    /// code's bit for bit, and the kernel declines exactly the quads with a pair in its
-    /// edge window.
     #[test]
     fn four_lanes_are_the_pair_by_pair_law_bit_for_bit() {
         if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
             eprintln!("no AVX2 here: nothing to compare");
             return;
         }
+        same_bits::<HertzLaw>(|xi| ((), TangentialHistory { xi }));
+        same_bits::<LinearLaw>(|xi| (StiffnessCache::default(), TangentialHistory { xi }));
+    }
+
+    /// Pairs of every kind the pass meets (deep, ordinary, barely touching, apart within
+    /// reach, beyond it, coincident, in the edge window), two materials, stored springs
+    /// along the tangent plane, turned out of it and long enough to slide, in full and
+    /// partial quads, each quad twice (the second time with the histories the first left,
+    /// so the linear law's stiffness comes from its cache): each lane's force, torque arms
+    /// and history are the pair-by-pair code's bit for bit, and the kernel declines exactly
+    /// the quads with a pair in its edge window.
+    fn same_bits<K: LaneLaw>(history: impl Fn([f64; 3]) -> K::History) {
         let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..Material::paper() };
         let table =
             PairTable::new(&[Material::paper(), soft], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
@@ -401,7 +561,7 @@ mod tests {
             let v = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5);
             v / v.norm()
         };
-        let (mut bodies, mut hist, mut edge) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut bodies, mut hist) = (Vec::new(), Vec::new());
         let n_pairs = 400;
         let mut w = uniform(0x2545_f491_4f6c_dd1d);
         for k in 0..n_pairs {
@@ -436,10 +596,9 @@ mod tests {
                 2 => t * 1e-9,
                 _ => t * 1e-5,
             };
-            hist.push(((), TangentialHistory { xi: xi.into() }));
-            edge.push((kind == 7 && k % 45 == 7) || (kind == 3 && k % 27 == 3));
+            hist.push(history(xi.into()));
         }
-        let (mut taken, mut declined, mut edges) = (0, 0, 0);
+        let (mut taken, mut declined) = (0, 0);
         let mut k0 = 0;
         while k0 < n_pairs {
             let m = 1 + (k0 / 4) % 4;
@@ -451,47 +610,57 @@ mod tests {
                 hk: std::array::from_fn(pick),
                 n: m,
             };
-            let mut lanes_hist = hist.clone();
-            let (mut out, mut near) = ([PairOut::default(); 4], [false; 4]);
-            // SAFETY: AVX2 and FMA checked above.
-            let done = unsafe {
-                hertz_mindlin4(&bodies, &q, reach, &table, &mut lanes_hist, dt, &mut out[..m], &mut near[..m])
-            };
-            let mut pre = [Pre::default(); BATCH];
-            batch_geometry::<HertzLaw>(&bodies, &q.is[..m], &q.js[..m], reach, &mut pre);
-            // In its edge window: within reach, not apart by more than half its overlap change
-            // this step, and touching by less than four times it (`Hertz::eval`).
-            let in_window = |p: &Pre| {
-                let h = 0.5 * p.g.v_rel.dot(&p.g.normal).abs() * dt;
-                let o = p.g.overlap;
-                p.near && o > -h && !(h == 0.0 && o <= 0.0) && o < 8.0 * h
-            };
-            let has_edge = pre[..m].iter().any(in_window);
-            edges += (k0..k0 + m).filter(|&k| edge[k]).count();
-            assert_eq!(done, !has_edge, "pairs {k0}..{}: the kernel declines a quad iff it has an edge pair", k0 + m);
-            if done {
-                taken += 1;
+            for _ in 0..2 {
+                let before = hist.clone();
+                let mut lanes_hist = hist.clone();
+                let (mut out, mut near) = ([PairOut::default(); 4], [false; 4]);
+                // SAFETY: AVX2 and FMA checked above.
+                let done = unsafe {
+                    law4::<K>(&bodies, &q, reach, &table, &mut lanes_hist, dt, &mut out[..m], &mut near[..m])
+                };
+                let mut pre = [Pre::default(); BATCH];
+                batch_geometry::<K>(&bodies, &q.is[..m], &q.js[..m], reach, &mut pre);
+                // In its edge window: within reach, not apart by more than half its overlap
+                // change this step, and touching by less than four times it.
+                let in_window = |p: &Pre| {
+                    let h = 0.5 * p.g.v_rel.dot(&p.g.normal).abs() * dt;
+                    let o = p.g.overlap;
+                    p.near && o > -h && !(h == 0.0 && o <= 0.0) && o < 8.0 * h
+                };
+                let has_edge = pre[..m].iter().any(in_window);
+                let name = K::name();
+                assert_eq!(done, !has_edge, "{name}, pairs {k0}..{}: declined iff an edge pair", k0 + m);
                 for l in 0..m {
                     let k = k0 + l;
-                    let mut h = hist[k];
                     let want = if pre[l].near {
-                        evaluate::<HertzLaw>(&pre[l], &table, &mut h, dt)
+                        evaluate::<K>(&pre[l], &table, &mut hist[k], dt)
                     } else {
-                        h = Default::default();
+                        hist[k] = Default::default();
                         PairOut::default()
                     };
-                    assert_eq!(near[l], pre[l].near, "pair {k}: within reach");
-                    assert_eq!(bits(&out[l], &lanes_hist[k]), bits(&want, &h), "pair {k} (kind {})", k % 9);
+                    if done {
+                        assert_eq!(near[l], pre[l].near, "{name}, pair {k}: within reach");
+                        assert_eq!(
+                            bits(&out[l], &lanes_hist[k]),
+                            bits(&want, &hist[k]),
+                            "{name}, pair {k} (kind {})",
+                            k % 9
+                        );
+                    }
                 }
-            } else {
-                declined += 1;
-                assert_eq!(lanes_hist, hist, "a declined quad leaves the histories alone");
+                if done {
+                    taken += 1;
+                } else {
+                    declined += 1;
+                    assert_eq!(
+                        format!("{lanes_hist:?}"),
+                        format!("{before:?}"),
+                        "a declined quad leaves the histories alone"
+                    );
+                }
             }
             k0 += m;
         }
-        assert!(
-            taken > 100 && declined >= edges.min(1),
-            "{taken} quads in lanes, {declined} declined, {edges} edge pairs"
-        );
+        assert!(taken > 200 && declined > 0, "{}: {taken} quads in lanes, {declined} declined", K::name());
     }
 }
