@@ -18,11 +18,12 @@ use std::arch::x86_64::*;
 use super::body::Body;
 use super::forces::Inputs;
 use super::pairs::{BATCH, PairOut};
-use crate::contact::normal::StiffnessCache;
-use crate::contact::{ContactLaw, HertzLaw, LinearLaw, TangentialHistory};
+use crate::contact::normal::{JkrHistory, StiffnessCache};
+use crate::contact::{ContactLaw, HertzLaw, Jkr, JkrLaw, LinearLaw, TangentialHistory};
 use crate::material::{PairParams, PairTable};
 use crate::math::Vec3;
 use std::any::TypeId;
+use std::f64::consts::PI;
 
 /// The histories of `L`'s pairs as `K`'s, when `L` is `K` (a test the compiler settles for
 /// each `L`).
@@ -40,7 +41,7 @@ pub(super) fn as_law<L: ContactLaw, K: ContactLaw>(h: &mut [L::History]) -> Opti
 #[inline(always)]
 pub(super) fn has_lanes<L: ContactLaw>() -> bool {
     let id = TypeId::of::<L>();
-    id == TypeId::of::<HertzLaw>() || id == TypeId::of::<LinearLaw>()
+    id == TypeId::of::<HertzLaw>() || id == TypeId::of::<LinearLaw>() || id == TypeId::of::<JkrLaw>()
 }
 
 /// Runs the groups of four of a batch of pairs (at most [`BATCH`]) through `K`'s kernel,
@@ -83,6 +84,17 @@ pub(super) unsafe fn groups<K: LaneLaw>(
 pub(super) trait LaneLaw: ContactLaw {
     /// Whether the dashpot may not pull (`Viscous<true>`).
     const NO_TENSION: bool;
+    /// Whether the normal part averages over the edge window (Hertz, linear: a contact
+    /// exists from overlap -h on, and its window mean is taken pair by pair); else the
+    /// part says itself which lanes touch ([`LaneLaw::touching`]).
+    const WINDOWED: bool;
+    /// For a law that is not windowed: which of the lanes `within` reach are in contact.
+    ///
+    /// # Safety
+    /// AVX2 and FMA.
+    unsafe fn touching(_: &Params, _: &Inside, within: __m256d, _: &[Self::History], _: &[usize; 4]) -> __m256d {
+        within
+    }
     /// The normal part inside the contact, for the lanes of `g` (`live`: those in use).
     ///
     /// # Safety
@@ -121,6 +133,7 @@ pub(super) struct Inside {
 
 impl LaneLaw for HertzLaw {
     const NO_TENSION: bool = true;
+    const WINDOWED: bool = true;
 
     #[inline(always)]
     unsafe fn normal(p: &Params, g: &Inside, live: __m256d, _: &[Self::History], _: &[usize; 4]) -> Normal {
@@ -162,6 +175,7 @@ impl LaneLaw for HertzLaw {
 
 impl LaneLaw for LinearLaw {
     const NO_TENSION: bool = false;
+    const WINDOWED: bool = true;
 
     #[inline(always)]
     unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal {
@@ -200,6 +214,119 @@ impl LaneLaw for LinearLaw {
     #[inline(always)]
     fn keep(h: &mut Self::History, xi: [f64; 3], n: &Normal, l: usize) {
         *h = (StiffnessCache::new(n.state[0][l], n.state[1][l]), TangentialHistory { xi });
+    }
+}
+
+impl LaneLaw for JkrLaw {
+    const NO_TENSION: bool = true;
+    const WINDOWED: bool = false;
+
+    #[inline(always)]
+    unsafe fn touching(p: &Params, g: &Inside, within: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> __m256d {
+        // As `Jkr::eval`: a pair without a neck touches from overlap 0 on; a neck holds
+        // down to the break overlap (taken lane by lane, where a neck is under tension).
+        // SAFETY: register operations only, in the caller's AVX2 context.
+        unsafe {
+            let (overlap, r_eff) = (lanes(g.overlap), lanes(g.r_eff));
+            let (w, e) = (lanes(p.work_of_adhesion), lanes(p.e_star));
+            let within = _mm256_movemask_pd(within);
+            let mut bits = 0;
+            for l in 0..4 {
+                let h = &hist[hk[l]].0;
+                let apart = if !h.engaged {
+                    overlap[l] < 0.0
+                } else {
+                    overlap[l] < 0.0 && overlap[l] < Jkr::break_overlap_of(w[l], e[l], r_eff[l])
+                };
+                bits |= (((within >> l & 1 == 1) && !apart) as i32) << l;
+            }
+            mask_of(bits)
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal {
+        // SAFETY: register operations only, in the caller's AVX2 context.
+        unsafe {
+            // The contact radius: Newton on x^4 - c R x - R delta from the last radius or the
+            // upper bound, as `Jkr::solve_sqrt_radius`, every lane stopping where it would.
+            let c =
+                _mm256_sqrt_pd(_mm256_div_pd(_mm256_mul_pd(_mm256_set1_pd(2.0 * PI), p.work_of_adhesion), p.e_star));
+            let cr = _mm256_mul_pd(c, g.r_eff);
+            let rd = _mm256_mul_pd(g.r_eff, g.overlap);
+            let zero = _mm256_setzero_pd();
+            let four = _mm256_set1_pd(4.0);
+            let guess =
+                _mm256_setr_pd(hist[hk[0]].0.sqrt_a, hist[hk[1]].0.sqrt_a, hist[hk[2]].0.sqrt_a, hist[hk[3]].0.sqrt_a);
+            let slope = _mm256_sub_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(four, guess), guess), guess), cr);
+            let usable = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(guess, zero),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(four, guess), guess), guess), cr),
+            );
+            let g4 = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(guess, guess), guess), guess);
+            let fg = _mm256_sub_pd(_mm256_sub_pd(g4, _mm256_mul_pd(cr, guess)), rd);
+            let stepped = _mm256_sub_pd(guess, _mm256_div_pd(fg, slope));
+            let from_guess = _mm256_blendv_pd(guess, stepped, _mm256_cmp_pd::<_CMP_LT_OQ>(fg, zero));
+            let fresh = _mm256_movemask_pd(_mm256_andnot_pd(usable, live));
+            let mut x = from_guess;
+            if fresh != 0 {
+                let (cr, rd) = (lanes(cr), lanes(rd));
+                let bound: [f64; 4] = std::array::from_fn(|l| Jkr::upper_bound(cr[l], rd[l]));
+                x = _mm256_blendv_pd(_mm256_loadu_pd(bound.as_ptr()), from_guess, usable);
+            }
+            let mut active = _mm256_andnot_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(x, zero), live);
+            for _ in 0..100 {
+                if _mm256_movemask_pd(active) == 0 {
+                    break;
+                }
+                let x3 = _mm256_mul_pd(_mm256_mul_pd(x, x), x);
+                let f = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(x3, x), _mm256_mul_pd(cr, x)), rd);
+                let df = _mm256_sub_pd(_mm256_mul_pd(four, x3), cr);
+                let stop = _mm256_or_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(df, zero), _mm256_cmp_pd::<_CMP_LE_OQ>(f, zero));
+                active = _mm256_andnot_pd(stop, active);
+                let dx = _mm256_div_pd(f, df);
+                x = _mm256_blendv_pd(x, _mm256_sub_pd(x, dx), active);
+                let small = _mm256_cmp_pd::<_CMP_LE_OQ>(dx, _mm256_mul_pd(_mm256_set1_pd(1e-15), x));
+                active = _mm256_andnot_pd(small, active);
+            }
+            let a = _mm256_mul_pd(x, x);
+            let sam = _mm256_sqrt_pd(_mm256_mul_pd(a, g.m_eff));
+            // `Jkr::force_at_radius`.
+            let a3 = _mm256_mul_pd(_mm256_mul_pd(a, a), a);
+            let elastic = _mm256_div_pd(
+                _mm256_mul_pd(_mm256_mul_pd(four, p.e_star), a3),
+                _mm256_mul_pd(_mm256_set1_pd(3.0), g.r_eff),
+            );
+            let surface = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(8.0 * PI), p.work_of_adhesion), p.e_star);
+            let f_el = _mm256_sub_pd(elastic, _mm256_sqrt_pd(_mm256_mul_pd(surface, a3)));
+            Normal {
+                f_el,
+                scale: _mm256_mul_pd(p.sqrt_2e_star, sam),
+                kt: _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(8.0), p.g_star), a),
+                ct: _mm256_mul_pd(_mm256_mul_pd(p.eta_t, p.sqrt_8g_star), sam),
+                state: [lanes(x), [0.0; 4]],
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn stretch(h: &Self::History) -> [f64; 3] {
+        h.1.xi
+    }
+
+    #[inline(always)]
+    fn keep(h: &mut Self::History, xi: [f64; 3], n: &Normal, l: usize) {
+        *h = (JkrHistory { engaged: true, sqrt_a: n.state[0][l] }, TangentialHistory { xi });
+    }
+}
+
+/// Lanes set where bit l of `bits` is.
+#[inline(always)]
+fn mask_of(bits: i32) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe {
+        let each = _mm256_setr_epi64x(1, 2, 4, 8);
+        _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(bits as i64), each), each))
     }
 }
 
@@ -292,19 +419,23 @@ pub(super) unsafe fn law4<K: LaneLaw>(
     let vn = dot(vrx, vry, vrz, nx, ny, nz);
     let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vn);
     let h = _mm256_mul_pd(_mm256_mul_pd(half, abs), _mm256_set1_pd(dt));
-    let none = _mm256_or_pd(
-        _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, neg(h)),
-        _mm256_and_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(h, zero), _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, zero)),
-    );
-    let interior = _mm256_cmp_pd::<_CMP_GE_OQ>(overlap, _mm256_mul_pd(_mm256_set1_pd(8.0), h));
-    let touching = _mm256_andnot_pd(none, within);
-    if _mm256_movemask_pd(_mm256_andnot_pd(interior, touching)) != 0 {
-        return false;
-    }
-    let live = _mm256_and_pd(touching, interior);
-
     let p = Params::of(table, &bi, &bj);
     let inside = Inside { overlap, r_eff, m_eff, a, sam, h };
+    let live = if K::WINDOWED {
+        let none = _mm256_or_pd(
+            _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, neg(h)),
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(h, zero), _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, zero)),
+        );
+        let interior = _mm256_cmp_pd::<_CMP_GE_OQ>(overlap, _mm256_mul_pd(_mm256_set1_pd(8.0), h));
+        let touching = _mm256_andnot_pd(none, within);
+        if _mm256_movemask_pd(_mm256_andnot_pd(interior, touching)) != 0 {
+            return false;
+        }
+        _mm256_and_pd(touching, interior)
+    } else {
+        // SAFETY: the caller has AVX2 and FMA.
+        unsafe { K::touching(&p, &inside, within, hist, &q.hk) }
+    };
     // SAFETY: the caller has AVX2 and FMA.
     let normal = unsafe { K::normal(&p, &inside, live, hist, &q.hk) };
     let f_d = _mm256_mul_pd(_mm256_mul_pd(p.eta_n, normal.scale), vn);
@@ -396,6 +527,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
 
 /// The pair constants the kernel uses, a lane per pair.
 pub(super) struct Params {
+    work_of_adhesion: __m256d,
     impact_velocity: __m256d,
     kt_ratio: __m256d,
     ct_ratio: __m256d,
@@ -424,6 +556,7 @@ impl Params {
             };
         }
         Params {
+            work_of_adhesion: lane!(work_of_adhesion),
             impact_velocity: lane!(impact_velocity),
             kt_ratio: lane!(kt_ratio),
             ct_ratio: lane!(ct_ratio),
@@ -537,8 +670,14 @@ mod tests {
             eprintln!("no AVX2 here: nothing to compare");
             return;
         }
-        same_bits::<HertzLaw>(|xi| ((), TangentialHistory { xi }));
-        same_bits::<LinearLaw>(|xi| (StiffnessCache::default(), TangentialHistory { xi }));
+        same_bits::<HertzLaw>(0.0, 1e-9, |xi, _| ((), TangentialHistory { xi }));
+        same_bits::<LinearLaw>(0.0, 1e-9, |xi, _| (StiffnessCache::default(), TangentialHistory { xi }));
+        // Necks formed or not, Newton started from nothing, from below the root, from the
+        // unstable branch and from above.
+        same_bits::<JkrLaw>(0.02, 3e-9, |xi, k| {
+            let sqrt_a = [0.0, 4e-4, 1e-6, 1e-3, 6e-4][k % 5];
+            (JkrHistory { engaged: k % 3 != 0, sqrt_a }, TangentialHistory { xi })
+        });
     }
 
     /// Pairs of every kind the pass meets (deep, ordinary, barely touching, apart within
@@ -548,14 +687,13 @@ mod tests {
     /// so the linear law's stiffness comes from its cache): each lane's force, torque arms
     /// and history are the pair-by-pair code's bit for bit, and the kernel declines exactly
     /// the quads with a pair in its edge window.
-    fn same_bits<K: LaneLaw>(history: impl Fn([f64; 3]) -> K::History) {
-        let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..Material::paper() };
+    fn same_bits<K: LaneLaw>(surface_energy: f64, reach: f64, history: impl Fn([f64; 3], usize) -> K::History) {
+        let hard = Material { surface_energy, ..Material::paper() };
+        let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..hard };
         let table =
-            PairTable::new(&[Material::paper(), soft], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
-                (0.3, 0.3)
-            })
-            .unwrap();
-        let (dt, reach, r) = (1e-8, 1e-9, 1e-5);
+            PairTable::new(&[hard, soft], &[WallMaterial::default(); 6], MixingOptions::default(), |_| (0.3, 0.3))
+                .unwrap();
+        let (dt, r) = (1e-8, 1e-5);
         let mut u = uniform(0x9e37_79b9_7f4a_7c15);
         let mut unit = || {
             let v = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5);
@@ -596,7 +734,7 @@ mod tests {
                 2 => t * 1e-9,
                 _ => t * 1e-5,
             };
-            hist.push(history(xi.into()));
+            hist.push(history(xi.into(), k));
         }
         let (mut taken, mut declined) = (0, 0);
         let mut k0 = 0;
@@ -627,7 +765,7 @@ mod tests {
                     let o = p.g.overlap;
                     p.near && o > -h && !(h == 0.0 && o <= 0.0) && o < 8.0 * h
                 };
-                let has_edge = pre[..m].iter().any(in_window);
+                let has_edge = K::WINDOWED && pre[..m].iter().any(in_window);
                 let name = K::name();
                 assert_eq!(done, !has_edge, "{name}, pairs {k0}..{}: declined iff an edge pair", k0 + m);
                 for l in 0..m {
@@ -661,6 +799,10 @@ mod tests {
             }
             k0 += m;
         }
-        assert!(taken > 200 && declined > 0, "{}: {taken} quads in lanes, {declined} declined", K::name());
+        assert!(
+            taken > 200 && (declined > 0) == K::WINDOWED,
+            "{}: {taken} quads in lanes, {declined} declined",
+            K::name()
+        );
     }
 }

@@ -402,13 +402,15 @@ fn evaluate_batch<L: ContactLaw>(
     let mut done = [false; BATCH / 4];
     #[cfg(target_arch = "x86_64")]
     if wide {
-        use crate::contact::{HertzLaw, LinearLaw};
+        use crate::contact::{HertzLaw, JkrLaw, LinearLaw};
         // SAFETY (both calls): `wide` holds only where `crate::isa::avx2()` said the
         // processor has AVX2 and FMA.
         if let Some(hh) = law_lanes::as_law::<L, HertzLaw>(hist) {
             unsafe { law_lanes::groups::<HertzLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
         } else if let Some(hh) = law_lanes::as_law::<L, LinearLaw>(hist) {
             unsafe { law_lanes::groups::<LinearLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
+        } else if let Some(hh) = law_lanes::as_law::<L, JkrLaw>(hist) {
+            unsafe { law_lanes::groups::<JkrLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
         }
     }
     let one_by_one = |g0: usize,

@@ -42,10 +42,23 @@ impl Jkr {
 
     /// Overlap at which the neck breaks (negative), m.
     pub fn break_overlap(p: &PairParams, r_eff: f64) -> f64 {
+        Self::break_overlap_of(p.work_of_adhesion, p.e_star, r_eff)
+    }
+
+    /// [`Jkr::break_overlap`] for work of adhesion `w` and modulus `e_star`.
+    #[inline(always)]
+    pub(crate) fn break_overlap_of(w: f64, e_star: f64, r_eff: f64) -> f64 {
         // At d delta/d a = 0: x^3 = c R / 4, delta_c = -3/4 c x.
-        let c = Self::c(p);
+        let c = (2.0 * PI * w / e_star).sqrt();
         let x = (c * r_eff / 4.0).cbrt();
         -0.75 * c * x
+    }
+
+    /// An upper bound of sqrt(a), where Newton starts without a usable guess: x0^4 >= 2 c R x0
+    /// and x0^4 >= 2 R delta, so f(x0) >= 0.
+    #[inline(always)]
+    pub(crate) fn upper_bound(cr: f64, rd: f64) -> f64 {
+        (2.0 * cr).cbrt().max((2.0 * rd.max(0.0)).sqrt().sqrt())
     }
 
     /// Contact radius on the stable branch for `overlap` >= the break overlap, m.
@@ -73,8 +86,7 @@ impl Jkr {
                 guess
             }
         } else {
-            // x0^4 >= 2 c R x0 and x0^4 >= 2 R delta, so f(x0) >= 0: an upper bound.
-            (2.0 * cr).cbrt().max((2.0 * rd.max(0.0)).sqrt().sqrt())
+            Self::upper_bound(cr, rd)
         };
         if x == 0.0 {
             return 0.0;

@@ -6,6 +6,7 @@ mod linear;
 
 pub use hertz::Hertz;
 pub use jkr::Jkr;
+pub(crate) use jkr::JkrHistory;
 pub use linear::LinearSpring;
 pub(crate) use linear::StiffnessCache;
 
