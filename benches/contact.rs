@@ -3,7 +3,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dem_core::Vec3;
-use dem_core::contact::{ContactGeometry, ContactLaw, HertzLaw, JkrLaw, LinearLaw};
+use dem_core::contact::{ContactGeometry, ContactLaw, HertzLaw, JkrLaw, LinearLaw, Spin};
 use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use std::hint::black_box;
@@ -41,7 +41,7 @@ fn bench_law<L: ContactLaw>(c: &mut Criterion, name: &str) {
         b.iter(|| {
             let mut acc = Vec3::zeros();
             for (geo, h) in geo.iter().zip(hist.iter_mut()) {
-                if let Some(f) = L::evaluate(&p, geo, h, 1e-8) {
+                if let Some(f) = L::evaluate(&p, geo, &Spin::default(), h, 1e-8) {
                     acc += f.force;
                 }
             }

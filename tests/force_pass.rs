@@ -7,18 +7,18 @@
 mod common;
 
 use common::*;
-use dem_core::contact::{ContactGeometry, ContactLaw, HertzLaw, JkrLaw, LinearLaw};
-use dem_core::material::{DampingMapping, Material, effective_mass, effective_radius};
+use dem_core::contact::{Cdt, ContactGeometry, ContactLaw, Epsd2, HertzLaw, JkrLaw, LinearLaw, Rolled, Spin};
+use dem_core::material::{DampingMapping, Material, WallMaterial, effective_mass, effective_radius};
 use dem_core::neighbor::brute_force_pairs;
 use dem_core::particles::Particles;
 use dem_core::simulation::{Settings, Simulation};
 use dem_core::walls::{BoxWalls, PlateMotion};
 use dem_core::{Aabb, Vec3};
 
-fn check<L: ContactLaw>(surface_energy: f64) {
+fn check<L: ContactLaw>(surface_energy: f64, rolling_friction: f64) {
     let (pos, rad, vel, omega, b) = jostled_lattice(15, 7);
     let n = pos.len();
-    let mat = Material { surface_energy, ..paper_material(0.5) };
+    let mat = Material { surface_energy, rolling_friction, ..paper_material(0.5) };
     let mut p = Particles::new(pos, rad, vec![0; n], &[mat]).unwrap();
     p.vel = vel;
     p.omega = omega;
@@ -31,7 +31,7 @@ fn check<L: ContactLaw>(surface_energy: f64) {
     assert!(sim.cross_pair_fraction() > 0.1, "the state must exercise cross-block pairs");
 
     let (mut force, mut torque) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
-    let mut touching = 0;
+    let (mut touching, mut rolling) = (0, 0.0);
     let reach = 0.05 * R;
     for (i, j) in brute_force_pairs(&p.pos, &p.radius, reach) {
         let (i, j) = (i as usize, j as usize);
@@ -44,15 +44,18 @@ fn check<L: ContactLaw>(surface_energy: f64) {
         let r_eff = effective_radius(p.radius[i], p.radius[j]);
         let g = ContactGeometry::new(overlap, normal, r_eff, effective_mass(p.mass[i], p.mass[j]), v_rel);
         let mut h = L::History::default();
-        if let Some(c) = L::evaluate(table.pair(0, 0), &g, &mut h, 1e-8) {
+        let spin = Spin::pair(p.omega[i], p.mass[i], p.radius[i], p.omega[j], p.mass[j], p.radius[j]);
+        if let Some(c) = L::evaluate(table.pair(0, 0), &g, &spin, &mut h, 1e-8) {
             touching += 1;
             force[i] += c.force;
             force[j] -= c.force;
-            torque[i] += l_i * c.torque_dir;
-            torque[j] += l_j * c.torque_dir;
+            torque[i] += l_i * c.torque_dir + c.rolling_torque;
+            torque[j] += l_j * c.torque_dir - c.rolling_torque;
+            rolling += c.rolling_torque.norm();
         }
     }
     assert!(touching > n, "{touching} contacts among {n} particles");
+    assert_eq!(rolling > 0.0, L::ROLLS, "{}: rolling torques {rolling:e}", L::name());
     let scale_f = force.iter().map(|f| f.norm()).fold(0.0, f64::max);
     let scale_t = torque.iter().map(|t| t.norm()).fold(0.0, f64::max);
     for i in 0..n {
@@ -73,17 +76,26 @@ fn check<L: ContactLaw>(surface_energy: f64) {
 
 #[test]
 fn block_pass_equals_reference_sum_hertz_mindlin() {
-    check::<HertzLaw>(0.0);
+    check::<HertzLaw>(0.0, 0.0);
 }
 
 #[test]
 fn block_pass_equals_reference_sum_linear() {
-    check::<LinearLaw>(0.0);
+    check::<LinearLaw>(0.0, 0.0);
 }
 
 #[test]
 fn block_pass_equals_reference_sum_jkr() {
-    check::<JkrLaw>(0.05);
+    check::<JkrLaw>(0.05, 0.0);
+}
+
+/// The rolling couples, on i and the opposite on j, through local and cross pairs alike.
+#[test]
+fn block_pass_equals_reference_sum_with_rolling_resistance() {
+    check::<Rolled<HertzLaw, Epsd2>>(0.0, 0.1);
+    check::<Rolled<HertzLaw, Cdt>>(0.0, 0.1);
+    check::<Rolled<JkrLaw, Epsd2>>(0.05, 0.1);
+    check::<Rolled<LinearLaw, Cdt>>(0.0, 0.1);
 }
 
 /// A pass evaluates a pair only within the law's reach, and for a non-adhesive law only
@@ -109,7 +121,7 @@ fn window_pair<L: ContactLaw>(gap_in_windows: f64) -> (Vec3, Option<Vec3>) {
     let settings = Settings { dt, skin: 0.1 * R, max_radius: 0.0 };
     let sim = Simulation::<L>::new(p.clone(), walls, table.clone(), settings).unwrap();
     let g = ContactGeometry::new(-gap, Vec3::x(), 0.5 * R, 0.5 * p.mass[0], p.vel[0] - p.vel[1]);
-    let want = L::evaluate(table.pair(0, 0), &g, &mut L::History::default(), dt).map(|c| c.force);
+    let want = L::evaluate(table.pair(0, 0), &g, &Spin::default(), &mut L::History::default(), dt).map(|c| c.force);
     (sim.particles.force[0], want)
 }
 
@@ -128,22 +140,34 @@ fn a_pair_inside_its_edge_window_keeps_its_force() {
 
 /// 400 steps of `p` in a closed box under gravity with growth `g`, on a pool of `threads`,
 /// the plate coming down onto the top layer and stopping 0.1 R into it: the particles, the
-/// neighbour-list builds and the final contacts.
+/// neighbour-list builds and the final contacts. Hertz-Mindlin, or law `L` with rolling
+/// coefficient `mu_r` (particles and walls).
 fn steps_on<G: dem_core::effects::Growth + Send>(
     threads: usize,
     p: &Particles,
     b: Aabb,
     settings: Settings,
-    mut g: G,
+    g: G,
 ) -> (Particles, u64, usize) {
-    let mat = paper_material(0.5);
-    let table = table::<HertzLaw>(mat, wall(0.2), DampingMapping::Paper);
+    steps_of::<HertzLaw, G>(threads, p, b, settings, g, 0.0)
+}
+
+fn steps_of<L: ContactLaw, G: dem_core::effects::Growth + Send>(
+    threads: usize,
+    p: &Particles,
+    b: Aabb,
+    settings: Settings,
+    mut g: G,
+    mu_r: f64,
+) -> (Particles, u64, usize) {
+    let mat = Material { rolling_friction: mu_r, ..paper_material(0.5) };
+    let table = table::<L>(mat, WallMaterial { rolling_friction: mu_r, ..wall(0.2) }, DampingMapping::Paper);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let mut walls = BoxWalls::closed(b);
     // The top layer's surfaces are R below the lid.
     walls.plate = PlateMotion { velocity: -3.0, stop_at: Some(b.hi.z - 1.1 * R), servo: None };
     pool.install(|| {
-        let mut sim = Simulation::<HertzLaw>::new(p.clone(), walls, table, settings).unwrap();
+        let mut sim = Simulation::<L>::new(p.clone(), walls, table, settings).unwrap();
         let mut pressed = false;
         for _ in 0..400 {
             sim.step(&dem_core::effects::Gravity::earth(), &mut g);
@@ -259,4 +283,43 @@ fn growth_in_the_fused_pass_agrees_bitwise_with_its_own_pass() {
             && q.inv_inertia == reference.inv_inertia;
         assert!(same, "{threads} thread(s), fused {fused}: the run differs from growth in its own pass on one thread");
     }
+}
+
+/// With rolling resistance (both models), runs do not depend on the threads, and the fused
+/// and separate step passes agree: bit for bit, as without it.
+#[test]
+fn rolling_runs_are_bit_identical_across_threads_and_passes() {
+    let (pos, rad, vel, omega, b) = jostled_lattice(15, 11);
+    let n = pos.len();
+    let mat = paper_material(0.5);
+    let mut p = Particles::new(pos, rad, vec![0; n], &[mat]).unwrap();
+    p.vel = vel.iter().map(|v| v * 20.0).collect();
+    p.omega = omega;
+    p.sync_predicted();
+    let settings = Settings { dt: 2e-8, skin: 0.1 * R, max_radius: 0.0 };
+    fn compare<L: ContactLaw>(p: &Particles, b: Aabb, settings: Settings) {
+        let run = |threads: usize, fused: bool, mu_r: f64| {
+            if fused {
+                steps_of::<L, _>(threads, p, b, settings, dem_core::effects::NoGrowth, mu_r).0
+            } else {
+                steps_of::<L, _>(threads, p, b, settings, SameSize, mu_r).0
+            }
+        };
+        let reference = run(1, false, 0.2);
+        // The rolling part acts: the same run without its coefficient differs.
+        assert!(run(1, false, 0.0).omega != reference.omega, "{}: rolling changed nothing", L::name());
+        for (threads, fused) in [(1, true), (2, true), (2, false)] {
+            let q = run(threads, fused, 0.2);
+            assert!(
+                q.pos == reference.pos
+                    && q.vel == reference.vel
+                    && q.omega == reference.omega
+                    && q.force == reference.force,
+                "{}: {threads} thread(s), fused {fused}: the run differs from one thread's",
+                L::name()
+            );
+        }
+    }
+    compare::<Rolled<HertzLaw, Epsd2>>(&p, b, settings);
+    compare::<Rolled<HertzLaw, Cdt>>(&p, b, settings);
 }

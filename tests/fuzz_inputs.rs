@@ -7,7 +7,7 @@
 //! persistence. The default run generates about 100 000 inputs in total (see [`SHARE`]);
 //! `DEM_FUZZ_CASES=N` scales the total to N (e.g. 1000000 for a long run).
 
-use dem_core::case::{LoadedCase, Readers, Resolved, apply_override, case_from_table, load_case_str};
+use dem_core::case::{LoadedCase, Readers, Resolved, RollingKind, apply_override, case_from_table, load_case_str};
 use dem_core::io::{InitialState, read_csv, read_lammps_data, write_csv, write_lammps_data};
 use dem_core::{Aabb, Vec3};
 use proptest::prelude::*;
@@ -132,10 +132,21 @@ fn any_lit() -> impl Strategy<Value = String> {
 }
 
 const SECTIONS: &[(&str, &[&str])] = &[
-    ("material", &["density", "youngs_modulus", "poisson_ratio", "restitution", "friction", "surface_energy"]),
+    (
+        "material",
+        &[
+            "density",
+            "youngs_modulus",
+            "poisson_ratio",
+            "restitution",
+            "friction",
+            "surface_energy",
+            "rolling_friction",
+        ],
+    ),
     ("particles", &["count", "radius", "diameter", "distribution", "initial_state"]),
-    ("container", &["size", "origin", "height_from", "wall_friction", "faces"]),
-    ("contact", &["law", "damping", "impact_velocity", "kt_ratio", "ct_ratio"]),
+    ("container", &["size", "origin", "height_from", "wall_friction", "wall_rolling_friction", "faces"]),
+    ("contact", &["law", "damping", "impact_velocity", "kt_ratio", "ct_ratio", "rolling"]),
     ("effects", &["gravity", "gravity_acceleration", "friction", "adhesion"]),
     ("time", &["step", "rayleigh_fraction", "allow_beyond_critical"]),
     ("neighbor", &["skin", "skin_factor"]),
@@ -208,6 +219,14 @@ fn value_for(k: &'static str) -> BoxedStrategy<String> {
         "seed" | "hold" => int_lit().boxed(),
         "law" => prop::sample::select(vec!["\"hertz\"", "\"jkr\"", "\"linear\"", "\"dmt\""]).prop_map(str::to_string).boxed(),
         "damping" => prop::sample::select(vec!["\"paper\"", "\"restitution_exact\"", "\"none\""]).prop_map(str::to_string).boxed(),
+        "rolling" => prop::sample::select(vec!["\"none\"", "\"cdt\"", "\"epsd2\"", "\"sds\"", "\"CDT\""]).prop_map(str::to_string).boxed(),
+        // Mostly zero or a plausible coefficient, so that the rolling rules are reached.
+        "rolling_friction" | "wall_rolling_friction" => prop_oneof![
+            2 => Just("0.0".to_string()),
+            2 => prop::sample::select(vec!["0.05", "0.2", "1.0", "-0.1"]).prop_map(str::to_string),
+            1 => float_lit(),
+        ]
+        .boxed(),
         "kind" => prop::sample::select(vec!["\"free_fall\"", "\"grow_in_place\"", "\"ff\""]).prop_map(str::to_string).boxed(),
         "gravity" | "friction_on" | "adhesion" | "allow_beyond_critical" | "gravity_during_growth" | "adaptive_step"
         | "relax_until_quiescent" => any::<bool>().prop_map(|b| b.to_string()).boxed(),
@@ -238,8 +257,8 @@ fn value_for(k: &'static str) -> BoxedStrategy<String> {
         "compress_to" => (prop::sample::select(vec!["height", "porosity", "pressure", "gain", "tolerance"]), float_lit(), float_lit())
             .prop_map(|(k, a, b)| format!("{{ {k} = {a}, max_velocity = {b} }}"))
             .boxed(),
-        "faces" => (prop::sample::select(vec!["floor", "top", "x_min", "y_max", "side"]), float_lit(), float_lit())
-            .prop_map(|(f, a, b)| format!("{{ {f} = {{ friction = {a}, work_of_adhesion = {b} }} }}"))
+        "faces" => (prop::sample::select(vec!["floor", "top", "x_min", "y_max", "side"]), float_lit(), float_lit(), float_lit())
+            .prop_map(|(f, a, b, c)| format!("{{ {f} = {{ friction = {a}, work_of_adhesion = {b}, rolling_friction = {c} }} }}"))
             .boxed(),
         "initial_state" | "height_from" | "name" | "description" => word().boxed(),
         _ => float_lit().boxed(),
@@ -328,6 +347,23 @@ fn resolve(lc: &LoadedCase) -> bool {
             assert!(res.skin.is_finite() && res.skin > 0.0);
             let s = res.bounds.size();
             assert!(s.iter().all(|v| v.is_finite() && *v > 0.0), "box {:?}", res.bounds);
+            // Rolling resistance: a model comes with friction and a coefficient somewhere, a
+            // coefficient with a model; every coefficient is finite and >= 0.
+            let mu_r =
+                std::iter::once(res.material.rolling_friction).chain(res.walls.iter().map(|w| w.rolling_friction));
+            let mu_r: Vec<f64> = mu_r.collect();
+            assert!(mu_r.iter().all(|m| m.is_finite() && *m >= 0.0), "{mu_r:?}");
+            let any = mu_r.iter().any(|&m| m > 0.0);
+            if res.rolling == RollingKind::None {
+                assert!(!any, "rolling coefficients {mu_r:?} without a model");
+            } else {
+                assert!(
+                    res.friction && any,
+                    "{:?} with friction {} and coefficients {mu_r:?}",
+                    res.rolling,
+                    res.friction
+                );
+            }
             OK_COUNT.fetch_add(1, Ordering::Relaxed);
             true
         }
@@ -407,6 +443,8 @@ const TOKENS: &[&[u8]] = &[
     b"count = 0\n",
     b"[protocol]\n",
     b"law = \"jkr\"\n",
+    b"rolling = \"cdt\"\n",
+    b"rolling_friction = 0.1\n",
     b"step = 1e-3\n",
 ];
 
@@ -497,7 +535,7 @@ fn key_path() -> impl Strategy<Value = String> {
         1 => key_name(),
         1 => prop::collection::vec(key_name(), 1..5).prop_map(|v| v.join(".")),
         1 => "[a-z._ ]{0,12}",
-        1 => prop::sample::select(vec!["", ".", "a..b", "material.", ".material", "material.density.x", "protocol.quiescence.hold", "container.faces.floor.friction", " time . step "]).prop_map(str::to_string),
+        1 => prop::sample::select(vec!["", ".", "a..b", "material.", ".material", "material.density.x", "protocol.quiescence.hold", "container.faces.floor.friction", " time . step ", "contact.rolling", "material.rolling_friction", "container.faces.floor.rolling_friction", "container.wall_rolling_friction"]).prop_map(str::to_string),
     ]
 }
 

@@ -514,7 +514,7 @@ fn at_rest_without_gravity_nothing_moves_every_law() {
 
 mod energy {
     use super::common::*;
-    use dem_core::contact::{ContactLaw, Frictionless, Hertz, HertzLaw, Law, NoDamping};
+    use dem_core::contact::{Cdt, ContactLaw, Epsd2, Frictionless, Hertz, HertzLaw, Law, NoDamping, Rolled};
     use dem_core::effects::{Gravity, NoGrowth};
     use dem_core::material::{DampingMapping, Material};
     use dem_core::simulation::Simulation;
@@ -596,14 +596,29 @@ mod energy {
 
     #[test]
     fn damped_bed_never_gains_energy() {
+        damped_bed::<HertzLaw>(0.0);
+    }
+
+    /// With rolling resistance too: EPSD2's spring stores (its energy is in the contact
+    /// energy) and releases no more than it took, CDT only takes.
+    #[test]
+    fn damped_bed_with_rolling_resistance_never_gains_energy() {
+        damped_bed::<Rolled<HertzLaw, Epsd2>>(0.2);
+        damped_bed::<Rolled<HertzLaw, Cdt>>(0.2);
+    }
+
+    /// The bed of `bed` settling under gravity (restitution 0.8, friction 0.3, rolling
+    /// coefficient `mu_r` between particles): its energy never rises by 1% of the start's.
+    fn damped_bed<L: ContactLaw>(mu_r: f64) {
         let mat = Material {
             youngs_modulus: 6.3e7,
             restitution: 0.8,
             friction: 0.3,
             surface_energy: 0.0,
+            rolling_friction: mu_r,
             ..Material::paper()
         };
-        let mut s = bed::<HertzLaw>(mat, 0.3);
+        let mut s = bed::<L>(mat, 0.3);
         let e0 = total(&s);
         let g = Gravity::earth();
         let (mut lowest, mut worst_rise) = (e0, 0.0f64);
@@ -616,7 +631,10 @@ mod energy {
             }
         }
         let e1 = total(&s);
-        println!("damped bed: energy {e0:e} -> {e1:e} J, worst rise above the running minimum {worst_rise:e} of E0");
+        println!(
+            "damped bed, {}: energy {e0:e} -> {e1:e} J, worst rise above the running minimum {worst_rise:e} of E0",
+            L::name()
+        );
         assert!(worst_rise < 0.01, "energy rose by {worst_rise:e} of E0");
         assert!(e1 < e0, "dissipation is positive");
     }

@@ -169,3 +169,21 @@ def test_result_bounds_has_the_hdf5_name_and_box_is_its_deprecated_alias(quick_r
         old = r.box
     assert np.array_equal(old, r.bounds)
     assert "bounds" in r.snapshot(0) and "box" not in r.snapshot(0)
+
+
+def test_rolling_resistance_is_recorded_with_the_law_and_material(quick_result: dem.Result, tmp_path: Path) -> None:
+    # Without the key: the plain law, and the case records the default.
+    assert quick_result.info["contact_law"] == "hertz+viscous-no-tension+mindlin"
+    assert quick_result.case["contact"]["rolling"] == "none" and quick_result.case["material"]["rolling_friction"] == 0.0
+    over = FAST + ["contact.rolling=epsd2", "material.rolling_friction=0.1", "container.wall_rolling_friction=0.05"]
+    r = dem.run(QUICK, overrides=over, output=tmp_path / "rolling.h5")
+    again = dem.load(r.path)
+    for res in (r, again):
+        assert res.info["contact_law"] == "hertz+viscous-no-tension+mindlin+epsd2"
+        assert res.case["contact"]["rolling"] == "epsd2"
+        assert res.case["material"]["rolling_friction"] == 0.1
+        assert res.case["container"]["wall_rolling_friction"] == 0.05
+    assert not np.array_equal(r.angular_velocities, quick_result.angular_velocities)
+    # A coefficient without a model would be ignored: refused, naming the field.
+    with pytest.raises(dem.ConfigError, match=r"material.rolling_friction: is set, but contact.rolling"):
+        dem.run(QUICK, overrides=FAST + ["material.rolling_friction=0.1"], output=tmp_path / "bad.h5")

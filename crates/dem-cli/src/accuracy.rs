@@ -63,6 +63,13 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             "rest" => Knob::numeric("rest", &[5e-3, 2e-2, 5e-2], "m/s (largest speed at rest)"),
             "stiffness" => Knob::numeric("stiffness", &[1.0, 0.1, 0.01], "x E (dt follows)"),
             "skin" => Knob::numeric("skin", &[0.5, 0.3, 0.1, 0.05], "x d"),
+            // Not an accuracy trade but a physics one: what rolling resistance changes, against
+            // the paper's laws without it.
+            "rolling" => Knob::numeric(
+                "rolling",
+                &[0.0, 0.05, 0.1, 0.2],
+                "mu_r of particles and walls (0: none; the case's model, else EPSD2)",
+            ),
             "law" => Knob::categorical("law", if adhesive { &ADHESIVE_LAWS[..] } else { &LAWS[..] }, "contact law"),
             "protocol" if !gp => Knob::categorical("protocol", &PROTOCOLS, "protocol"),
             "protocol" => {
@@ -73,7 +80,7 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             other => {
                 return Err(CliError::input(format!(
                     "--knobs: unknown knob {other:?} (dt, growth, seed_size, growth_step, time_scale, step_policy, rest, \
-                     stiffness, skin, law, protocol)"
+                     stiffness, skin, rolling, law, protocol)"
                 )));
             }
         });
@@ -147,6 +154,31 @@ fn with_knob(
             }
         }
         "skin" => set(&mut t, "neighbor", "skin_factor", v.into(), &["skin"]),
+        "rolling" => {
+            // One coefficient for particles and walls: the faces' own are dropped.
+            let mut c = sub(&mut t, "container");
+            if let Some(faces) = c.get_mut("faces").and_then(|f| f.as_table_mut()) {
+                for (_, face) in faces.iter_mut() {
+                    if let Some(face) = face.as_table_mut() {
+                        face.remove("rolling_friction");
+                    }
+                }
+            }
+            c.remove("wall_rolling_friction");
+            t.insert("container".into(), toml::Value::Table(c));
+            if v > 0.0 {
+                let model = t.get("contact").and_then(|c| c.get("rolling")).and_then(|r| r.as_str());
+                let model = model.filter(|&m| m != "none").unwrap_or("epsd2").to_string();
+                set(&mut t, "contact", "rolling", model.into(), &[]);
+                set(&mut t, "material", "rolling_friction", v.into(), &[]);
+                set(&mut t, "container", "wall_rolling_friction", v.into(), &[]);
+            } else {
+                set(&mut t, "contact", "rolling", "none".into(), &[]);
+                let mut m = sub(&mut t, "material");
+                m.remove("rolling_friction");
+                t.insert("material".into(), toml::Value::Table(m));
+            }
+        }
         "law" => set(&mut t, "contact", "law", label.into(), &[]),
         "protocol" if label != "ff" => {
             let p = sub(&mut t, "protocol");

@@ -499,6 +499,25 @@ fn time_scale_step_policy_and_rest_knobs_sweep_a_gp_case() {
 }
 
 #[test]
+fn rolling_knob_sweeps_the_rolling_coefficient_from_none() {
+    let (d, report) = accuracy_sweep("accuracy_rolling", "cases/quick/hertz_gp1.toml", "rolling");
+    for needle in ["## rolling", "Reference 0", "| 0.05 |", "| 0.2 |", "mu_r"] {
+        assert!(report.contains(needle), "no {needle:?} in the report");
+    }
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("accuracy.json")).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    // The reference is the plain law; with rolling resistance the packing differs.
+    let strong = rows.iter().find(|r| r["label"] == "0.2").unwrap();
+    assert!(strong["err_cells_rms"].as_f64().unwrap() > 0.0, "{strong}");
+    // Each setting ran the law it names: the plain law at 0, EPSD2 (the case names no model) beyond.
+    let law = |file: &str| dem_core::io::ResultFile::open(&d.join(file)).unwrap().info().unwrap().contact_law;
+    assert_eq!(law("rolling_0e0_s1.h5"), "hertz+viscous-no-tension+mindlin");
+    assert_eq!(law("rolling_2e-1_s2.h5"), "hertz+viscous-no-tension+mindlin+epsd2");
+}
+
+#[test]
 fn law_and_protocol_knobs_run_gp_in_the_reference_box() {
     let (d, report) = accuracy_sweep("accuracy_law_protocol", "cases/quick/hertz_ff.toml", "law,protocol");
     for needle in ["## law", "## protocol", "Reference hertz", "Reference ff", "| linear |", "| gp1 |", "| gp2 |"] {

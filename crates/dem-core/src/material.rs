@@ -27,6 +27,10 @@ pub struct Material {
     /// work of adhesion w = 2 gamma (Dupré), which is the reading of the paper's eq 10.
     #[serde(default)]
     pub surface_energy: f64,
+    /// Rolling-resistance coefficient mu_r against the same material (dimensionless: the
+    /// largest rolling torque is mu_r R* F_n); acts only with `contact.rolling` set.
+    #[serde(default)]
+    pub rolling_friction: f64,
 }
 
 impl Material {
@@ -39,6 +43,7 @@ impl Material {
             restitution: 0.95,
             friction: 0.1,
             surface_energy: 0.0199,
+            rolling_friction: 0.0,
         }
     }
 
@@ -61,6 +66,7 @@ impl Material {
         validate_restitution(&format!("{field}.restitution"), self.restitution)?;
         require_non_negative(&format!("{field}.friction"), self.friction)?;
         require_non_negative(&format!("{field}.surface_energy"), self.surface_energy)?;
+        require_non_negative(&format!("{field}.rolling_friction"), self.rolling_friction)?;
         Ok(())
     }
 }
@@ -88,6 +94,8 @@ pub struct WallMaterial {
     pub friction: f64,
     /// Work of adhesion particle-wall, J/m2 (0 = off, the default).
     pub work_of_adhesion: f64,
+    /// Rolling-resistance coefficient particle-wall (0, the default: none against this wall).
+    pub rolling_friction: f64,
 }
 
 impl Default for WallMaterial {
@@ -98,6 +106,7 @@ impl Default for WallMaterial {
             restitution: None,
             friction: 0.0,
             work_of_adhesion: 0.0,
+            rolling_friction: 0.0,
         }
     }
 }
@@ -121,6 +130,7 @@ impl WallMaterial {
         }
         require_non_negative(&format!("{field}.friction"), self.friction)?;
         require_non_negative(&format!("{field}.work_of_adhesion"), self.work_of_adhesion)?;
+        require_non_negative(&format!("{field}.rolling_friction"), self.rolling_friction)?;
         Ok(())
     }
 }
@@ -153,6 +163,9 @@ pub struct PairParams {
     pub eta_t: f64,
     /// Coulomb friction coefficient.
     pub friction: f64,
+    /// Rolling-resistance coefficient mu_r: the rolling torque is at most mu_r R* F_n.
+    #[serde(default)]
+    pub rolling_friction: f64,
     /// Work of adhesion w, J/m2 (JKR); pull-off force is 1.5 pi w R*.
     pub work_of_adhesion: f64,
     /// Characteristic impact velocity of the linear law's stiffness (paper eq 6), m/s.
@@ -269,7 +282,7 @@ impl PairTable {
             memo.borrow_mut().push((e, v));
             v
         };
-        let mix = |e1, nu1, e2, nu2, e: f64, mu, w| {
+        let mix = |e1, nu1, e2, nu2, e: f64, (mu, mu_r), w| {
             let (eta_n, eta_t) = eta(e);
             PairParams {
                 e_star: effective_modulus(e1, nu1, e2, nu2),
@@ -278,6 +291,7 @@ impl PairTable {
                 eta_n,
                 eta_t,
                 friction: mu,
+                rolling_friction: mu_r,
                 work_of_adhesion: w,
                 impact_velocity: opts.impact_velocity,
                 kt_ratio: opts.kt_ratio,
@@ -290,11 +304,13 @@ impl PairTable {
         let mut pairs = Vec::with_capacity(n * n);
         for a in materials {
             for b in materials {
-                // Geometric means: exact for identical materials, symmetric otherwise.
+                // Geometric means: exact for identical materials, symmetric otherwise (the
+                // rolling coefficient as the sliding one, LAMMPS GRANULAR's rule for both).
                 let e = (a.restitution * b.restitution).sqrt();
                 let mu = (a.friction * b.friction).sqrt();
+                let mu_r = (a.rolling_friction * b.rolling_friction).sqrt();
                 let w = 2.0 * (a.surface_energy * b.surface_energy).sqrt();
-                pairs.push(mix(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio, e, mu, w));
+                pairs.push(mix(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio, e, (mu, mu_r), w));
             }
         }
         let walls = materials
@@ -308,7 +324,7 @@ impl PairTable {
                         w.youngs_modulus.unwrap_or(m.youngs_modulus),
                         w.poisson_ratio.unwrap_or(m.poisson_ratio),
                         w.restitution.unwrap_or(m.restitution),
-                        w.friction,
+                        (w.friction, w.rolling_friction),
                         w.work_of_adhesion,
                     )
                 })

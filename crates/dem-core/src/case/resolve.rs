@@ -4,7 +4,8 @@
 
 use super::LoadedCase;
 use super::schema::{
-    Case, CompressToSpec, DEFAULT_COMPACTION, LawKind, OutputSpec, ProtocolSpec, SizeDistribution, StepPolicyKind,
+    Case, CompressToSpec, DEFAULT_COMPACTION, LawKind, OutputSpec, ProtocolSpec, RollingKind, SizeDistribution,
+    StepPolicyKind,
 };
 use crate::effects::Gravity;
 use crate::error::{DemError, Result, require_positive};
@@ -38,6 +39,8 @@ pub struct Resolved {
     pub law: LawKind,
     /// Friction on.
     pub friction: bool,
+    /// The rolling-resistance model (`None` unless the case names one).
+    pub rolling: RollingKind,
     /// Gravity, if on.
     pub gravity: Option<Gravity>,
     /// Particle material.
@@ -165,13 +168,19 @@ impl Resolved {
         }
         let lo = Vec3::from(c.origin);
         let bounds = Aabb::new(lo, lo + size);
-        let base = WallMaterial { friction: c.wall_friction, ..WallMaterial::default() };
+        crate::error::require_non_negative("container.wall_friction", c.wall_friction)?;
+        crate::error::require_non_negative("container.wall_rolling_friction", c.wall_rolling_friction)?;
+        let base = WallMaterial {
+            friction: c.wall_friction,
+            rolling_friction: c.wall_rolling_friction,
+            ..WallMaterial::default()
+        };
         let f = &c.faces;
         let walls = [f.x_min, f.x_max, f.y_min, f.y_max, f.floor, f.top].map(|w| w.unwrap_or(base));
         for (k, w) in walls.iter().enumerate() {
-            w.validate(&format!("container.faces.{}", ["x_min", "x_max", "y_min", "y_max", "floor", "top"][k]))?;
+            w.validate(&format!("container.faces.{}", FACE_NAMES[k]))?;
         }
-        crate::error::require_non_negative("container.wall_friction", c.wall_friction)?;
+        check_rolling(case, &walls)?;
         // Particles.
         let p = &case.particles;
         let mut rng = StdRng::seed_from_u64(case.seed);
@@ -380,6 +389,7 @@ impl Resolved {
             name: case.name.clone().unwrap_or_else(|| "case".into()),
             law,
             friction: e.friction,
+            rolling: case.contact.rolling,
             gravity,
             material: case.material,
             walls,
@@ -407,6 +417,9 @@ impl Resolved {
         }
         if self.friction {
             v.push("friction".into());
+        }
+        if self.rolling != RollingKind::None {
+            v.push(format!("rolling_resistance ({})", self.rolling.name()));
         }
         if self.law == LawKind::Jkr {
             v.push("adhesion".into());
@@ -444,6 +457,7 @@ impl Resolved {
                     eta_n: 0.0,
                     eta_t: 0.0,
                     friction: 0.0,
+                    rolling_friction: 0.0,
                     work_of_adhesion: 0.0,
                     impact_velocity: v,
                     kt_ratio: 1.0,
@@ -487,7 +501,10 @@ impl Resolved {
             memory_bytes: super::memory::peak_bytes(self.radii.len(), samples(t_end, self.sample_interval)),
             memory_available: super::memory::available_bytes(),
             t_end,
-            contact_law: format!("{:?}", self.law).to_lowercase(),
+            contact_law: match self.rolling {
+                RollingKind::None => format!("{:?}", self.law).to_lowercase(),
+                r => format!("{:?}+{}", self.law, r.name()).to_lowercase(),
+            },
             damping: format!("{:?}", self.damping),
             effects: self.effects(),
             protocol: protocol.into(),
@@ -655,6 +672,55 @@ fn check_initial_overlaps(pos: &[Vec3], r: &[f64], bounds: &Aabb, max: f64) -> R
                 ));
             }
         }
+    }
+    Ok(())
+}
+
+/// The faces' names in `container.faces`, in the walls' order.
+const FACE_NAMES: [&str; 6] = ["x_min", "x_max", "y_min", "y_max", "floor", "top"];
+
+/// The rolling model against the rolling coefficients (already checked >= 0): a coefficient
+/// without a model would be silently ignored, a model without any coefficient does nothing,
+/// and rolling acts on rotations, which only friction starts; each is refused.
+fn check_rolling(case: &Case, walls: &[WallMaterial; 6]) -> Result<()> {
+    let model = case.contact.rolling;
+    let mu_r = case.material.rolling_friction;
+    let wall = walls.iter().position(|w| w.rolling_friction > 0.0);
+    if model == RollingKind::None {
+        let field = if mu_r > 0.0 {
+            Some("material.rolling_friction".to_string())
+        } else if case.container.wall_rolling_friction > 0.0 {
+            Some("container.wall_rolling_friction".to_string())
+        } else {
+            wall.map(|k| format!("container.faces.{}.rolling_friction", FACE_NAMES[k]))
+        };
+        if let Some(field) = field {
+            return Err(DemError::invalid(
+                field,
+                "is set, but contact.rolling = \"none\": name a rolling model (contact.rolling = \"cdt\" or \"epsd2\") \
+                 or remove the coefficient",
+            ));
+        }
+        return Ok(());
+    }
+    let name = model.name();
+    if !case.effects.friction {
+        return Err(DemError::invalid(
+            "contact.rolling",
+            format!(
+                "\"{name}\" needs friction (effects.friction = true): rolling resistance acts on rotations, which only \
+                 friction starts"
+            ),
+        ));
+    }
+    if mu_r == 0.0 && wall.is_none() {
+        return Err(DemError::invalid(
+            "material.rolling_friction",
+            format!(
+                "contact.rolling = \"{name}\" needs a rolling coefficient > 0 (here, or for the walls: \
+                 container.wall_rolling_friction or container.faces.*.rolling_friction)"
+            ),
+        ));
     }
     Ok(())
 }

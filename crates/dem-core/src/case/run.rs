@@ -1,12 +1,13 @@
 //! Running a resolved case: the scene is matched once to a concrete, monomorphised
-//! simulation type (contact law x friction), then the protocol drives it. This match is
-//! the only place where a case's choices become types. A run starts fresh (generate or
+//! simulation type (contact law x friction x rolling), then the protocol drives it. This
+//! match ([`with_law`]) is the only place where a case's choices become types. A run starts fresh (generate or
 //! seed the particles) or continues from a checkpoint's state.
 
 use super::resolve::Resolved;
-use super::schema::{LawKind, OutputSpec, ProtocolSpec};
+use super::schema::{LawKind, OutputSpec, ProtocolSpec, RollingKind};
 use crate::contact::{
-    ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, LinearLaw,
+    Cdt, ContactLaw, Epsd2, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw,
+    LinearLaw, Rolled, WithRolling,
 };
 use crate::error::Result;
 use crate::io::{Snapshot, snapshot_of};
@@ -66,25 +67,61 @@ fn dispatch(
     obs: &mut dyn Observer,
     state: Option<&EncodedState>,
 ) -> Result<RunOutcome> {
-    match (res.law, res.friction) {
-        (LawKind::Linear, true) => run_law::<LinearLaw>(res, output, obs, state),
-        (LawKind::Linear, false) => run_law::<FrictionlessLinearLaw>(res, output, obs, state),
-        (LawKind::Hertz, true) => run_law::<HertzLaw>(res, output, obs, state),
-        (LawKind::Hertz, false) => run_law::<FrictionlessHertzLaw>(res, output, obs, state),
-        (LawKind::Jkr, true) => run_law::<JkrLaw>(res, output, obs, state),
-        (LawKind::Jkr, false) => run_law::<FrictionlessJkrLaw>(res, output, obs, state),
+    struct Run<'a, 'o> {
+        res: &'a Resolved,
+        output: &'a OutputSpec,
+        obs: &'o mut dyn Observer,
+        state: Option<&'a EncodedState>,
     }
+    impl UseLaw for Run<'_, '_> {
+        type Out = Result<RunOutcome>;
+        fn with<L: ContactLaw>(self) -> Self::Out {
+            run_law::<L>(self.res, self.output, self.obs, self.state)
+        }
+    }
+    with_law(res, Run { res, output, obs, state })
 }
 
 /// Name of the law a resolved case runs with.
 pub fn law_name(res: &Resolved) -> String {
+    struct Name;
+    impl UseLaw for Name {
+        type Out = String;
+        fn with<L: ContactLaw>(self) -> String {
+            L::name()
+        }
+    }
+    with_law(res, Name)
+}
+
+/// What is done with a case's law once it is a type.
+trait UseLaw {
+    type Out;
+    fn with<L: ContactLaw>(self) -> Self::Out;
+}
+
+/// `f` with the law `res` runs with. Without friction there is no rolling part (resolution
+/// refuses rolling resistance without friction); a case without rolling gets the law it
+/// had before rolling existed, type for type.
+fn with_law<F: UseLaw>(res: &Resolved, f: F) -> F::Out {
     match (res.law, res.friction) {
-        (LawKind::Linear, true) => LinearLaw::name(),
-        (LawKind::Linear, false) => FrictionlessLinearLaw::name(),
-        (LawKind::Hertz, true) => HertzLaw::name(),
-        (LawKind::Hertz, false) => FrictionlessHertzLaw::name(),
-        (LawKind::Jkr, true) => JkrLaw::name(),
-        (LawKind::Jkr, false) => FrictionlessJkrLaw::name(),
+        (LawKind::Linear, true) => with_rolling::<LinearLaw, F>(res.rolling, f),
+        (LawKind::Linear, false) => f.with::<FrictionlessLinearLaw>(),
+        (LawKind::Hertz, true) => with_rolling::<HertzLaw, F>(res.rolling, f),
+        (LawKind::Hertz, false) => f.with::<FrictionlessHertzLaw>(),
+        (LawKind::Jkr, true) => with_rolling::<JkrLaw, F>(res.rolling, f),
+        (LawKind::Jkr, false) => f.with::<FrictionlessJkrLaw>(),
+    }
+}
+
+fn with_rolling<L, F: UseLaw>(rolling: RollingKind, f: F) -> F::Out
+where
+    L: ContactLaw + WithRolling<Cdt> + WithRolling<Epsd2>,
+{
+    match rolling {
+        RollingKind::None => f.with::<L>(),
+        RollingKind::Cdt => f.with::<Rolled<L, Cdt>>(),
+        RollingKind::Epsd2 => f.with::<Rolled<L, Epsd2>>(),
     }
 }
 

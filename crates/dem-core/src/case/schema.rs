@@ -127,6 +127,10 @@ pub struct ContainerSpec {
     /// Friction coefficient of every wall (unless set per face).
     #[serde(default)]
     pub wall_friction: f64,
+    /// Rolling-resistance coefficient of every wall (unless set per face; needs
+    /// `contact.rolling`).
+    #[serde(default)]
+    pub wall_rolling_friction: f64,
     /// Per-face wall materials; a face not given gets `wall_friction` and the particle's
     /// elastic constants.
     #[serde(default)]
@@ -181,6 +185,34 @@ pub struct ContactSpec {
     /// Linear law: tangential over normal damping.
     #[serde(default = "one")]
     pub ct_ratio: f64,
+    /// Rolling resistance: `none`, `cdt` or `epsd2`, with the coefficients
+    /// `material.rolling_friction` and `container.faces.*.rolling_friction`.
+    #[serde(default)]
+    pub rolling: RollingKind,
+}
+
+/// Which rolling-resistance model (LIGGGHTS's `rolling_friction`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RollingKind {
+    /// No rolling resistance (the paper's laws).
+    #[default]
+    None,
+    /// Constant directional torque, mu_r R* F_n against the rolling.
+    Cdt,
+    /// Elastic-plastic rolling spring k_t R*^2, capped at mu_r R* F_n.
+    Epsd2,
+}
+
+impl RollingKind {
+    /// The name a case gives it.
+    pub fn name(self) -> &'static str {
+        match self {
+            RollingKind::None => "none",
+            RollingKind::Cdt => "cdt",
+            RollingKind::Epsd2 => "epsd2",
+        }
+    }
 }
 
 fn default_impact_velocity() -> f64 {

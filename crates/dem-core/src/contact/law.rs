@@ -1,9 +1,9 @@
-//! [`Law`]: a contact law composed of a normal, a damping and a tangential part, and the
-//! named compositions of the paper.
+//! [`Law`]: a contact law composed of a normal, a damping, a tangential and a rolling part,
+//! and the named compositions of the paper.
 
 use super::{
     ContactForce, ContactGeometry, Damping, Frictionless, Hertz, Jkr, LinearSpring, LinearTangential, Mindlin,
-    NormalModel, Tangential, Viscous, damping,
+    NoRolling, NormalModel, Rolling, RollingInput, Spin, Tangential, Viscous, damping,
     restitution::{ImpactLaw, solve_eta},
 };
 use crate::material::{DampingMapping, PairParams, beta};
@@ -18,14 +18,25 @@ pub trait ContactLaw: Copy + Send + Sync + Default + 'static {
     const ROTATES: bool;
     /// Whether contacts act beyond touch (adhesion).
     const ADHESIVE: bool;
+    /// Whether contacts resist rolling (a rolling part is on): the force pass then hands
+    /// each contact its bodies' [`Spin`] and adds the rolling couple to their torques.
+    const ROLLS: bool;
 
-    /// Name for results and messages, e.g. `hertz+viscous-no-tension+mindlin`.
+    /// Name for results and messages, e.g. `hertz+viscous-no-tension+mindlin` (and
+    /// `+cdt` or `+epsd2` with rolling resistance).
     fn name() -> String;
     /// Separation beyond touch (m, >= 0) within which a pair may feel a force.
     fn reach(p: &PairParams, r_eff: f64) -> f64;
     /// Force of one contact, or `None` (and a reset history) when the bodies do not touch.
-    fn evaluate(p: &PairParams, g: &ContactGeometry, h: &mut Self::History, dt: f64) -> Option<ContactForce>;
-    /// Energy stored in a contact (normal and tangential springs, surface), J.
+    /// `spin` is read only by a law that [`ContactLaw::ROLLS`] (others take the default).
+    fn evaluate(
+        p: &PairParams,
+        g: &ContactGeometry,
+        spin: &Spin,
+        h: &mut Self::History,
+        dt: f64,
+    ) -> Option<ContactForce>;
+    /// Energy stored in a contact (normal, tangential and rolling springs, surface), J.
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64;
     /// Damping factors (eta_n, eta_t) for restitution `e` under `mapping`.
     fn damping_factors(e: f64, mapping: DampingMapping) -> (f64, f64);
@@ -34,11 +45,12 @@ pub trait ContactLaw: Copy + Send + Sync + Default + 'static {
     fn stiffness(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64) -> f64;
 }
 
-/// Composition of a normal part `N`, a damping part `D` and a tangential part `T`.
+/// Composition of a normal part `N`, a damping part `D`, a tangential part `T` and a
+/// rolling part `R` (none unless named).
 #[derive(Clone, Copy, Debug)]
-pub struct Law<N, D, T>(PhantomData<(N, D, T)>);
+pub struct Law<N, D, T, R = NoRolling>(PhantomData<(N, D, T, R)>);
 
-impl<N, D, T> Default for Law<N, D, T> {
+impl<N, D, T, R> Default for Law<N, D, T, R> {
     fn default() -> Self {
         Law(PhantomData)
     }
@@ -67,15 +79,18 @@ impl ImpactCalibration for Jkr {
     const PAPER_FACTOR: f64 = 1.825_741_858_350_553_8;
 }
 
-impl<N, D, T> ContactLaw for Law<N, D, T>
+impl<N, D, T, R> ContactLaw for Law<N, D, T, R>
 where
     N: NormalModel + ImpactCalibration,
     D: Damping,
     T: Tangential,
+    R: Rolling,
 {
-    type History = (N::History, T::History);
+    type History = R::History<(N::History, T::History)>;
     const ROTATES: bool = T::ON;
     const ADHESIVE: bool = N::ADHESIVE;
+    // Rolling acts on rotations, which only a tangential part lets contacts start.
+    const ROLLS: bool = R::ON && T::ON;
 
     fn name() -> String {
         let d = match (D::ON, D::NO_TENSION) {
@@ -84,7 +99,8 @@ where
             (true, false) => "viscous",
         };
         let t = if T::ON { std::any::type_name::<T>().rsplit("::").next().unwrap_or("?") } else { "frictionless" };
-        format!("{}+{}+{}", N::NAME, d, t.to_lowercase())
+        let name = format!("{}+{}+{}", N::NAME, d, t.to_lowercase());
+        if R::ON { format!("{name}+{}", R::NAME) } else { name }
     }
 
     #[inline(always)]
@@ -93,11 +109,18 @@ where
     }
 
     #[inline(always)]
-    fn evaluate(p: &PairParams, g: &ContactGeometry, h: &mut Self::History, dt: f64) -> Option<ContactForce> {
+    fn evaluate(
+        p: &PairParams,
+        g: &ContactGeometry,
+        spin: &Spin,
+        h: &mut Self::History,
+        dt: f64,
+    ) -> Option<ContactForce> {
         let vn = g.v_rel.dot(&g.normal);
         // Half the overlap change of one step: the window the normal part averages over.
         let half_window = 0.5 * vn.abs() * dt;
-        let Some(ne) = N::eval(p, g, half_window, &mut h.0) else {
+        let b = R::base(h);
+        let Some(ne) = N::eval(p, g, half_window, &mut b.0) else {
             *h = Default::default();
             return None;
         };
@@ -105,26 +128,38 @@ where
         let fn_total = damping::total::<D>(&ne, f_d);
         let mut force = -fn_total * g.normal;
         let mut torque_dir = Vec3::zeros();
+        let mut rolling_torque = Vec3::zeros();
         if T::ON && !N::ADHESIVE && g.overlap <= 0.0 {
-            // Edge window before touch or after separation: no tangential spring.
-            h.1 = Default::default();
+            // Edge window before touch or after separation: no tangential or rolling spring.
+            b.1 = Default::default();
+            R::clear(h);
         } else if T::ON {
             let v_t = g.v_rel - vn * g.normal;
-            let ft = T::force(p, &ne, fn_total, g.m_eff, &g.normal, &v_t, &mut h.1, dt);
+            let ft = T::force(p, &ne, fn_total, g.m_eff, &g.normal, &v_t, &mut b.1, dt);
             force += ft;
             torque_dir = g.normal.cross(&ft);
+            if R::ON {
+                let kt = T::stiffness(p, &ne);
+                let load = N::rolling_load(p, &ne, fn_total, g.r_eff);
+                let c = RollingInput { normal: &g.normal, r_eff: g.r_eff, load, kt, spin };
+                rolling_torque = R::torque(p, &c, h, dt);
+            }
         }
-        Some(ContactForce { force, torque_dir, normal_force: fn_total })
+        Some(ContactForce { force, torque_dir, rolling_torque, normal_force: fn_total })
     }
 
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64 {
-        let mut hn = h.0;
-        let mut e = N::energy(p, overlap, r_eff, m_eff, &h.0);
+        let b = R::base_of(h);
+        let mut hn = b.0;
+        let mut e = N::energy(p, overlap, r_eff, m_eff, &b.0);
         if T::ON
             && let Some(ne) =
                 N::eval(p, &ContactGeometry::new(overlap, Vec3::x(), r_eff, m_eff, Vec3::zeros()), 0.0, &mut hn)
         {
-            e += T::energy(p, &ne, &h.1);
+            e += T::energy(p, &ne, &b.1);
+            if R::ON {
+                e += R::energy(T::stiffness(p, &ne), r_eff, h);
+            }
         }
         e
     }
@@ -159,3 +194,21 @@ pub type FrictionlessLinearLaw = Law<LinearSpring, Viscous<false>, Frictionless>
 pub type FrictionlessHertzLaw = Law<Hertz, Viscous<true>, Frictionless>;
 /// JKR without friction.
 pub type FrictionlessJkrLaw = Law<Jkr, Viscous<true>, Frictionless>;
+/// A composed law with its rolling slot filled by `R`.
+pub trait WithRolling<R: Rolling> {
+    /// The law with rolling part `R`.
+    type Law: ContactLaw;
+}
+
+impl<N, D, T, R0, R> WithRolling<R> for Law<N, D, T, R0>
+where
+    N: NormalModel + ImpactCalibration,
+    D: Damping,
+    T: Tangential,
+    R: Rolling,
+{
+    type Law = Law<N, D, T, R>;
+}
+
+/// `L` with rolling part `R`, e.g. `Rolled<HertzLaw, Epsd2>`.
+pub type Rolled<L, R> = <L as WithRolling<R>>::Law;

@@ -1,8 +1,8 @@
 //! Contact laws, LAMMPS-GRANULAR style: a contact is a fixed sequence of slots (normal,
-//! damping, tangential; rolling resistance would be a fourth), each filled by one part
-//! chosen at setup. [`Law`] composes the parts as type parameters, so the per-pair code is
-//! monomorphised: no dynamic dispatch, and a part that is off ([`NoDamping`],
-//! [`Frictionless`]) compiles to nothing and stores nothing in the contact history.
+//! damping, tangential, rolling), each filled by one part chosen at setup. [`Law`] composes
+//! the parts as type parameters, so the per-pair code is monomorphised: no dynamic dispatch,
+//! and a part that is off ([`NoDamping`], [`Frictionless`], [`NoRolling`]) compiles to
+//! nothing and stores nothing in the contact history.
 //!
 //! Conventions of every kernel: quantities are seen from particle i of the pair (i, j);
 //! `normal` points from i to j; the overlap is positive when the bodies interpenetrate; a
@@ -13,13 +13,16 @@ pub mod damping;
 pub mod law;
 pub mod normal;
 pub mod restitution;
+pub mod rolling;
 pub mod tangential;
 
 pub use damping::{Damping, NoDamping, Viscous};
 pub use law::{
     ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, Law, LinearLaw,
+    Rolled, WithRolling,
 };
 pub use normal::{Hertz, Jkr, LinearSpring, NormalEval, NormalModel};
+pub use rolling::{Cdt, Epsd2, NoRolling, Rolling, RollingInput, RollingSpring, Spin};
 pub use tangential::{Frictionless, LinearTangential, Mindlin, Tangential, TangentialHistory};
 
 use crate::math::Vec3;
@@ -76,6 +79,8 @@ pub struct ContactForce {
     /// `normal x F_t` (F_t the tangential force on i): the torque on i is `l_i` times it and
     /// on j `l_j` times it, with l the distance from a centre to the contact point.
     pub torque_dir: Vec3,
+    /// The rolling couple: torque on i, N m (on j its opposite); zero without rolling.
+    pub rolling_torque: Vec3,
     /// Total normal force, positive repulsive, N (for diagnostics and friction checks).
     pub normal_force: f64,
 }

@@ -8,7 +8,7 @@ use super::kick;
 use super::plan::CrossOut;
 use super::policy::BLOCK;
 use super::threads::for_blocks;
-use crate::contact::{ContactGeometry, ContactLaw};
+use crate::contact::{ContactGeometry, ContactLaw, Spin};
 use crate::effects::BodyForce;
 use crate::math::{Aabb, Vec3};
 use crate::walls::{FACES, TOP};
@@ -231,10 +231,14 @@ fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) 
             v_rel += (l * b.omega).cross(&normal);
         }
         let g = ContactGeometry::new(overlap, normal, r, b.mass, v_rel);
-        if let Some(c) = L::evaluate(table.wall(b.material, face), &g, h, dt) {
+        let spin = if L::ROLLS { Spin::wall(b.omega, b.mass, r) } else { Spin::default() };
+        if let Some(c) = L::evaluate(table.wall(b.material, face), &g, &spin, h, dt) {
             f += c.force;
             if L::ROTATES {
                 t += l * c.torque_dir;
+            }
+            if L::ROLLS {
+                t += c.rolling_torque;
             }
             if face == TOP {
                 plate = -c.force.z;

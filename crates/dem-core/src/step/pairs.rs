@@ -6,7 +6,7 @@ use super::forces::Inputs;
 use super::plan::CrossOut;
 use super::policy::BLOCK;
 use super::threads::for_blocks;
-use crate::contact::{ContactForce, ContactGeometry, ContactLaw};
+use crate::contact::{ContactForce, ContactGeometry, ContactLaw, Spin};
 use crate::material::PairTable;
 use crate::math::Vec3;
 use crate::neighbor::NeighborList;
@@ -159,7 +159,7 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, rows: Rows, span: Span<L
         for (((p, &i), &j), h) in pre.iter().zip(is).zip(js).zip(hist) {
             let o = if p.near {
                 within += 1;
-                evaluate::<L>(p, inp.table, h, inp.dt)
+                evaluate::<L>(p, spin::<L>(inp.bodies, i, j), inp.table, h, inp.dt)
             } else {
                 *h = Default::default();
                 PairOut::default()
@@ -167,18 +167,18 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, rows: Rows, span: Span<L
             let li = i as usize - a;
             force[li] += o.force;
             if L::ROTATES {
-                torque[li] += o.l_i * o.torque_dir;
+                torque[li] += o.torque_i::<L>();
             }
             if (j as usize) < end {
                 let lj = j as usize - a;
                 force[lj] -= o.force;
                 if L::ROTATES {
-                    torque[lj] += o.l_j * o.torque_dir;
+                    torque[lj] += o.torque_j::<L>();
                 }
             } else if let Some(c) = cross.next() {
                 c.force = -o.force;
                 if L::ROTATES {
-                    c.torque = o.l_j * o.torque_dir;
+                    c.torque = o.torque_j::<L>();
                 }
             }
         }
@@ -234,23 +234,23 @@ fn sparse_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, rows: Rows, span: Span<
             batch_geometry::<L>(bodies, &bi[..n], &bj[..n], reach, &mut pre);
             for (l, p) in pre[..n].iter().enumerate() {
                 let (k, s) = (near_k[b0 + l] as usize, near_slot[b0 + l]);
-                let o = evaluate::<L>(p, inp.table, &mut hist[k], inp.dt);
+                let o = evaluate::<L>(p, spin::<L>(bodies, bi[l], bj[l]), inp.table, &mut hist[k], inp.dt);
                 let li = bi[l] as usize - a;
                 force[li] += o.force;
                 if L::ROTATES {
-                    torque[li] += o.l_i * o.torque_dir;
+                    torque[li] += o.torque_i::<L>();
                 }
                 if s == LOCAL {
                     let lj = bj[l] as usize - a;
                     force[lj] -= o.force;
                     if L::ROTATES {
-                        torque[lj] += o.l_j * o.torque_dir;
+                        torque[lj] += o.torque_j::<L>();
                     }
                 } else {
                     let c = &mut cross[s as usize];
                     c.force = -o.force;
                     if L::ROTATES {
-                        c.torque = o.l_j * o.torque_dir;
+                        c.torque = o.torque_j::<L>();
                     }
                 }
             }
@@ -277,8 +277,27 @@ struct PairOut {
     force: Vec3,
     /// normal x tangential force; torques are l_i and l_j times it.
     torque_dir: Vec3,
+    /// Rolling couple on the first particle (the second gets its opposite); read only
+    /// when the law rolls.
+    rolling: Vec3,
     l_i: f64,
     l_j: f64,
+}
+
+impl PairOut {
+    /// Torque on the first particle.
+    #[inline(always)]
+    fn torque_i<L: ContactLaw>(&self) -> Vec3 {
+        let t = self.l_i * self.torque_dir;
+        if L::ROLLS { t + self.rolling } else { t }
+    }
+
+    /// Torque on the second particle.
+    #[inline(always)]
+    fn torque_j<L: ContactLaw>(&self) -> Vec3 {
+        let t = self.l_j * self.torque_dir;
+        if L::ROLLS { t - self.rolling } else { t }
+    }
 }
 
 /// A pair's geometry, computed ahead of its law.
@@ -366,11 +385,24 @@ fn batch_geometry<L: ContactLaw>(bodies: &[Body], is: &[u32], js: &[u32], reach:
     }
 }
 
+/// The relative rotation of the pair (i, j), for a law that rolls; nothing (no load) for
+/// one that does not.
+#[inline(always)]
+fn spin<L: ContactLaw>(bodies: &[Body], i: u32, j: u32) -> Spin {
+    if !L::ROLLS {
+        return Spin::default();
+    }
+    let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
+    Spin::pair(bi.omega, bi.mass, bi.radius, bj.omega, bj.mass, bj.radius)
+}
+
 /// The law of a pair within reach.
 #[inline(always)]
-fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f64) -> PairOut {
-    match L::evaluate(table.pair(p.materials.0, p.materials.1), &p.g, h, dt) {
-        Some(ContactForce { force, torque_dir, .. }) => PairOut { force, torque_dir, l_i: p.l_i, l_j: p.l_j },
+fn evaluate<L: ContactLaw>(p: &Pre, spin: Spin, table: &PairTable, h: &mut L::History, dt: f64) -> PairOut {
+    match L::evaluate(table.pair(p.materials.0, p.materials.1), &p.g, &spin, h, dt) {
+        Some(ContactForce { force, torque_dir, rolling_torque, .. }) => {
+            PairOut { force, torque_dir, rolling: rolling_torque, l_i: p.l_i, l_j: p.l_j }
+        }
         None => PairOut::default(),
     }
 }

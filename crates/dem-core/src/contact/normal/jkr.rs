@@ -128,6 +128,14 @@ impl NormalModel for Jkr {
         -Self::break_overlap(p, r_eff)
     }
 
+    /// |F_ne + 2 F_pulloff|, F_ne the JKR force (LAMMPS GRANULAR's F_n,0 for JKR, after
+    /// Thornton 1991 and Marshall 2009 eq 43): a neck at zero load resists rolling as the
+    /// adhesion that holds it, not as the net force, which is about zero in a bed at rest.
+    #[inline(always)]
+    fn rolling_load(p: &PairParams, n: &NormalEval, _: f64, r_eff: f64) -> f64 {
+        (n.force + 2.0 * Self::pull_off_force(p, r_eff)).abs()
+    }
+
     #[inline]
     fn eval(p: &PairParams, g: &ContactGeometry, _: f64, h: &mut JkrHistory) -> Option<NormalEval> {
         let (overlap, r_eff, m_eff) = (g.overlap, g.r_eff, g.m_eff);

@@ -76,4 +76,12 @@ pub trait NormalModel: Copy + Send + Sync + Default + 'static {
 
     /// Elastic (plus surface) energy stored in the contact, J, for energy checks.
     fn energy(p: &PairParams, overlap: f64, r_eff: f64, m_eff: f64, h: &Self::History) -> f64;
+
+    /// The normal load F_n0 (N, >= 0) that caps the rolling torque at mu_r R* F_n0, given
+    /// the part's evaluation `n` and the total normal force `fn_total`: |F_n| for a law that
+    /// does not pull.
+    #[inline(always)]
+    fn rolling_load(_: &PairParams, _: &NormalEval, fn_total: f64, _: f64) -> f64 {
+        fn_total.abs()
+    }
 }

@@ -24,11 +24,15 @@ impl Tangential for LinearTangential {
         h: &mut TangentialHistory,
         dt: f64,
     ) -> Vec3 {
-        let kt = p.kt_ratio * n.stiffness;
+        let kt = Self::stiffness(p, n);
         let ct = p.ct_ratio * p.eta_n * (n.stiffness * m_eff).sqrt();
         spring_dashpot_coulomb(kt, ct, p.friction, fn_total, normal, v_t, h, dt)
     }
     fn energy(p: &PairParams, n: &NormalEval, h: &TangentialHistory) -> f64 {
-        0.5 * p.kt_ratio * n.stiffness * Vec3::from(h.xi).norm_squared()
+        0.5 * Self::stiffness(p, n) * Vec3::from(h.xi).norm_squared()
+    }
+    #[inline(always)]
+    fn stiffness(p: &PairParams, n: &NormalEval) -> f64 {
+        p.kt_ratio * n.stiffness
     }
 }

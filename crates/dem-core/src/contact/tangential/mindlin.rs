@@ -25,11 +25,15 @@ impl Tangential for Mindlin {
         h: &mut TangentialHistory,
         dt: f64,
     ) -> Vec3 {
-        let kt = 8.0 * p.g_star * n.contact_radius;
+        let kt = Self::stiffness(p, n);
         let ct = p.eta_t * p.sqrt_8g_star * n.sqrt_radius_mass;
         spring_dashpot_coulomb(kt, ct, p.friction, fn_total, normal, v_t, h, dt)
     }
     fn energy(p: &PairParams, n: &NormalEval, h: &TangentialHistory) -> f64 {
-        0.5 * 8.0 * p.g_star * n.contact_radius * Vec3::from(h.xi).norm_squared()
+        0.5 * Self::stiffness(p, n) * Vec3::from(h.xi).norm_squared()
+    }
+    #[inline(always)]
+    fn stiffness(p: &PairParams, n: &NormalEval) -> f64 {
+        8.0 * p.g_star * n.contact_radius
     }
 }

@@ -35,6 +35,8 @@ pub trait Tangential: Copy + Send + Sync + Default + 'static {
     ) -> Vec3;
     /// Energy stored in the tangential spring, J.
     fn energy(p: &PairParams, n: &NormalEval, h: &Self::History) -> f64;
+    /// Stiffness k_t of the tangential spring, N/m (0 when off).
+    fn stiffness(p: &PairParams, n: &NormalEval) -> f64;
 }
 
 /// No tangential force: frictionless contacts, no history, no torques.
@@ -51,6 +53,9 @@ impl Tangential for Frictionless {
     fn energy(_: &PairParams, _: &NormalEval, _: &()) -> f64 {
         0.0
     }
+    fn stiffness(_: &PairParams, _: &NormalEval) -> f64 {
+        0.0
+    }
 }
 
 /// Accumulated tangential displacement of a contact, m.
@@ -58,6 +63,28 @@ impl Tangential for Frictionless {
 pub struct TangentialHistory {
     /// Spring stretch, in the tangent plane.
     pub xi: [f64; 3],
+}
+
+/// A contact-history vector `x` (a spring's stretch, a rolling spring's torque) turned into
+/// the current tangent plane of `normal`: projected, then rescaled to keep its length.
+#[inline(always)]
+pub(crate) fn into_tangent_plane(x: Vec3, normal: &Vec3) -> Vec3 {
+    let len2 = x.norm_squared();
+    if len2 > 0.0 {
+        let xn = x.dot(normal);
+        let proj = x - xn * normal;
+        // Rescaling restores the length the projection removed, a relative 1/2 (xn/|x|)^2;
+        // below 1e-12 of it (a contact whose normal turned by < 1e-6 rad in one step, i.e.
+        // nearly every step) the projection alone is exact to 5e-13.
+        if xn * xn <= 1e-12 * len2 {
+            proj
+        } else {
+            let plen2 = proj.norm_squared();
+            if plen2 > 0.0 { proj * (len2 / plen2).sqrt() } else { Vec3::zeros() }
+        }
+    } else {
+        x
+    }
 }
 
 /// The shared spring-dashpot-Coulomb update of both tangential laws, for stiffness `kt` and
@@ -75,21 +102,7 @@ pub(crate) fn spring_dashpot_coulomb(
     h: &mut TangentialHistory,
     dt: f64,
 ) -> Vec3 {
-    let mut xi = Vec3::from(h.xi);
-    let len2 = xi.norm_squared();
-    if len2 > 0.0 {
-        let xn = xi.dot(normal);
-        let proj = xi - xn * normal;
-        // Rescaling restores the length the projection removed, a relative 1/2 (xn/|xi|)^2;
-        // below 1e-12 of it (a contact whose normal turned by < 1e-6 rad in one step, i.e.
-        // nearly every step) the projection alone is exact to 5e-13.
-        xi = if xn * xn <= 1e-12 * len2 {
-            proj
-        } else {
-            let plen2 = proj.norm_squared();
-            if plen2 > 0.0 { proj * (len2 / plen2).sqrt() } else { Vec3::zeros() }
-        };
-    }
+    let mut xi = into_tangent_plane(Vec3::from(h.xi), normal);
     xi += v_t * dt;
     let mut ft = -kt * xi - ct * v_t;
     let cap = mu * fn_total.abs();
