@@ -1,18 +1,24 @@
 //! Steps one of the anchors' 5000-particle states (paper material, dt 1e-8, skin 2.5e-6 m,
 //! gravity, 200 untimed steps first so tangential history exists):
 //! `cargo run --release --example dense_steps -- [steps] [law] [state]` prints
-//! particle-steps/s; law: hertz (default), jkr, linear, frictionless; state: dense_gp1
+//! particle-steps/s; law: hertz (default), jkr, linear, frictionless, hertz_cdt, hertz_epsd2
+//! (rolling resistance, mu_r 0.1 between particles and against the walls); state: dense_gp1
 //! (default) or dilute_ff; DEM_THREADS (default 1) sets the threads, DEM_NO_SORT keeps the
 //! file's particle order, DEM_SUB_BOX=f keeps the particles of the lower fraction f of the
 //! box along x and y (fewer particles of the same state: whether a step's cost is its
 //! caches'). Used by `benches/compare/peers.sh` and as a profiler target.
 
-use dem_core::contact::{ContactLaw, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw};
+use dem_core::contact::{Cdt, ContactLaw, Epsd2, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw, Rolled};
 use dem_core::effects::{Gravity, NoGrowth};
+use dem_core::material::Material;
 use dem_suite::bench_states::{Packing, settle};
 use std::time::Instant;
 
 fn run<L: ContactLaw>(steps: u64, surface_energy: f64, state: &str) {
+    run_of::<L>(steps, Material { surface_energy, ..Material::paper() }, state)
+}
+
+fn run_of<L: ContactLaw>(steps: u64, m: Material, state: &str) {
     let p = Packing::anchor(state).unwrap_or_else(|| panic!("../shared/anchors/data/{state}.data not found"));
     // Stored along a space-filling curve, as LAMMPS sorts its atoms (atom_modify sort).
     let p = if std::env::var_os("DEM_NO_SORT").is_none() { p.sorted() } else { p };
@@ -21,7 +27,7 @@ fn run<L: ContactLaw>(steps: u64, surface_energy: f64, state: &str) {
         None => p,
     };
     let n = p.len();
-    let mut sim = p.simulation::<L>(surface_energy);
+    let mut sim = p.simulation_of::<L>(m);
     settle(&mut sim, 200);
     let g = Gravity::earth();
     let t = Instant::now();
@@ -54,6 +60,14 @@ fn main() {
         "linear" => run::<LinearLaw>(steps, 0.0, state),
         "jkr" => run::<JkrLaw>(steps, 0.0199, state),
         "frictionless" => run::<FrictionlessHertzLaw>(steps, 0.0, state),
+        "hertz_cdt" | "hertz_epsd2" => {
+            let m = Material { surface_energy: 0.0, rolling_friction: 0.1, ..Material::paper() };
+            if args[2] == "hertz_cdt" {
+                run_of::<Rolled<HertzLaw, Cdt>>(steps, m, state)
+            } else {
+                run_of::<Rolled<HertzLaw, Epsd2>>(steps, m, state)
+            }
+        }
         _ => run::<HertzLaw>(steps, 0.0, state),
     });
 }

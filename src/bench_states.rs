@@ -111,15 +111,20 @@ impl Packing {
     /// `surface_energy` for JKR), dt 1e-8 and skin 2.5e-6 m (`DEM_SKIN` sets another, m),
     /// closed box, at rest.
     pub fn simulation<L: ContactLaw>(&self, surface_energy: f64) -> Simulation<L> {
-        self.simulation_growing_to(surface_energy, self.radii.iter().copied().fold(0.0, f64::max))
+        self.simulation_of(Material { surface_energy, ..Material::paper() })
+    }
+
+    /// The same with material `m` (its rolling coefficient against the walls too).
+    pub fn simulation_of<L: ContactLaw>(&self, m: Material) -> Simulation<L> {
+        self.simulation_growing_to(m, self.radii.iter().copied().fold(0.0, f64::max))
     }
 
     /// The same, sized (cells, adhesive reach) for particles that will grow to `max_radius`.
-    fn simulation_growing_to<L: ContactLaw>(&self, surface_energy: f64, max_radius: f64) -> Simulation<L> {
-        let m = Material { surface_energy, ..Material::paper() };
+    fn simulation_growing_to<L: ContactLaw>(&self, m: Material, max_radius: f64) -> Simulation<L> {
         let n = self.len();
         let particles = Particles::new(self.pos.clone(), self.radii.clone(), vec![0; n], &[m]).expect("valid radii");
-        let table = PairTable::new(&[m], &[WallMaterial::default(); 6], MixingOptions::default(), |e| {
+        let wall = WallMaterial { rolling_friction: m.rolling_friction, ..WallMaterial::default() };
+        let table = PairTable::new(&[m], &[wall; 6], MixingOptions::default(), |e| {
             L::damping_factors(e, DampingMapping::Paper)
         })
         .expect("valid material");
@@ -152,7 +157,7 @@ pub fn growth<L: ContactLaw>(time_constant: f64) -> Option<(Simulation<L>, Expon
     let seeds = Packing::anchor("gp1_init")?.sorted();
     let target: Vec<f64> = seeds.radii.iter().map(|r| r * 100.0).collect();
     let r_final = target.iter().copied().fold(0.0, f64::max);
-    let sim = seeds.simulation_growing_to::<L>(0.0, r_final);
+    let sim = seeds.simulation_growing_to::<L>(Material { surface_energy: 0.0, ..Material::paper() }, r_final);
     let growth = ExponentialGrowth::new(target, 0.01, time_constant, 0.0);
     Some((sim, growth))
 }

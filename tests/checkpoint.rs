@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use dem_core::contact::{ContactLaw, HertzLaw, JkrLaw};
+use dem_core::contact::{ContactLaw, Epsd2, HertzLaw, JkrLaw, Rolled};
 use dem_core::effects::{Gravity, NoGrowth};
 use dem_core::material::{DampingMapping, Material};
 use dem_core::simulation::{Settings, SimState, Simulation};
@@ -68,6 +68,12 @@ fn restored_hertz_bed_continues_bit_identically() {
 #[test]
 fn restored_jkr_bed_continues_bit_identically() {
     split_run::<JkrLaw>(Material { restitution: 0.5, ..Material::paper() });
+}
+
+/// EPSD2 keeps its rolling spring in the contact history: it must survive the checkpoint too.
+#[test]
+fn restored_bed_with_a_rolling_spring_continues_bit_identically() {
+    split_run::<Rolled<HertzLaw, Epsd2>>(Material { rolling_friction: 0.2, ..paper_material(0.5) });
 }
 
 /// A run that fails a guard leaves the state before the failing chunk as its checkpoint.

@@ -268,3 +268,43 @@ fn a_case_without_rolling_runs_the_plain_law_bit_for_bit() {
         assert_ne!(bits(&rolling), bits(&plain), "{model}: rolling resistance changed nothing");
     }
 }
+
+/// What rolling resistance is for: 100 of the quick JKR case's particles (strongly adhesive)
+/// poured into a 6 d x 6 d box and left to come to rest settle looser with it than without:
+/// the bed stands taller (its particles' mean height, twice which is a uniform bed's height)
+/// and each particle touches fewer others.
+#[test]
+fn a_cohesive_pile_with_rolling_resistance_settles_looser() {
+    use dem_core::case::{Readers, Resolved, load_case_str, run_resolved};
+    struct Quiet;
+    impl dem_core::protocol::Observer for Quiet {}
+    let text =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quick/jkr_ff.toml"))
+            .unwrap();
+    let (i, j) = (text.find("[protocol]").unwrap(), text.find("[output]").unwrap());
+    let text =
+        format!("{}[protocol]\nkind = \"run\"\nt_end = 0.05\nuntil_quiescent = true\n\n{}", &text[..i], &text[j..]);
+    let pile = |set: &[&str]| -> (f64, f64) {
+        let mut set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        set.extend(
+            ["particles.count=100", "container.size=[0.15e-3, 0.15e-3, 0.2e-3]", "time.rayleigh_fraction=0.4"]
+                .map(String::from),
+        );
+        let lc = load_case_str(&text, &set, "jkr pile", ".".into()).unwrap();
+        let res = Resolved::new(&lc, &Readers::none()).unwrap();
+        let out = run_resolved(&res, &lc.case.output, &mut Quiet).unwrap();
+        assert_eq!(out.stages.last().unwrap().end_reason, "quiescent", "{:?}", out.stages);
+        let f = &out.final_state;
+        let mean_z = f.positions.iter().map(|x| x.z).sum::<f64>() / f.positions.len() as f64;
+        let packing = dem_core::analysis::Packing::new(&f.positions, &f.radii, f.bounds).unwrap();
+        let cn = dem_core::analysis::coordination(&packing, &Default::default()).unwrap().mean;
+        (mean_z, cn)
+    };
+    let (z0, cn0) = pile(&[]);
+    for model in ["epsd2", "cdt"] {
+        let (z, cn) = pile(&[&format!("contact.rolling={model}"), "material.rolling_friction=0.1"]);
+        println!("{model}: mean height {z:e} m vs {z0:e} m without; CN {cn:.3} vs {cn0:.3}");
+        assert!(z > 1.04 * z0, "{model}: mean height {z:e} m, without rolling resistance {z0:e} m");
+        assert!(cn < 0.95 * cn0, "{model}: CN {cn}, without rolling resistance {cn0}");
+    }
+}
