@@ -512,7 +512,7 @@ fn rolling_knob_sweeps_the_rolling_coefficient_from_none() {
     let strong = rows.iter().find(|r| r["label"] == "0.2").unwrap();
     assert!(strong["err_cells_rms"].as_f64().unwrap() > 0.0, "{strong}");
     // Each setting ran the law it names: the plain law at 0, EPSD2 (the case names no model) beyond.
-    let law = |file: &str| dem_core::io::ResultFile::open(&d.join(file)).unwrap().info().unwrap().contact_law;
+    let law = |file: &str| dem_core::io::ResultFile::open(d.join(file)).unwrap().info().unwrap().contact_law;
     assert_eq!(law("rolling_0e0_s1.h5"), "hertz+viscous-no-tension+mindlin");
     assert_eq!(law("rolling_2e-1_s2.h5"), "hertz+viscous-no-tension+mindlin+epsd2");
 }
