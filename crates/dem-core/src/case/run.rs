@@ -1,7 +1,7 @@
 //! Running a resolved case: the scene is matched once to a concrete, monomorphised
 //! simulation type (contact law x friction x rolling), then the protocol drives it. This
-//! match ([`with_law`]) is the only place where a case's choices become types. A run starts fresh (generate or
-//! seed the particles) or continues from a checkpoint's state.
+//! match (`with_law`) is the only place where a case's choices become types. A run starts
+//! fresh (generate or seed the particles) or continues from a checkpoint's state.
 
 use super::resolve::Resolved;
 use super::schema::{LawKind, OutputSpec, ProtocolSpec, RollingKind};
