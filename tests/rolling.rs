@@ -58,7 +58,8 @@ fn on_floor<L: ContactLaw>(g: Vec3, mu_r: f64) -> Simulation<L> {
 /// when it stopped (its velocity first at or below zero), or where it was after `t_max`.
 fn roll<L: ContactLaw>(mu_r: f64, v0: f64, t_max: f64) -> (f64, Option<f64>) {
     let mut s = on_floor::<L>(Vec3::new(0.0, 0.0, -G), mu_r);
-    let lever = s.particles.pos[0].z;
+    // The contact point is R - delta/2 below the centre (the centre is R - delta above the floor).
+    let lever = 0.5 * (R + s.particles.pos[0].z);
     s.particles.vel[0] = Vec3::new(v0, 0.0, 0.0);
     s.particles.omega[0] = Vec3::new(0.0, v0 / lever, 0.0);
     s.refresh();
@@ -80,8 +81,8 @@ fn stops_after_the_closed_form_distance<L: ContactLaw>() {
     let (d, t) = roll::<L>(mu_r, v0, 2.0 * t_want);
     let t = t.unwrap_or_else(|| panic!("{}: still rolling after {:e} s", L::name(), 2.0 * t_want));
     println!("{}: stopped after {d:e} m at {t:e} s; closed form {d_want:e} m at {t_want:e} s", L::name());
-    assert!((d / d_want - 1.0).abs() < 2e-3, "{}: stopped after {d:e} m, closed form {d_want:e} m", L::name());
-    assert!((t / t_want - 1.0).abs() < 2e-3, "{}: stopped at {t:e} s, closed form {t_want:e} s", L::name());
+    assert!((d / d_want - 1.0).abs() < 1e-4, "{}: stopped after {d:e} m, closed form {d_want:e} m", L::name());
+    assert!((t / t_want - 1.0).abs() < 1e-3, "{}: stopped at {t:e} s, closed form {t_want:e} s", L::name());
 }
 
 #[test]
@@ -105,38 +106,46 @@ fn without_rolling_resistance_the_sphere_rolls_on() {
     assert!(d > 2.9 * v0 * v0 / (2.0 * a), "{d:e} m");
 }
 
-/// The sphere resting on a plane tilted by atan(`tan_theta`) (gravity tilted in x-z), for
-/// `t`; its displacement along the slope (positive: downhill).
-fn on_incline<L: ContactLaw>(mu_r: f64, tan_theta: f64, t: f64) -> f64 {
+/// The sphere released at rest on a plane tilted by atan(`tan_theta`) (gravity tilted in
+/// x-z), for `t`: its displacement along the slope (positive: downhill) and its acceleration
+/// over the second half of `t` (from its velocities: the release, while the tangential spring
+/// first loads, gives it a small velocity of its own, ~1e-6 m/s, that the displacement keeps).
+fn on_incline<L: ContactLaw>(mu_r: f64, tan_theta: f64, t: f64) -> (f64, f64) {
     let theta = tan_theta.atan();
     let g = Vec3::new(G * theta.sin(), 0.0, -G * theta.cos());
     let mut s = on_floor::<L>(g, mu_r);
     s.refresh();
     let x0 = s.particles.pos[0].x;
+    let mut half = None;
     while s.time < t {
         s.step(&Gravity(g), &mut NoGrowth);
+        if half.is_none() && s.time >= 0.5 * t {
+            half = Some((s.time, s.particles.vel[0].x));
+        }
     }
-    s.particles.pos[0].x - x0
+    let (t_half, v_half) = half.unwrap();
+    (s.particles.pos[0].x - x0, (s.particles.vel[0].x - v_half) / (s.time - t_half))
 }
 
 fn holds_below_the_critical_angle_and_rolls_above<L: ContactLaw>() {
     let (mu_r, t) = (0.2, 4e-3);
     // At 0.9 of the critical slope: at rest. CDT creeps by STOP_STEPS g sin(theta) dt^2 / 0.4 a
     // step (its documented price, 4e-9 m over the run); EPSD2's springs deflect by 1e-12 m.
-    let held = on_incline::<L>(mu_r, 0.9 * mu_r, t);
+    let (held, _) = on_incline::<L>(mu_r, 0.9 * mu_r, t);
     assert!(held.abs() < 1e-3 * R, "{}: moved {held:e} m below the critical angle", L::name());
-    // At 1.1 of it: rolls away, at the closed form's acceleration.
+    // At 1.1 of it: rolls away, at the closed form's acceleration (which, the difference of
+    // two near terms, magnifies an error in the rolling torque tenfold).
     let tan_theta = 1.1 * mu_r;
     let theta = tan_theta.atan();
-    let a = G * (theta.sin() - mu_r * theta.cos()) / 1.4;
-    let rolled = on_incline::<L>(mu_r, tan_theta, t);
-    let want = 0.5 * a * t * t;
+    let a_want = G * (theta.sin() - mu_r * theta.cos()) / 1.4;
+    let (rolled, a) = on_incline::<L>(mu_r, tan_theta, t);
     println!(
-        "{}: held within {held:e} m; above the critical angle rolled {rolled:e} m, closed form {want:e} m",
+        "{}: held within {held:e} m; above the critical angle rolled {rolled:e} m at {a:e} m/s2, closed form \
+         {a_want:e} m/s2",
         L::name()
     );
-    assert!((rolled / want - 1.0).abs() < 0.01, "{}: rolled {rolled:e} m, closed form {want:e} m", L::name());
-    assert!(rolled > 50.0 * 1e-3 * R);
+    assert!((a / a_want - 1.0).abs() < 1e-4, "{}: rolls down at {a:e} m/s2, closed form {a_want:e}", L::name());
+    assert!(rolled > 50.0 * 1e-3 * R, "{}: rolled {rolled:e} m", L::name());
 }
 
 #[test]
@@ -151,10 +160,9 @@ fn epsd2_holds_a_sphere_on_an_incline_below_the_critical_angle_only() {
 
 #[test]
 fn without_rolling_resistance_the_sphere_rolls_down_any_incline() {
-    let rolled = on_incline::<HertzLaw>(0.0, 0.02, 2e-3);
-    let theta = 0.02f64.atan();
-    let want = 0.5 * G * theta.sin() / 1.4 * 4e-6;
-    assert!((rolled / want - 1.0).abs() < 0.03, "rolled {rolled:e} m, closed form {want:e} m");
+    let (_, a) = on_incline::<HertzLaw>(0.2, 0.02, 2e-3);
+    let want = G * 0.02f64.atan().sin() / 1.4;
+    assert!((a / want - 1.0).abs() < 1e-4, "rolls down at {a:e} m/s2, closed form {want:e}");
 }
 
 /// A particle-particle contact held at a fixed overlap (two paper particles, R* = R/2),
