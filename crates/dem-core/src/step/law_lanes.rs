@@ -513,6 +513,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
             out[l] = PairOut {
                 force: Vec3::new(fx[l], fy[l], fz[l]),
                 torque_dir: Vec3::new(ux[l], uy[l], uz[l]),
+                rolling: Vec3::zeros(),
                 l_i: l_i[l],
                 l_j: l_j[l],
             };
@@ -771,7 +772,7 @@ mod tests {
                 for l in 0..m {
                     let k = k0 + l;
                     let want = if pre[l].near {
-                        evaluate::<K>(&pre[l], &table, &mut hist[k], dt)
+                        evaluate::<K>(&pre[l], Default::default(), &table, &mut hist[k], dt)
                     } else {
                         hist[k] = Default::default();
                         PairOut::default()

@@ -8,7 +8,7 @@ use super::law_lanes;
 use super::plan::CrossOut;
 use super::policy::BLOCK;
 use super::threads::for_blocks;
-use crate::contact::{ContactForce, ContactGeometry, ContactLaw};
+use crate::contact::{ContactForce, ContactGeometry, ContactLaw, Spin};
 use crate::material::PairTable;
 use crate::math::Vec3;
 use crate::neighbor::NeighborList;
@@ -174,18 +174,18 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
             let li = i as usize - a;
             force[li] += o.force;
             if L::ROTATES {
-                torque[li] += o.l_i * o.torque_dir;
+                torque[li] += o.torque_i::<L>();
             }
             if (j as usize) < end {
                 let lj = j as usize - a;
                 force[lj] -= o.force;
                 if L::ROTATES {
-                    torque[lj] += o.l_j * o.torque_dir;
+                    torque[lj] += o.torque_j::<L>();
                 }
             } else if let Some(c) = cross.next() {
                 c.force = -o.force;
                 if L::ROTATES {
-                    c.torque = o.l_j * o.torque_dir;
+                    c.torque = o.torque_j::<L>();
                 }
             }
         }
@@ -246,19 +246,19 @@ fn sparse_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows,
                 let li = bi[l] as usize - a;
                 force[li] += o.force;
                 if L::ROTATES {
-                    torque[li] += o.l_i * o.torque_dir;
+                    torque[li] += o.torque_i::<L>();
                 }
                 if s == LOCAL {
                     let lj = bj[l] as usize - a;
                     force[lj] -= o.force;
                     if L::ROTATES {
-                        torque[lj] += o.l_j * o.torque_dir;
+                        torque[lj] += o.torque_j::<L>();
                     }
                 } else {
                     let c = &mut cross[s as usize];
                     c.force = -o.force;
                     if L::ROTATES {
-                        c.torque = o.l_j * o.torque_dir;
+                        c.torque = o.torque_j::<L>();
                     }
                 }
             }
@@ -285,8 +285,27 @@ pub(super) struct PairOut {
     pub(super) force: Vec3,
     /// normal x tangential force; torques are l_i and l_j times it.
     pub(super) torque_dir: Vec3,
+    /// Rolling couple on the first particle (the second gets its opposite); read only
+    /// when the law rolls.
+    pub(super) rolling: Vec3,
     pub(super) l_i: f64,
     pub(super) l_j: f64,
+}
+
+impl PairOut {
+    /// Torque on the first particle.
+    #[inline(always)]
+    fn torque_i<L: ContactLaw>(&self) -> Vec3 {
+        let t = self.l_i * self.torque_dir;
+        if L::ROLLS { t + self.rolling } else { t }
+    }
+
+    /// Torque on the second particle.
+    #[inline(always)]
+    fn torque_j<L: ContactLaw>(&self) -> Vec3 {
+        let t = self.l_j * self.torque_dir;
+        if L::ROLLS { t - self.rolling } else { t }
+    }
 }
 
 /// A pair's geometry, computed ahead of its law.
@@ -424,7 +443,7 @@ fn evaluate_batch<L: ContactLaw>(
             let h = &mut hist[hk[g0 + l]];
             near[g0 + l] = p.near;
             out[g0 + l] = if p.near {
-                evaluate::<L>(p, inp.table, h, inp.dt)
+                evaluate::<L>(p, spin::<L>(inp.bodies, is[g0 + l], js[g0 + l]), inp.table, h, inp.dt)
             } else {
                 *h = Default::default();
                 PairOut::default()
@@ -442,11 +461,24 @@ fn evaluate_batch<L: ContactLaw>(
     }
 }
 
+/// The relative rotation of the pair (i, j), for a law that rolls; nothing (no load) for
+/// one that does not.
+#[inline(always)]
+fn spin<L: ContactLaw>(bodies: &[Body], i: u32, j: u32) -> Spin {
+    if !L::ROLLS {
+        return Spin::default();
+    }
+    let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
+    Spin::pair(bi.omega, bi.mass, bi.radius, bj.omega, bj.mass, bj.radius)
+}
+
 /// The law of a pair within reach.
 #[inline(always)]
-pub(super) fn evaluate<L: ContactLaw>(p: &Pre, table: &PairTable, h: &mut L::History, dt: f64) -> PairOut {
-    match L::evaluate(table.pair(p.materials.0, p.materials.1), &p.g, h, dt) {
-        Some(ContactForce { force, torque_dir, .. }) => PairOut { force, torque_dir, l_i: p.l_i, l_j: p.l_j },
+pub(super) fn evaluate<L: ContactLaw>(p: &Pre, spin: Spin, table: &PairTable, h: &mut L::History, dt: f64) -> PairOut {
+    match L::evaluate(table.pair(p.materials.0, p.materials.1), &p.g, &spin, h, dt) {
+        Some(ContactForce { force, torque_dir, rolling_torque, .. }) => {
+            PairOut { force, torque_dir, rolling: rolling_torque, l_i: p.l_i, l_j: p.l_j }
+        }
         None => PairOut::default(),
     }
 }
