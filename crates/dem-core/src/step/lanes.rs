@@ -324,7 +324,7 @@ fn components(r: [__m256d; 3]) -> [__m256d; 3] {
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// The half kick's scalar definition (`super::super::kick`), with or without gravity.
@@ -353,7 +353,7 @@ mod tests {
     }
 
     /// Uniform numbers in [0, 1) from `seed` (xorshift): scattered, and the same every run.
-    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    pub(in crate::step) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
         move || {
             seed ^= seed << 13;
             seed ^= seed >> 7;

@@ -648,17 +648,8 @@ fn cross(ax: __m256d, ay: __m256d, az: __m256d, bx: __m256d, by: __m256d, bz: __
 mod tests {
     use super::*;
     use crate::material::{Material, MixingOptions, WallMaterial};
+    use crate::step::lanes::tests::uniform;
     use crate::step::pairs::{Pre, batch_geometry, evaluate};
-
-    /// Uniform numbers in [0, 1) from `seed` (xorshift): scattered, and the same every run.
-    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
-        move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
 
     fn bits<H: std::fmt::Debug>(o: &PairOut, h: &H) -> (Vec<u64>, String) {
         let v = [o.force, o.torque_dir].into_iter().flat_map(|v| [v.x, v.y, v.z]);
