@@ -45,7 +45,7 @@ pub(super) fn has_lanes<L: ContactLaw>() -> bool {
 }
 
 /// Runs the groups of four of a batch of pairs (at most [`BATCH`]) through `K`'s kernel,
-/// marking in `done` those it evaluated (see [`law4`]).
+/// marking in `done` the pairs it evaluated (see [`law4`]).
 ///
 /// # Safety
 /// AVX2 and FMA.
@@ -60,10 +60,10 @@ pub(super) unsafe fn groups<K: LaneLaw>(
     hist: &mut [K::History],
     out: &mut [PairOut; BATCH],
     near: &mut [bool; BATCH],
-    done: &mut [bool; BATCH / 4],
+    done: &mut [bool; BATCH],
 ) {
     let n = is.len();
-    for (g, done) in done.iter_mut().enumerate().take(n.div_ceil(4)) {
+    for g in 0..n.div_ceil(4) {
         let (g0, m) = (4 * g, (n - 4 * g).min(4));
         // Lanes beyond the batch repeat its first pair (computed, not written).
         let pick = |l: usize| if l < m { g0 + l } else { g0 };
@@ -75,7 +75,10 @@ pub(super) unsafe fn groups<K: LaneLaw>(
         };
         let (out, near) = (&mut out[g0..g0 + m], &mut near[g0..g0 + m]);
         // SAFETY: the caller has AVX2 and FMA.
-        *done = unsafe { law4::<K>(inp.bodies, &q, reach, inp.table, hist, inp.dt, out, near) };
+        let left = unsafe { law4::<K>(inp.bodies, &q, reach, inp.table, hist, inp.dt, out, near) };
+        for l in 0..m {
+            done[g0 + l] = left >> l & 1 == 0;
+        }
     }
 }
 
@@ -353,8 +356,9 @@ pub(super) struct Quad {
 }
 
 /// Evaluates the four pairs of `q`: writes their outputs into `out[..q.n]`, their
-/// within-reach flags into `near[..q.n]` and their histories, and returns true; or, when a
-/// lane within reach is in its edge window, touches nothing and returns false.
+/// within-reach flags into `near[..q.n]` and their histories, except for the pairs within
+/// reach in their edge window, which it leaves as they are and returns as bits (lane l:
+/// bit l) for the caller to take pair by pair.
 ///
 /// # Safety
 /// The processor must have AVX2 and FMA (`crate::isa::avx2`).
@@ -369,7 +373,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
     dt: f64,
     out: &mut [PairOut],
     near: &mut [bool],
-) -> bool {
+) -> u32 {
     let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
     let valid = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(q.n as i64), _mm256_setr_epi64x(0, 1, 2, 3)));
     // SAFETY: each row is 4 doubles of a 32-byte aligned `Body` (repr(C): pos, radius,
@@ -421,20 +425,21 @@ pub(super) unsafe fn law4<K: LaneLaw>(
     let h = _mm256_mul_pd(_mm256_mul_pd(half, abs), _mm256_set1_pd(dt));
     let p = Params::of(table, &bi, &bj);
     let inside = Inside { overlap, r_eff, m_eff, a, sam, h };
-    let live = if K::WINDOWED {
+    let (live, left) = if K::WINDOWED {
         let none = _mm256_or_pd(
             _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, neg(h)),
             _mm256_and_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(h, zero), _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, zero)),
         );
         let interior = _mm256_cmp_pd::<_CMP_GE_OQ>(overlap, _mm256_mul_pd(_mm256_set1_pd(8.0), h));
         let touching = _mm256_andnot_pd(none, within);
-        if _mm256_movemask_pd(_mm256_andnot_pd(interior, touching)) != 0 {
-            return false;
+        let left = _mm256_movemask_pd(_mm256_andnot_pd(interior, touching)) as u32;
+        if left == (1 << q.n) - 1 {
+            return left;
         }
-        _mm256_and_pd(touching, interior)
+        (_mm256_and_pd(touching, interior), left)
     } else {
         // SAFETY: the caller has AVX2 and FMA.
-        unsafe { K::touching(&p, &inside, within, hist, &q.hk) }
+        (unsafe { K::touching(&p, &inside, within, hist, &q.hk) }, 0)
     };
     // SAFETY: the caller has AVX2 and FMA.
     let normal = unsafe { K::normal(&p, &inside, live, hist, &q.hk) };
@@ -506,7 +511,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
     let (fx, fy, fz, ux, uy, uz) = (lanes(fx), lanes(fy), lanes(fz), lanes(ux), lanes(uy), lanes(uz));
     let (ex, ey, ez, l_i, l_j) = (lanes(ex), lanes(ey), lanes(ez), lanes(l_i), lanes(l_j));
     let (live, within) = (_mm256_movemask_pd(live), _mm256_movemask_pd(within));
-    for l in 0..q.n {
+    for l in (0..q.n).filter(|l| left >> l & 1 == 0) {
         near[l] = within >> l & 1 == 1;
         let h = &mut hist[q.hk[l]];
         if live >> l & 1 == 1 {
@@ -523,7 +528,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
             *h = Default::default();
         }
     }
-    true
+    left
 }
 
 /// The pair constants the kernel uses, a lane per pair.
@@ -677,8 +682,8 @@ mod tests {
     /// along the tangent plane, turned out of it and long enough to slide, in full and
     /// partial quads, each quad twice (the second time with the histories the first left,
     /// so the linear law's stiffness comes from its cache): each lane's force, torque arms
-    /// and history are the pair-by-pair code's bit for bit, and the kernel declines exactly
-    /// the quads with a pair in its edge window.
+    /// and history are the pair-by-pair code's bit for bit, and the kernel leaves to the
+    /// caller exactly the pairs in their edge window, untouched.
     fn same_bits<K: LaneLaw>(surface_energy: f64, reach: f64, history: impl Fn([f64; 3], usize) -> K::History) {
         let hard = Material { surface_energy, ..Material::paper() };
         let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..hard };
@@ -745,7 +750,7 @@ mod tests {
                 let mut lanes_hist = hist.clone();
                 let (mut out, mut near) = ([PairOut::default(); 4], [false; 4]);
                 // SAFETY: AVX2 and FMA checked above.
-                let done = unsafe {
+                let left = unsafe {
                     law4::<K>(&bodies, &q, reach, &table, &mut lanes_hist, dt, &mut out[..m], &mut near[..m])
                 };
                 let mut pre = [Pre::default(); BATCH];
@@ -757,10 +762,11 @@ mod tests {
                     let o = p.g.overlap;
                     p.near && o > -h && !(h == 0.0 && o <= 0.0) && o < 8.0 * h
                 };
-                let has_edge = K::WINDOWED && pre[..m].iter().any(in_window);
                 let name = K::name();
-                assert_eq!(done, !has_edge, "{name}, pairs {k0}..{}: declined iff an edge pair", k0 + m);
                 for l in 0..m {
+                    let edge = K::WINDOWED && in_window(&pre[l]);
+                    let done = left >> l & 1 == 0;
+                    assert_eq!(done, !edge, "{name}, pair {}: left to the caller iff in its edge window", k0 + l);
                     let k = k0 + l;
                     let want = if pre[l].near {
                         evaluate::<K>(&pre[l], Default::default(), &table, &mut hist[k], dt)
@@ -769,6 +775,7 @@ mod tests {
                         PairOut::default()
                     };
                     if done {
+                        taken += 1;
                         assert_eq!(near[l], pre[l].near, "{name}, pair {k}: within reach");
                         assert_eq!(
                             bits(&out[l], &lanes_hist[k]),
@@ -776,25 +783,18 @@ mod tests {
                             "{name}, pair {k} (kind {})",
                             k % 9
                         );
+                    } else {
+                        declined += 1;
+                        assert_eq!(
+                            format!("{:?}", lanes_hist[k]),
+                            format!("{:?}", before[k]),
+                            "{name}, pair {k}: a pair left to the caller keeps its history"
+                        );
                     }
-                }
-                if done {
-                    taken += 1;
-                } else {
-                    declined += 1;
-                    assert_eq!(
-                        format!("{lanes_hist:?}"),
-                        format!("{before:?}"),
-                        "a declined quad leaves the histories alone"
-                    );
                 }
             }
             k0 += m;
         }
-        assert!(
-            taken > 200 && (declined > 0) == K::WINDOWED,
-            "{}: {taken} quads in lanes, {declined} declined",
-            K::name()
-        );
+        assert!(taken > 500 && (declined > 0) == K::WINDOWED, "{}: {taken} pairs in lanes, {declined} left", K::name());
     }
 }

@@ -401,8 +401,8 @@ pub(super) fn batch_geometry<L: ContactLaw>(
 
 /// The outputs of a batch of pairs (at most [`BATCH`], their histories at `hk` in `hist`) and
 /// whether each is within reach: with `wide`, four at a time in the law's lane kernel
-/// ([`super::law_lanes`]), a group of four with a pair in its edge window and any other law pair
-/// by pair. Both ways give the same bits.
+/// ([`super::law_lanes`]), the pairs in their edge window and every pair of any other law
+/// pair by pair. Both ways give the same bits.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn evaluate_batch<L: ContactLaw>(
@@ -418,7 +418,7 @@ fn evaluate_batch<L: ContactLaw>(
     near: &mut [bool; BATCH],
 ) {
     let n = is.len();
-    let mut done = [false; BATCH / 4];
+    let mut done = [false; BATCH];
     #[cfg(target_arch = "x86_64")]
     if wide {
         use crate::contact::{HertzLaw, JkrLaw, LinearLaw};
@@ -450,14 +450,16 @@ fn evaluate_batch<L: ContactLaw>(
             };
         }
     };
-    if !wide {
-        one_by_one(0, n, pre, out, near, hist);
-        return;
-    }
-    for (g, &done) in done.iter().enumerate().take(n.div_ceil(4)) {
-        if !done {
-            one_by_one(4 * g, (4 * g + 4).min(n), pre, out, near, hist);
+    // The pairs the lanes left (all of them without lanes), in runs.
+    let mut k = 0;
+    while k < n {
+        if done[k] {
+            k += 1;
+            continue;
         }
+        let end = (k..n).find(|&e| done[e]).unwrap_or(n);
+        one_by_one(k, end, pre, out, near, hist);
+        k = end;
     }
 }
 
