@@ -1,7 +1,7 @@
 //! `dem analyze`: analyse the final packing of a result file and store the analysis in it.
 
 use crate::CliError;
-use dem_core::analysis::{AnalysisOptions, AnalysisReport, Packing, analyze};
+use dem_core::analysis::{AnalysisOptions, AnalysisReport, analyze};
 use dem_core::io::{ResultFile, ResultWriter, write_analysis};
 use std::path::Path;
 
@@ -70,8 +70,7 @@ pub fn analyze_command(
         .ok_or_else(|| CliError::input(format!("{}: the run has no final state (unfinished?)", path.display())))?;
     drop(file);
     let opts = AnalysisOptions { cn_cutoff, grid, rdf_max, rdf_bins, ..AnalysisOptions::default() };
-    let packing =
-        Packing::new(&last.positions, &last.radii, last.bounds).map_err(|e| CliError::input(e.to_string()))?;
+    let packing = last.packing().map_err(|e| CliError::input(e.to_string()))?;
     let report = analyze(&packing, &opts).map_err(|e| CliError::input(e.to_string()))?;
     let mut w = ResultWriter::open_existing(path).map_err(|e| CliError::failure(e.to_string()))?;
     write_analysis(&mut w, &report).map_err(|e| CliError::failure(e.to_string()))?;

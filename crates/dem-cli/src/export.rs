@@ -16,7 +16,7 @@ use crate::CliError;
 use crate::frames;
 use crate::states::{Selection, Source, StateRef, coordination_of, describe, refuse_overwriting};
 use clap::ValueEnum;
-use dem_core::analysis::{AnalysisOptions, Packing, analyze};
+use dem_core::analysis::{AnalysisOptions, analyze};
 use dem_core::case::Case;
 use dem_core::io::{
     DumpWriter, InitialState, IoError, ResultWriter, Snapshot, write_analysis, write_csv, write_lammps_data, write_pvd,
@@ -200,8 +200,7 @@ fn final_only(source: Source, out: &Path) -> Result<(), CliError> {
     let (info, stages, series) =
         (file.info().map_err(bad)?, file.stages().map_err(bad)?, file.timeseries().map_err(bad)?);
     drop(source);
-    let packing =
-        Packing::new(&last.positions, &last.radii, last.bounds).map_err(|e| CliError::input(e.to_string()))?;
+    let packing = last.packing().map_err(|e| CliError::input(e.to_string()))?;
     let report = analyze(&packing, &AnalysisOptions::default()).map_err(|e| CliError::input(e.to_string()))?;
     let fail = |e: IoError| CliError::failure(format!("-o {}: {e}", out.display()));
     let mut w = ResultWriter::create(out).map_err(fail)?;

@@ -2,7 +2,7 @@
 //! snapshot K, or every state in time order; each error names the flag at fault.
 
 use crate::CliError;
-use dem_core::analysis::{CoordinationOptions, Packing, coordination};
+use dem_core::analysis::{CoordinationOptions, coordination};
 use dem_core::io::{IoError, ResultFile, Snapshot};
 use std::path::{Path, PathBuf};
 
@@ -135,7 +135,7 @@ pub fn coordination_of(s: &Snapshot) -> Result<Option<Vec<usize>>, CliError> {
     if s.is_empty() {
         return Ok(None);
     }
-    let p = Packing::new(&s.positions, &s.radii, s.bounds).map_err(|e| CliError::input(e.to_string()))?;
+    let p = s.packing().map_err(|e| CliError::input(e.to_string()))?;
     let c = coordination(&p, &CoordinationOptions::default()).map_err(|e| CliError::input(e.to_string()))?;
     Ok(Some(c.per_particle))
 }

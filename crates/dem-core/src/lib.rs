@@ -10,6 +10,7 @@
 pub mod analysis;
 pub mod case;
 pub mod contact;
+pub mod container;
 pub mod effects;
 pub mod error;
 pub mod fork;

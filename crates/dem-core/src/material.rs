@@ -225,12 +225,15 @@ impl Default for MixingOptions {
 }
 
 /// Effective constants of every pair of materials and of every material against each of the
-/// six wall faces, precomputed at setup.
+/// six wall faces and the side wall of a container that has one, precomputed at setup.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PairTable {
     n_materials: usize,
     pairs: Vec<PairParams>,
     walls: Vec<[PairParams; 6]>,
+    /// Per material, against the side wall (`crate::container`); empty for a box.
+    #[serde(default)]
+    side: Vec<PairParams>,
 }
 
 impl PairTable {
@@ -240,6 +243,17 @@ impl PairTable {
     pub fn new(
         materials: &[Material],
         walls: &[WallMaterial; 6],
+        opts: MixingOptions,
+        eta: impl Fn(f64) -> (f64, f64),
+    ) -> Result<Self> {
+        Self::with_side(materials, walls, None, opts, eta)
+    }
+
+    /// [`PairTable::new`] with a side wall of material `side` (a cylinder's or a mesh's).
+    pub fn with_side(
+        materials: &[Material],
+        walls: &[WallMaterial; 6],
+        side: Option<&WallMaterial>,
         opts: MixingOptions,
         eta: impl Fn(f64) -> (f64, f64),
     ) -> Result<Self> {
@@ -297,24 +311,26 @@ impl PairTable {
                 pairs.push(mix(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio, e, mu, w));
             }
         }
-        let walls = materials
-            .iter()
-            .map(|m| {
-                std::array::from_fn(|f| {
-                    let w = &walls[f];
-                    mix(
-                        m.youngs_modulus,
-                        m.poisson_ratio,
-                        w.youngs_modulus.unwrap_or(m.youngs_modulus),
-                        w.poisson_ratio.unwrap_or(m.poisson_ratio),
-                        w.restitution.unwrap_or(m.restitution),
-                        w.friction,
-                        w.work_of_adhesion,
-                    )
-                })
-            })
-            .collect();
-        Ok(PairTable { n_materials: n, pairs, walls })
+        let against = |m: &Material, w: &WallMaterial| {
+            mix(
+                m.youngs_modulus,
+                m.poisson_ratio,
+                w.youngs_modulus.unwrap_or(m.youngs_modulus),
+                w.poisson_ratio.unwrap_or(m.poisson_ratio),
+                w.restitution.unwrap_or(m.restitution),
+                w.friction,
+                w.work_of_adhesion,
+            )
+        };
+        let faces = materials.iter().map(|m| std::array::from_fn(|f| against(m, &walls[f]))).collect();
+        let side = match side {
+            Some(w) => {
+                w.validate("walls.side")?;
+                materials.iter().map(|m| against(m, w)).collect()
+            }
+            None => Vec::new(),
+        };
+        Ok(PairTable { n_materials: n, pairs, walls: faces, side })
     }
 
     /// Number of materials.
@@ -334,6 +350,17 @@ impl PairTable {
         &self.walls[a as usize][face]
     }
 
+    /// Whether the table has a side wall's constants.
+    pub fn has_side(&self) -> bool {
+        !self.side.is_empty()
+    }
+
+    /// Constants of material `a` against the side wall (a table made [`PairTable::with_side`]).
+    #[inline(always)]
+    pub fn side(&self, a: u16) -> &PairParams {
+        &self.side[a as usize]
+    }
+
     /// Overrides the constants of one material pair (both orders), e.g. a measured friction.
     pub fn set_pair(&mut self, a: u16, b: u16, p: PairParams) {
         let n = self.n_materials;
@@ -341,9 +368,9 @@ impl PairTable {
         self.pairs[b as usize * n + a as usize] = p;
     }
 
-    /// Every pair's constants (materials x materials, then materials x walls).
+    /// Every pair's constants (materials x materials, then materials x walls, then the side).
     pub fn all(&self) -> impl Iterator<Item = &PairParams> {
-        self.pairs.iter().chain(self.walls.iter().flatten())
+        self.pairs.iter().chain(self.walls.iter().flatten()).chain(&self.side)
     }
 }
 

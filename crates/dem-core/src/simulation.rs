@@ -5,13 +5,14 @@
 //! Runs are bit-identical for any thread count.
 
 use crate::contact::ContactLaw;
+use crate::container::Shape;
 use crate::effects::{BodyForce, Growth};
 use crate::error::{DemError, Result, require_positive};
 use crate::material::{PairTable, effective_mass, effective_radius};
 use crate::neighbor::NeighborList;
 use crate::particles::Particles;
 use crate::step::{Stepper, World};
-use crate::walls::{BoxWalls, FACES};
+use crate::walls::{BoxWalls, FACES, SideContacts};
 use serde::{Deserialize, Serialize};
 
 /// Numerical settings of a simulation.
@@ -47,6 +48,10 @@ pub struct SimState<L: ContactLaw> {
     pub history: Vec<L::History>,
     /// History of each particle's wall contacts.
     pub wall_history: Vec<[L::History; 6]>,
+    /// History of each particle's side-wall contacts (empty for a box; the side wall
+    /// itself is the case's, [`Simulation::restore`] takes it again).
+    #[serde(default)]
+    pub side_history: Vec<SideContacts<L::History>>,
     /// Force of each particle on the plate, N.
     pub plate_force: Vec<f64>,
 }
@@ -57,6 +62,9 @@ pub struct Simulation<L: ContactLaw> {
     pub particles: Particles,
     /// The container.
     pub walls: BoxWalls,
+    /// The container's side wall, when it is not a plain box (`walls` is then its bounding
+    /// box, the faces it replaces switched off).
+    pub shape: Option<Shape>,
     /// Effective constants of every contact kind.
     pub table: PairTable,
     /// Time step, s.
@@ -72,6 +80,21 @@ impl<L: ContactLaw> Simulation<L> {
     /// A simulation of `particles` in `walls` with the contact constants `table`. Builds the
     /// neighbour list and evaluates the initial forces (velocity Verlet needs them).
     pub fn new(particles: Particles, walls: BoxWalls, table: PairTable, settings: Settings) -> Result<Self> {
+        Self::new_in(particles, walls, None, table, settings)
+    }
+
+    /// [`Simulation::new`] in a container with the side wall `shape` (its material the
+    /// table's side, [`PairTable::with_side`]).
+    pub fn new_in(
+        particles: Particles,
+        walls: BoxWalls,
+        shape: Option<Shape>,
+        table: PairTable,
+        settings: Settings,
+    ) -> Result<Self> {
+        if shape.is_some() && !table.has_side() {
+            return Err(DemError::invalid("container", "a side wall needs its material (PairTable::with_side)"));
+        }
         require_positive("time_step", settings.dt)?;
         require_positive("neighbor.skin", settings.skin)?;
         let size = walls.bounds.size();
@@ -84,14 +107,16 @@ impl<L: ContactLaw> Simulation<L> {
         let n = particles.len();
         let max_radius = settings.max_radius.max(particles.max_radius());
         let reach = table.all().map(|p| L::reach(p, max_radius)).fold(0.0, f64::max);
+        let side = shape.is_some();
         let mut sim = Simulation {
             particles,
             walls,
+            shape,
             table,
             dt: settings.dt,
             time: 0.0,
             steps: 0,
-            core: Stepper::new(n, settings.skin, reach),
+            core: Stepper::new(n, settings.skin, reach, side),
         };
         sim.refresh();
         Ok(sim)
@@ -108,24 +133,36 @@ impl<L: ContactLaw> Simulation<L> {
             pairs: self.core.neighbors().pairs().collect(),
             history: self.core.history().to_vec(),
             wall_history: self.core.wall_history().to_vec(),
+            side_history: self.core.side_history().to_vec(),
             plate_force: self.core.plate_force().to_vec(),
         }
     }
 
     /// Continues from a saved state: the neighbour list is rebuilt and the history carried
     /// over by pair; forces are not recomputed (they are part of the state), so the run
-    /// goes on bit-identically to one that was never stopped.
-    pub fn restore(state: SimState<L>, table: PairTable, settings: Settings) -> Result<Self> {
+    /// goes on bit-identically to one that was never stopped. `shape` is the case's side wall.
+    pub fn restore(state: SimState<L>, shape: Option<Shape>, table: PairTable, settings: Settings) -> Result<Self> {
         let n = state.particles.len();
         if state.pairs.len() != state.history.len() || state.wall_history.len() != n || state.plate_force.len() != n {
             return Err(DemError::invalid("checkpoint", "inconsistent array lengths"));
         }
+        let side = if shape.is_some() { n } else { 0 };
+        if state.side_history.len() != side {
+            return Err(DemError::invalid(
+                "checkpoint",
+                format!(
+                    "has side-wall histories of {} particles, the case's container needs {side}",
+                    state.side_history.len()
+                ),
+            ));
+        }
         if state.pairs.windows(2).any(|w| w[0] >= w[1]) || state.pairs.iter().any(|&(i, j)| i >= j || j as usize >= n) {
             return Err(DemError::invalid("checkpoint", "pair list is not sorted or names unknown particles"));
         }
-        let mut sim = Simulation::new(
+        let mut sim = Simulation::new_in(
             state.particles.clone(),
             state.walls.clone(),
+            shape,
             table,
             Settings { dt: state.dt, ..settings },
         )?;
@@ -138,7 +175,7 @@ impl<L: ContactLaw> Simulation<L> {
             rows[k + 1] += rows[k];
         }
         let js: Vec<u32> = state.pairs.iter().map(|&(_, j)| j).collect();
-        sim.core.restore((&rows, &js), &state.history, state.wall_history, state.plate_force);
+        sim.core.restore((&rows, &js), &state.history, state.wall_history, state.side_history, state.plate_force);
         sim.particles = state.particles;
         sim.time = state.time;
         sim.steps = state.steps;
@@ -148,7 +185,13 @@ impl<L: ContactLaw> Simulation<L> {
     /// Rebuilds the neighbour list (keeping contact history) and recomputes forces; call it
     /// after changing positions or radii from outside the step.
     pub fn refresh(&mut self) {
-        let w = World { particles: &mut self.particles, walls: &self.walls, table: &self.table, dt: self.dt };
+        let w = World {
+            particles: &mut self.particles,
+            walls: &self.walls,
+            shape: self.shape.as_ref(),
+            table: &self.table,
+            dt: self.dt,
+        };
         self.core.refresh(w);
     }
 
@@ -159,14 +202,26 @@ impl<L: ContactLaw> Simulation<L> {
         self.walls.advance(self.dt, || core.plate_force().iter().sum());
         self.steps += 1;
         self.time += self.dt;
-        let w = World { particles: &mut self.particles, walls: &self.walls, table: &self.table, dt: self.dt };
+        let w = World {
+            particles: &mut self.particles,
+            walls: &self.walls,
+            shape: self.shape.as_ref(),
+            table: &self.table,
+            dt: self.dt,
+        };
         self.core.advance(w, self.time, body, growth);
     }
 
     /// Contact forces and torques of the current state into `particles.force/torque`
     /// (the order of summation, hence the result, is the same for any number of threads).
     pub fn compute_forces(&mut self) {
-        let w = World { particles: &mut self.particles, walls: &self.walls, table: &self.table, dt: self.dt };
+        let w = World {
+            particles: &mut self.particles,
+            walls: &self.walls,
+            shape: self.shape.as_ref(),
+            table: &self.table,
+            dt: self.dt,
+        };
         self.core.compute_forces(w);
     }
 
@@ -189,6 +244,15 @@ impl<L: ContactLaw> Simulation<L> {
     /// Contact history of listed pair `k` (in [`NeighborList::pairs`] order).
     pub fn pair_history(&self, k: usize) -> &L::History {
         &self.core.history()[k]
+    }
+
+    /// Area the top plate presses on, m^2: the box's cross-section, or the side wall's.
+    pub fn plate_area(&self) -> f64 {
+        let b = &self.walls.bounds;
+        match &self.shape {
+            None => (b.hi.x - b.lo.x) * (b.hi.y - b.lo.y),
+            Some(s) => s.plate_area(b),
+        }
     }
 
     /// Force the particles exert on the top plate (positive pushes it up), N.
@@ -243,6 +307,11 @@ impl<L: ContactLaw> Simulation<L> {
                     let wp = self.table.wall(p.material[i], face);
                     e += L::energy(wp, overlap, p.radius[i], p.mass[i], &self.core.wall_history()[i][face]);
                 }
+            }
+            if let Some(shape) = &self.shape {
+                let overlap = p.radius[i] - shape.clearance(&p.pos[i]);
+                let h = self.core.side_history()[i].history[0];
+                e += L::energy(self.table.side(p.material[i]), overlap, p.radius[i], p.mass[i], &h);
             }
         }
         e

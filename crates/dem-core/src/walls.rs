@@ -118,6 +118,57 @@ impl BoxWalls {
     }
 }
 
+/// Slots of contact history a particle keeps with a side wall: one for a cylinder; for a
+/// mesh, one per face, edge or vertex it touches at once (a particle in a corner of a die
+/// touches two or three; a contact beyond the slots acts without tangential history).
+pub const SIDE_SLOTS: usize = 4;
+
+/// A particle's contact histories with the side wall of its container, each under the key of
+/// the feature it touches (a cylinder: 0; a mesh: its face, edge or vertex).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "H: crate::contact::HistoryData")]
+pub struct SideContacts<H> {
+    /// The feature of each slot; [`SideContacts::FREE`] when the slot is free.
+    pub key: [u32; SIDE_SLOTS],
+    /// The history of each slot.
+    pub history: [H; SIDE_SLOTS],
+}
+
+impl<H: Default> Default for SideContacts<H> {
+    fn default() -> Self {
+        SideContacts { key: [u32::MAX; SIDE_SLOTS], history: Default::default() }
+    }
+}
+
+impl<H: crate::contact::HistoryData> SideContacts<H> {
+    /// Key of a free slot.
+    pub const FREE: u32 = u32::MAX;
+
+    /// Whether any slot holds a history.
+    #[inline(always)]
+    pub fn engaged(&self) -> bool {
+        self.key.iter().any(|&k| k != Self::FREE)
+    }
+
+    /// The history kept under `key` (a fresh one when none is).
+    #[inline(always)]
+    pub fn get(&self, key: u32) -> H {
+        self.key.iter().position(|&k| k == key).map_or_else(H::default, |s| self.history[s])
+    }
+
+    /// Keeps `h` under `key` when it is not the default (a contact that still has history)
+    /// and a slot is free; `self` is being filled afresh for this step.
+    #[inline(always)]
+    pub fn put(&mut self, key: u32, h: H) {
+        if h != H::default()
+            && let Some(s) = self.key.iter().position(|&k| k == Self::FREE)
+        {
+            self.key[s] = key;
+            self.history[s] = h;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

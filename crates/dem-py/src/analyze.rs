@@ -3,6 +3,7 @@
 use crate::errors;
 use crate::report::report_dict;
 use dem_core::analysis::{AnalysisOptions, Packing, analyze as core_analyze};
+use dem_core::container::Shape;
 use dem_core::{Aabb, Vec3};
 use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -39,7 +40,7 @@ pub fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// Analyses the packing; returns the report as a dict of numpy arrays and plain values.
 /// An option left `None` takes the engine's default ([`AnalysisOptions::default`]).
 #[pyfunction]
-#[pyo3(signature = (positions, radii, bounds, cn_cutoff=None, grid=None, rdf_max=None, rdf_bins=None))]
+#[pyo3(signature = (positions, radii, bounds, cn_cutoff=None, grid=None, rdf_max=None, rdf_bins=None, shape=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn analyze<'py>(
     py: Python<'py>,
@@ -50,7 +51,19 @@ pub fn analyze<'py>(
     grid: Option<(usize, usize, usize)>,
     rdf_max: Option<f64>,
     rdf_bins: Option<usize>,
+    shape: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // The side wall, as a result gives it (`shape_json`) or as its geometry alone.
+    let shape: Option<Shape> = match shape {
+        None => None,
+        Some(s) => {
+            let record = serde_json::from_str::<dem_core::container::ShapeRecord>(&s).or_else(|_| {
+                serde_json::from_str(&s).map(|geometry| dem_core::container::ShapeRecord { geometry, mesh: None })
+            });
+            let record = record.map_err(|e| errors::config(format!("container: {e}")))?;
+            Some(Shape::from_record(record).map_err(|e| errors::config(e.to_string()))?)
+        }
+    };
     check_shape("positions", &positions, &[None, Some(3)])?;
     check_shape("radii", &radii, &[None])?;
     check_shape("bounds", &bounds, &[Some(2), Some(3)])?;
@@ -73,7 +86,7 @@ pub fn analyze<'py>(
     // In the fork-aware pool: a child forked after this ran (multiprocessing) can analyse too.
     let report = py.detach(|| {
         dem_core::fork::install(|| {
-            let packing = Packing::new(&pos, &rad, container)?;
+            let packing = Packing::new(&pos, &rad, container)?.within(shape.as_ref());
             core_analyze(&packing, &opts)
         })
     });

@@ -21,7 +21,7 @@ fn f64_array<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     v.to_vec().into_pyarray(py)
 }
 
-/// The state arrays of `s` (and its step, time, stage) into `d`.
+/// The state arrays of `s` (and its step, time, stage, container) into `d`.
 fn put_state(d: &Bound<'_, PyDict>, s: &Snapshot) -> PyResult<()> {
     let py = d.py();
     d.set_item("positions", vec3_array(py, &s.positions))?;
@@ -35,6 +35,15 @@ fn put_state(d: &Bound<'_, PyDict>, s: &Snapshot) -> PyResult<()> {
     let b = s.bounds;
     let corners = ndarray::arr2(&[[b.lo.x, b.lo.y, b.lo.z], [b.hi.x, b.hi.y, b.hi.z]]);
     d.set_item("bounds", corners.into_pyarray(py))?;
+    // The container's kind and dimensions, and the side wall as the analysis takes it.
+    let info = match &s.shape {
+        None => dem_core::container::ContainerInfo::of_box(&b),
+        Some(shape) => shape.describe(&b),
+    };
+    let fail = |e: serde_json::Error| errors::raise(errors::Kind::Base, e.to_string());
+    d.set_item("container_json", serde_json::to_string(&info).map_err(fail)?)?;
+    let shape = s.shape.as_ref().map(serde_json::to_string).transpose().map_err(fail)?;
+    d.set_item("shape_json", shape)?;
     d.set_item("step", s.step)?;
     d.set_item("time", s.time)?;
     d.set_item("stage", &s.stage)?;

@@ -108,6 +108,42 @@ impl Overlap {
         }
     }
 
+    /// [`Overlap::split`] of the part where `keep` holds (inside a side wall): by quadrature,
+    /// every touched cell bounded by the overlap's volume.
+    pub fn split_where(
+        &self,
+        grid: &CuboidGrid,
+        keep: impl Fn(&Vec3) -> bool,
+        mut sub: impl FnMut(usize, f64),
+        mut bound: impl FnMut(usize, f64),
+    ) {
+        match self {
+            // One sphere inside another: split whole, its every piece bounded (rare).
+            Overlap::Contained { center, r } => grid.split_sphere(center, *r, |c, v| {
+                sub(c, v);
+                bound(c, v);
+            }),
+            Overlap::Lens(l) => {
+                let Some(range) = grid.cells_touched(&l.lo, &l.hi) else {
+                    return;
+                };
+                for i in range[0].0..=range[0].1 {
+                    for j in range[1].0..=range[1].1 {
+                        for k in range[2].0..=range[2].1 {
+                            bound(grid.flat(i, j, k), l.volume);
+                        }
+                    }
+                }
+                let container = grid.container();
+                l.quadrature(|p, w| {
+                    if container.contains(&p) && keep(&p) {
+                        sub(grid.flat_of(&p), w);
+                    }
+                });
+            }
+        }
+    }
+
     /// Split among `grid` cells: `sub(cell, volume)` for the apportioned volume and
     /// `bound(cell, volume)` for every cell whose share is approximate (the lens volume is
     /// the most that cell can be off by).

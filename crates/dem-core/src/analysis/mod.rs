@@ -10,6 +10,7 @@
 
 pub mod coordination;
 pub mod cuboid_grid;
+pub mod domain;
 pub mod fingerprint;
 pub mod grid_search;
 pub mod lens;
@@ -43,6 +44,7 @@ pub use sphere_box::{sphere_box_volume, sphere_orthant_volume};
 pub use verdict::{Comparison, Row, compare, pair_distances, self_check};
 pub use wall_profile::{WallProfile, wall_profile};
 
+use crate::container::Shape;
 use crate::math::{Aabb, Vec3};
 use thiserror::Error;
 
@@ -140,7 +142,9 @@ pub(crate) fn check_positive(arg: &'static str, value: f64) -> Result<(), Analys
     Ok(())
 }
 
-/// A read-only, validated view of a packing: sphere centres, radii and the container box.
+/// A read-only, validated view of a packing: sphere centres, radii and the container box,
+/// and the side wall of a container that is not a plain box ([`Packing::within`]: the
+/// measures then take the domain inside it and the box, [`domain`]).
 ///
 /// Construction guarantees: `positions.len() == radii.len()`, every coordinate finite, every
 /// radius finite and `> 0`, the container finite with `lo < hi` on all three axes. Spheres
@@ -150,6 +154,7 @@ pub struct Packing<'a> {
     positions: &'a [Vec3],
     radii: &'a [f64],
     container: Aabb,
+    shape: Option<&'a Shape>,
 }
 
 impl<'a> Packing<'a> {
@@ -188,7 +193,28 @@ impl<'a> Packing<'a> {
                 return Err(AnalysisError::EmptyBox { axis, lo, hi });
             }
         }
-        Ok(Self { positions, radii, container })
+        Ok(Self { positions, radii, container, shape: None })
+    }
+
+    /// The same packing in the container whose side wall is `shape` (None: the box).
+    pub fn within(self, shape: Option<&'a Shape>) -> Self {
+        Self { shape, ..self }
+    }
+
+    /// The side wall, if the container is not a plain box.
+    pub fn shape(&self) -> Option<&'a Shape> {
+        self.shape
+    }
+
+    /// Volume of the domain: the box's, or the part of it inside the side wall (closed
+    /// form for a cylinder, the mesh's signed volume for a mesh).
+    pub fn domain_volume(&self) -> f64 {
+        self.shape.map_or(self.container.volume(), |s| s.volume(&self.container))
+    }
+
+    /// Whether `p` lies in the domain (the box, and inside the side wall).
+    pub fn holds(&self, p: &Vec3) -> bool {
+        self.container.contains(p) && self.shape.is_none_or(|s| s.clearance(p) >= 0.0)
     }
 
     /// Sphere centres.
@@ -221,10 +247,15 @@ impl<'a> Packing<'a> {
         self.radii.iter().copied().fold(0.0, f64::max)
     }
 
-    /// Distance from `p` to the nearest of the six container walls; negative outside.
+    /// Distance from `p` to the nearest wall (the box's six faces and the side wall);
+    /// negative outside.
     pub fn wall_distance(&self, p: &Vec3) -> f64 {
         let c = &self.container;
-        (0..3).map(|k| (p[k] - c.lo[k]).min(c.hi[k] - p[k])).fold(f64::INFINITY, f64::min)
+        let d = (0..3).map(|k| (p[k] - c.lo[k]).min(c.hi[k] - p[k])).fold(f64::INFINITY, f64::min);
+        match self.shape {
+            None => d,
+            Some(s) => d.min(s.clearance(p)),
+        }
     }
 }
 

@@ -36,7 +36,8 @@ pub struct PorosityResult {
     /// Number of triples of pairwise-overlapping spheres.
     pub n_triples: usize,
     /// Upper bound on the porosity error: lenses cut by walls, and the octree's leaves
-    /// where three or more spheres meet.
+    /// where three or more spheres meet (and, in a cylinder or mesh, where the side wall
+    /// cuts spheres: [`super::domain`]).
     pub lens_error_bound: f64,
 }
 
@@ -84,6 +85,9 @@ where
 }
 
 pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid) -> SolidCells {
+    if let Some(shape) = p.shape() {
+        return super::domain::solid_by_cell(p, grid, shape);
+    }
     let (pos, rad) = (p.positions(), p.radii());
     let n_cells = grid.len();
     let sphere = accumulate(pos.len(), n_cells, |i, acc| grid.split_sphere(&pos[i], rad[i], |c, v| acc[c] += v));
@@ -111,7 +115,7 @@ pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid) -> SolidCells {
 pub fn porosity(p: &Packing) -> PorosityResult {
     let grid = CuboidGrid::new(p.container(), [1, 1, 1]).expect("1x1x1 grid is valid");
     let cells = solid_by_cell(p, &grid);
-    let container_volume = p.container().volume();
+    let container_volume = p.domain_volume();
     let solid_volume = cells.solid()[0];
     PorosityResult {
         porosity: 1.0 - solid_volume / container_volume,

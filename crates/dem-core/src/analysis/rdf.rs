@@ -9,6 +9,11 @@
 //! the ratio of sums, so that an ideal gas gives `E[g_k] = 1` at every r, near walls too (the
 //! `N - 1` makes that exact: a reference particle is not its own neighbour).
 //!
+//! In a cylinder or a mesh the shell in the domain has no closed form; there the reference
+//! particles are those at least `r_max` from every wall, whose shells lie wholly inside (exact
+//! and unbiased, at the price of the particles near the walls as references; they still count
+//! as neighbours), and `rho = (N - 1) / V_domain`.
+//!
 //! Peaks: bins that are the largest within +-`bins / 100` bins (at least 1), are strictly above
 //! the previous bin, and exceed `peak_threshold`; and, for the SPEC's windows
 //! [0.9, 1.1], [1.6, 1.8], [1.9, 2.1], the highest bin in each window.
@@ -63,6 +68,10 @@ pub struct RdfResult {
 /// The SPEC's peak windows, in mean diameters.
 pub const PEAK_WINDOWS: [(f64, f64); 3] = [(0.9, 1.1), (1.6, 1.8), (1.9, 2.1)];
 
+/// The `arg` of the error of an RDF that has no reference particle (a narrow cylinder or
+/// mesh): the report gives it as absent.
+pub const NO_REFERENCES: &str = "rdf_max (reference particles)";
+
 /// Wall-corrected g(r) of the packing.
 pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
     check_positive("rdf_max", o.r_max)?;
@@ -73,7 +82,7 @@ pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
         return Err(AnalysisError::NotFinite { arg: "rdf_peak_threshold", index: 0, value: o.peak_threshold });
     }
     let c = p.container();
-    let inside: Vec<usize> = (0..p.len()).filter(|&i| c.contains(&p.positions()[i])).collect();
+    let inside: Vec<usize> = (0..p.len()).filter(|&i| p.holds(&p.positions()[i])).collect();
     if inside.len() < 2 {
         return Err(AnalysisError::TooFew { arg: "particles inside the container (rdf)", min: 2, value: inside.len() });
     }
@@ -82,6 +91,14 @@ pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
     let (nb, dr) = (o.bins, o.r_max * d / o.bins as f64);
     let rmax = o.r_max * d;
     let list = CellList::new(&pos, rmax);
+    // In a cylinder or mesh, only the particles whose shells are wholly inside are references.
+    let shaped = p.shape().is_some();
+    if shaped && !pos.iter().any(|x| p.wall_distance(x) >= rmax) {
+        return Err(AnalysisError::Invalid {
+            arg: NO_REFERENCES,
+            reason: format!("no particle is {} mean diameters from every wall of this container", o.r_max),
+        });
+    }
     // Fixed chunks summed in order: deterministic whatever the thread schedule.
     const CHUNK: usize = 1024;
     let parts: Vec<(Vec<u64>, Vec<f64>)> = (0..pos.len().div_ceil(CHUNK))
@@ -92,13 +109,16 @@ pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
             let mut edge = vec![0.0; nb + 1];
             let first = ch * CHUNK;
             for (i, &x) in pos.iter().enumerate().skip(first).take(CHUNK) {
+                let wall = p.wall_distance(&x);
+                if shaped && wall < rmax {
+                    continue;
+                }
                 list.for_each_within(&x, rmax, |j, d2| {
                     let k = (d2.sqrt() / dr) as usize;
                     if j != i && k < nb {
                         counts[k] += 1;
                     }
                 });
-                let wall = p.wall_distance(&x);
                 for (k, e) in edge.iter_mut().enumerate() {
                     let r = k as f64 * dr;
                     *e = if r <= wall { sphere_volume(r) } else { sphere_box_volume(&x, r, &c.lo, &c.hi) };
@@ -118,7 +138,7 @@ pub fn rdf(p: &Packing, o: &RdfOptions) -> Result<RdfResult, AnalysisError> {
             vols[k] += vn[k];
         }
     }
-    let rho = (pos.len() - 1) as f64 / c.volume();
+    let rho = (pos.len() - 1) as f64 / p.domain_volume();
     let g: Vec<f64> = (0..nb).map(|k| if vols[k] > 0.0 { counts[k] as f64 / (rho * vols[k]) } else { 0.0 }).collect();
     let r: Vec<f64> = (0..nb).map(|k| (k as f64 + 0.5) * o.r_max / nb as f64).collect();
     let peaks = find_peaks(&r, &g, o.peak_threshold);

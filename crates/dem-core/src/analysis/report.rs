@@ -7,7 +7,7 @@
 
 use super::coordination::{CoordinationOptions, coordination};
 use super::porosity::porosity;
-use super::rdf::{PEAK_WINDOWS, RdfOptions, RdfPeak, RdfResult, rdf};
+use super::rdf::{NO_REFERENCES, PEAK_WINDOWS, RdfOptions, RdfPeak, RdfResult, rdf};
 use super::size_profile::{SizeProfile, size_profile};
 use super::spatial_coordination::spatial_coordination;
 use super::spatial_porosity::spatial_porosity;
@@ -62,10 +62,13 @@ pub struct AnalysisReport {
     /// Number of overlapping pairs.
     pub n_overlaps: usize,
     /// Cell porosities, nested `[nx][ny][nz]`.
+    /// (NaN, `null` in JSON, for a cell wholly outside a cylinder or mesh.)
+    #[serde(deserialize_with = "null_as_nan::cells")]
     pub porosity_cells: Vec<Vec<Vec<f64>>>,
     /// Mean of the cell porosities.
     pub porosity_cells_mean: f64,
     /// Mid-height x-y slice of the cell porosities, `[nx][ny]`.
+    #[serde(deserialize_with = "null_as_nan::slice")]
     pub porosity_cells_mid: Vec<Vec<f64>>,
     /// Largest per-cell porosity error bound from lenses straddling cell faces.
     pub porosity_cells_lens_error_bound: f64,
@@ -103,6 +106,23 @@ pub struct AnalysisReport {
     pub absent: Vec<String>,
 }
 
+/// JSON writes NaN as `null`; these read it back as NaN (a cell outside the domain).
+mod null_as_nan {
+    use serde::{Deserialize, Deserializer};
+
+    pub fn slice<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<f64>>, D::Error> {
+        let v: Vec<Vec<Option<f64>>> = Deserialize::deserialize(d)?;
+        Ok(v.into_iter().map(|r| r.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()).collect())
+    }
+
+    pub fn cells<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<Vec<f64>>>, D::Error> {
+        let v: Vec<Vec<Vec<Option<f64>>>> = Deserialize::deserialize(d)?;
+        Ok(v.into_iter()
+            .map(|p| p.into_iter().map(|r| r.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()).collect())
+            .collect())
+    }
+}
+
 /// Run every analysis of SPEC section 4 on `packing`.
 pub fn analyze(packing: &Packing, o: &AnalysisOptions) -> Result<AnalysisReport, AnalysisError> {
     let cn_opts = CoordinationOptions { cutoff_factor: o.cn_cutoff, wall_exclusion: o.wall_exclusion };
@@ -111,23 +131,29 @@ pub fn analyze(packing: &Packing, o: &AnalysisOptions) -> Result<AnalysisReport,
     let cells = spatial_porosity(packing, o.grid)?;
     let cn = coordination(packing, &cn_opts)?;
     let maps = spatial_coordination(packing, &cn, [o.grid[0], o.grid[1]], band)?;
-    let c = packing.container();
     let inside: Vec<f64> =
-        packing.positions().iter().zip(packing.radii()).filter(|(x, _)| c.contains(x)).map(|(_, &r)| r).collect();
+        packing.positions().iter().zip(packing.radii()).filter(|(x, _)| packing.holds(x)).map(|(_, &r)| r).collect();
     let mut absent = Vec::new();
+    let none = |inside: &[f64]| RdfResult {
+        r: vec![],
+        g: vec![],
+        mean_diameter: 2.0 * inside.iter().sum::<f64>() / inside.len().max(1) as f64,
+        peaks: vec![],
+        window_peaks: vec![None; PEAK_WINDOWS.len()],
+    };
     let g = if inside.len() >= 2 {
-        rdf(packing, &rdf_opts)?
+        match rdf(packing, &rdf_opts) {
+            Err(AnalysisError::Invalid { arg: NO_REFERENCES, reason }) => {
+                // A cylinder or mesh narrower than two RDF ranges: no shell lies inside.
+                absent.push(format!("rdf: {reason}"));
+                none(&inside)
+            }
+            g => g?,
+        }
     } else {
         // A pair distribution needs a pair: one particle has none (a scene, not an error).
         absent.push(format!("rdf: needs two particles inside the container, has {}", inside.len()));
-        let d = 2.0 * inside.iter().sum::<f64>() / inside.len().max(1) as f64;
-        RdfResult {
-            r: vec![],
-            g: vec![],
-            mean_diameter: d,
-            peaks: vec![],
-            window_peaks: vec![None; PEAK_WINDOWS.len()],
-        }
+        none(&inside)
     };
     let global = porosity(packing);
     Ok(AnalysisReport {

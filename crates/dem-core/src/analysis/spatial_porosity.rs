@@ -41,6 +41,9 @@ pub struct SpatialPorosity {
 pub fn spatial_porosity(p: &Packing, grid: [usize; 3]) -> Result<SpatialPorosity, AnalysisError> {
     let g = CuboidGrid::new(p.container(), grid)?;
     let cells = solid_by_cell(p, &g);
+    if let Some(shape) = p.shape() {
+        return Ok(in_domain(&g, &cells, shape));
+    }
     let solid = cells.solid();
     let cv = g.cell_volume();
     let phi: Vec<f64> = solid.iter().map(|s| 1.0 - s / cv).collect();
@@ -60,6 +63,49 @@ pub fn spatial_porosity(p: &Packing, grid: [usize; 3]) -> Result<SpatialPorosity
         solid_total: solid.iter().sum(),
         lens_error_bound: cells.bound.iter().fold(0.0, |m, b| m.max(b / cv)),
     })
+}
+
+/// The cells of a container that is not a plain box: each cell's porosity over its part
+/// inside the side wall (NaN for a cell wholly outside), the mean weighted by those parts, the
+/// bound that of the solid and of the cell's volume (a mesh's), over that volume.
+fn in_domain(g: &CuboidGrid, cells: &super::porosity::SolidCells, shape: &crate::container::Shape) -> SpatialPorosity {
+    let solid = cells.solid();
+    let (volume, volume_bound) = super::domain::cell_volumes(g, shape);
+    // A cell with less than this share inside is out (its porosity would be noise).
+    let tiny = 1e-9 * g.cell_volume();
+    let phi: Vec<f64> =
+        solid.iter().zip(&volume).map(|(s, v)| if *v > tiny { 1.0 - s / v } else { f64::NAN }).collect();
+    let [nx, ny, nz] = g.dims();
+    let layers: Vec<usize> = if nz % 2 == 1 { vec![nz / 2] } else { vec![nz / 2 - 1, nz / 2] };
+    let mid_slice = (0..nx)
+        .map(|i| {
+            (0..ny)
+                .map(|j| {
+                    let v: Vec<f64> = layers.iter().map(|&k| phi[g.flat(i, j, k)]).filter(|x| !x.is_nan()).collect();
+                    if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 }
+                })
+                .collect()
+        })
+        .collect();
+    let (mut weighted, mut total) = (0.0, 0.0);
+    let mut worst: f64 = 0.0;
+    for c in 0..phi.len() {
+        if !phi[c].is_nan() {
+            weighted += phi[c] * volume[c];
+            total += volume[c];
+            // The porosity 1 - s / v errs by (ds + (1 - phi) dv) / v at most.
+            worst = worst.max((cells.bound[c] + (1.0 - phi[c]).abs() * volume_bound[c]) / volume[c]);
+        }
+    }
+    SpatialPorosity {
+        dims: g.dims(),
+        mean: weighted / total,
+        porosity: g.nested(&phi),
+        solid: g.nested(&solid),
+        mid_slice,
+        solid_total: solid.iter().sum(),
+        lens_error_bound: worst,
+    }
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! recording into the result file, analyse the final packing, store the analysis.
 
 use super::{LoadedCase, Readers, Resolved, RunOutcome, law_name, load_case_str, resume_resolved, run_resolved};
-use crate::analysis::{AnalysisOptions, AnalysisReport, Packing, analyze};
+use crate::analysis::{AnalysisOptions, AnalysisReport, analyze};
 use crate::error::{DemError, Result};
 use crate::io::{CheckpointFile, Recorder, RunInfo, checkpoint_path};
 use crate::protocol::{EncodedState, Observer, SimView, Stage, StageRecord};
@@ -115,8 +115,7 @@ pub fn resume_checkpoint(
 
 fn finish(rec: Recorder, res: Resolved, outcome: RunOutcome, analysis: &AnalysisOptions) -> Result<Executed> {
     let f = &outcome.final_state;
-    let packing =
-        Packing::new(&f.positions, &f.radii, f.bounds).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
+    let packing = f.packing().map_err(|e| DemError::invalid("analysis", e.to_string()))?;
     let report = analyze(&packing, analysis).map_err(|e| DemError::invalid("analysis", e.to_string()))?;
     let last = outcome.final_state.clone();
     let path = rec.finish(last, &report).map_err(|e| DemError::Io(e.to_string()))?;

@@ -3,6 +3,7 @@
 //! where the case is matched once to a monomorphised simulation ([`run`]), from the beginning or
 //! from a checkpoint ([`start`]).
 
+pub mod container;
 pub mod execute;
 pub mod load;
 pub mod memory;

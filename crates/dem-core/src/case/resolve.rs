@@ -6,6 +6,7 @@ use super::LoadedCase;
 use super::schema::{
     Case, CompressToSpec, DEFAULT_COMPACTION, LawKind, OutputSpec, ProtocolSpec, SizeDistribution, StepPolicyKind,
 };
+use crate::container::Shape;
 use crate::effects::Gravity;
 use crate::error::{DemError, Result, require_positive};
 use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, effective_modulus};
@@ -48,8 +49,14 @@ pub struct Resolved {
     pub mixing: MixingOptions,
     /// Damping mapping.
     pub damping: DampingMapping,
-    /// The container.
+    /// The container (a cylinder's or mesh's: its bounding box).
     pub bounds: Aabb,
+    /// Which faces of the box are walls.
+    pub active: [bool; 6],
+    /// The side wall of a container that is not a plain box.
+    pub shape: Option<crate::container::Shape>,
+    /// Material of the side wall.
+    pub side_wall: Option<WallMaterial>,
     /// Final radius of every particle, m.
     pub radii: Vec<f64>,
     /// Positions (and velocities) from a file; None: generated at random.
@@ -150,28 +157,11 @@ impl Resolved {
             None
         };
         // Container.
-        let c = &case.container;
-        let mut size = Vec3::from(c.size);
-        if let Some(h) = &c.height_from {
-            size.z = (readers.height)(&lc.dir.join(h))
-                .map_err(|err| DemError::invalid("container.height_from", err.to_string()))?
-                - c.origin[2];
-        }
-        for (k, axis) in ["L", "W", "H"].iter().enumerate() {
-            require_positive(&format!("container.size ({axis})"), size[k])?;
-        }
-        if !c.origin.iter().all(|v| v.is_finite()) {
-            return Err(DemError::invalid("container.origin", "must be finite"));
-        }
-        let lo = Vec3::from(c.origin);
-        let bounds = Aabb::new(lo, lo + size);
-        let base = WallMaterial { friction: c.wall_friction, ..WallMaterial::default() };
-        let f = &c.faces;
-        let walls = [f.x_min, f.x_max, f.y_min, f.y_max, f.floor, f.top].map(|w| w.unwrap_or(base));
-        for (k, w) in walls.iter().enumerate() {
-            w.validate(&format!("container.faces.{}", ["x_min", "x_max", "y_min", "y_max", "floor", "top"][k]))?;
-        }
-        crate::error::require_non_negative("container.wall_friction", c.wall_friction)?;
+        let container = super::container::resolve_container(&case.container, &lc.dir, readers.height)?;
+        let (bounds, walls, shape) = (container.bounds, container.faces, container.shape.as_ref());
+        let size = bounds.size();
+        // What the particles may fill: the box, or the part of it inside the side wall.
+        let domain_volume = |region: &Aabb| shape.map_or(region.volume(), |s| s.volume(region));
         // Particles.
         let p = &case.particles;
         let mut rng = StdRng::seed_from_u64(case.seed);
@@ -186,7 +176,7 @@ impl Resolved {
             let (pos, r, vel) = (readers.state)(&lc.dir.join(file))
                 .map_err(|err| DemError::invalid("particles.initial_state", err.to_string()))?;
             crate::error::require_non_negative("particles.max_initial_overlap", p.max_initial_overlap)?;
-            check_initial_overlaps(&pos, &r, &bounds, p.max_initial_overlap)?;
+            check_initial_overlaps(&pos, &r, &bounds, container.shape.as_ref(), p.max_initial_overlap)?;
             // A GP state file holds the seeds: their final size is 1/xi times theirs.
             let scale = match case.protocol {
                 ProtocolSpec::GrowInPlace { xi, .. } if xi > 0.0 => 1.0 / xi,
@@ -339,12 +329,28 @@ impl Resolved {
         if let Some(p) = protocol.free_run_params(gravity, step_policy) {
             p.validate()?;
         }
+        if let Some(s) = shape {
+            refuse_narrow(s, &bounds, r_max)?;
+            if matches!(protocol, ProtocolSpec::FreeFall { .. }) && !container.active[crate::walls::TOP] {
+                return Err(DemError::invalid(
+                    "container.lid",
+                    "free_fall compresses the bed with the lid: set lid = true (or use grow_in_place or run)",
+                ));
+            }
+        }
         match protocol {
             ProtocolSpec::FreeFall { fill_height, .. } => {
                 if let Some(h) = fill_height {
                     require_positive("protocol.fill_height", h)?;
                 }
-                let region = fill_height.unwrap_or(size.z).min(size.z) * size.x * size.y;
+                let region = match shape {
+                    None => fill_height.unwrap_or(size.z).min(size.z) * size.x * size.y,
+                    Some(_) => {
+                        let mut region = bounds;
+                        region.hi.z = fill_height.map_or(region.hi.z, |h| (region.lo.z + h).min(region.hi.z));
+                        domain_volume(&region)
+                    }
+                };
                 if given.is_none() {
                     refuse_unplaceable(
                         radii.len(),
@@ -354,12 +360,12 @@ impl Resolved {
                     )?;
                 }
             }
-            ProtocolSpec::GrowInPlace { .. } => refuse_overfull(&radii, &bounds)?,
+            ProtocolSpec::GrowInPlace { .. } => refuse_overfull(&radii, domain_volume(&bounds))?,
             ProtocolSpec::Run { .. } => {
                 if given.is_none() {
                     refuse_unplaceable(
                         radii.len(),
-                        solid / bounds.volume(),
+                        solid / domain_volume(&bounds),
                         "the box",
                         "a larger box or an initial_state",
                     )?;
@@ -386,6 +392,9 @@ impl Resolved {
             mixing,
             damping: case.contact.damping,
             bounds,
+            active: container.active,
+            shape: container.shape.clone(),
+            side_wall: container.side,
             radii,
             given,
             dt,
@@ -397,6 +406,14 @@ impl Resolved {
             snapshot_interval: case.output.snapshot_interval,
             sample_interval: case.output.sample_interval,
         })
+    }
+
+    /// The container's kind and dimensions.
+    pub fn container_info(&self) -> crate::container::ContainerInfo {
+        match &self.shape {
+            None => crate::container::ContainerInfo::of_box(&self.bounds),
+            Some(s) => s.describe(&self.bounds),
+        }
     }
 
     /// The effects switched on, by name.
@@ -492,7 +509,9 @@ impl Resolved {
             effects: self.effects(),
             protocol: protocol.into(),
             container: [0, 1, 2].map(|k| self.bounds.size()[k]),
-            solid_fraction_final_box: solid / self.bounds.volume(),
+            container_info: self.container_info(),
+            solid_fraction_final_box: solid
+                / self.shape.as_ref().map_or(self.bounds.volume(), |s| s.volume(&self.bounds)),
             packing_limit: random_close_packing(&self.radii),
             skin: self.skin,
             step_policy: match self.step_policy {
@@ -519,6 +538,10 @@ impl Resolved {
             },
         }
     }
+}
+
+fn no_container_info() -> crate::container::ContainerInfo {
+    crate::container::ContainerInfo::of_box(&Aabb::from_size(0.0, 0.0, 0.0))
 }
 
 /// Most particles a case may ask for.
@@ -591,10 +614,31 @@ fn snapshot_bytes(interval: Option<f64>, n: usize, t_end: f64) -> f64 {
     (count + 1.0) * n as f64 * (13.0 * 8.0 + 2.0)
 }
 
+/// Refuses a side wall too narrow for the largest particle (radius `r_max`).
+fn refuse_narrow(shape: &Shape, bounds: &Aabb, r_max: f64) -> Result<()> {
+    let field = match shape {
+        Shape::Cylinder(_) => "container.radius",
+    };
+    let size = bounds.size();
+    if size.x.min(size.y) <= 2.0 * r_max || size.z <= 2.0 * r_max {
+        return Err(DemError::invalid(
+            field,
+            format!(
+                "the container ({:e} x {:e} x {:e} m) is no wider than the largest particle (diameter {:e} m)",
+                size.x,
+                size.y,
+                size.z,
+                2.0 * r_max
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Refuses a grow-in-place box that its particles, at their final size, would fill beyond
 /// the densest random packing of their sizes (`protocol::packing_limit`).
-fn refuse_overfull(radii: &[f64], bounds: &Aabb) -> Result<()> {
-    let phi = solid_fraction(radii, bounds.volume());
+fn refuse_overfull(radii: &[f64], volume: f64) -> Result<()> {
+    let phi = solid_fraction(radii, volume);
     let limit = random_close_packing(radii);
     if phi > limit {
         return Err(DemError::invalid(
@@ -610,8 +654,8 @@ fn refuse_overfull(radii: &[f64], bounds: &Aabb) -> Result<()> {
     Ok(())
 }
 
-/// `max` (a fraction of the smaller radius).
-fn check_initial_overlaps(pos: &[Vec3], r: &[f64], bounds: &Aabb, max: f64) -> Result<()> {
+/// `max` (a fraction of the smaller radius), or lie outside the side wall.
+fn check_initial_overlaps(pos: &[Vec3], r: &[f64], bounds: &Aabb, shape: Option<&Shape>, max: f64) -> Result<()> {
     if pos.len() != r.len() {
         return Err(DemError::invalid("particles.initial_state", "positions and radii differ in number"));
     }
@@ -641,8 +685,9 @@ fn check_initial_overlaps(pos: &[Vec3], r: &[f64], bounds: &Aabb, max: f64) -> R
         ));
     }
     for (i, (x, &ri)) in pos.iter().zip(r).enumerate() {
+        let side = shape.map_or(f64::INFINITY, |s| s.clearance(x));
         for k in 0..3 {
-            let gap = (x[k] - bounds.lo[k]).min(bounds.hi[k] - x[k]);
+            let gap = (x[k] - bounds.lo[k]).min(bounds.hi[k] - x[k]).min(side);
             if gap < ri * (1.0 - max) {
                 return Err(DemError::invalid(
                     "particles.initial_state",
@@ -808,9 +853,12 @@ pub struct CheckReport {
     pub effects: Vec<String>,
     /// The protocol.
     pub protocol: String,
-    /// Container edge lengths, m.
+    /// Container edge lengths (a cylinder's or mesh's bounding box), m.
     pub container: [f64; 3],
-    /// Solid fraction of the final-size particles in the box.
+    /// The container's kind and dimensions.
+    #[serde(default = "no_container_info")]
+    pub container_info: crate::container::ContainerInfo,
+    /// Solid fraction of the final-size particles in the container.
     pub solid_fraction_final_box: f64,
     /// Densest random packing of the particles' sizes (`protocol::packing_limit`): a
     /// grow-in-place box filled beyond it is refused, within `packing_limit::CLOSE` of it warned of.

@@ -8,6 +8,7 @@ use super::schema::{LawKind, OutputSpec, ProtocolSpec};
 use crate::contact::{
     ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, LinearLaw,
 };
+use crate::container::Shape;
 use crate::error::Result;
 use crate::io::{Snapshot, snapshot_of};
 use crate::material::PairTable;
@@ -15,7 +16,7 @@ use crate::math::{Aabb, Vec3};
 use crate::neighbor::spatial_order;
 use crate::particles::Particles;
 use crate::protocol::{
-    EncodedState, FreeFall, FreeRun, GrowInPlace, Observer, Protocol, Schedule, StageRecord, place_random, run,
+    EncodedState, FreeFall, FreeRun, GrowInPlace, Observer, Protocol, Schedule, StageRecord, place_random_in, run,
 };
 use crate::simulation::{Settings, Simulation};
 use crate::walls::BoxWalls;
@@ -110,11 +111,12 @@ struct Prepared<L: ContactLaw, P> {
 
 fn restore<L: ContactLaw, P: serde::de::DeserializeOwned>(
     state: &EncodedState,
+    shape: Option<Shape>,
     table: PairTable,
     settings: Settings,
 ) -> Result<Prepared<L, P>> {
     let st = state.decode::<L, P>()?;
-    let sim = Simulation::restore(st.sim, table, settings)?;
+    let sim = Simulation::restore(st.sim, shape, table, settings)?;
     Ok(Prepared { sim, protocol: st.protocol, records: st.records, clock: Some(st.clock) })
 }
 
@@ -125,7 +127,8 @@ fn run_law<L: ContactLaw>(
     state: Option<&EncodedState>,
 ) -> Result<RunOutcome> {
     let t0 = Instant::now();
-    let table = PairTable::new(&[res.material], &res.walls, res.mixing, |e| L::damping_factors(e, res.damping))?;
+    let eta = |e| L::damping_factors(e, res.damping);
+    let table = PairTable::with_side(&[res.material], &res.walls, res.side_wall.as_ref(), res.mixing, eta)?;
     let mut rng = StdRng::seed_from_u64(res.seed);
     let n = res.radii.len();
     let r_max = res.radii.iter().copied().fold(0.0, f64::max);
@@ -155,7 +158,7 @@ fn run_law<L: ContactLaw>(
                 Ok((g.positions.clone(), (0..n as u32).collect(), format!("read {n} particles from the initial state")))
             }
             None => {
-                let pos = place_random(radii, region, rng, "particles.count")?;
+                let pos = place_random_in(radii, region, res.shape.as_ref(), rng, "particles.count")?;
                 let order = spatial_order(&pos, &res.bounds, 2.0 * r_max);
                 let pos = order.iter().map(|&i| pos[i as usize]).collect();
                 Ok((pos, order, format!("placed {n} particles at random without overlap")))
@@ -192,14 +195,15 @@ fn run_law<L: ContactLaw>(
      -> Result<(Simulation<L>, Vec<StageRecord>, Vec<u32>)> {
         let (pos, order, why) = place(radii, region, rng)?;
         let particles = with_velocities(Particles::new(pos, reorder(radii, &order), vec![0; n], &[res.material])?);
-        let sim = Simulation::<L>::new(particles, BoxWalls::closed(res.bounds), table, settings)?;
+        let walls = BoxWalls { active: res.active, ..BoxWalls::closed(res.bounds) };
+        let sim = Simulation::<L>::new_in(particles, walls, res.shape.clone(), table, settings)?;
         let records = first_stage(&sim, stage, why, obs)?;
         Ok((sim, records, order))
     };
     let (sim, stages, settled) = match res.protocol {
         ProtocolSpec::FreeFall { fill_height, .. } => {
             let mut prep: Prepared<L, FreeFall> = match state {
-                Some(s) => restore(s, table, settings)?,
+                Some(s) => restore(s, res.shape.clone(), table, settings)?,
                 None => {
                     let mut region = res.bounds;
                     if let Some(h) = fill_height {
@@ -219,7 +223,7 @@ fn run_law<L: ContactLaw>(
         }
         ProtocolSpec::GrowInPlace { xi, .. } => {
             let mut prep: Prepared<L, GrowInPlace> = match state {
-                Some(s) => restore(s, table, settings)?,
+                Some(s) => restore(s, res.shape.clone(), table, settings)?,
                 None => {
                     let seeds: Vec<f64> = res.radii.iter().map(|r| r * xi).collect();
                     let (sim, records, order) = start(&seeds, &res.bounds, "seed", table, &mut rng, obs)?;
@@ -236,7 +240,7 @@ fn run_law<L: ContactLaw>(
         }
         ProtocolSpec::Run { .. } => {
             let mut prep: Prepared<L, FreeRun> = match state {
-                Some(s) => restore(s, table, settings)?,
+                Some(s) => restore(s, res.shape.clone(), table, settings)?,
                 None => {
                     let (sim, records, _) = start(&res.radii, &res.bounds, "generate", table, &mut rng, obs)?;
                     let params = res.protocol.free_run_params(res.gravity, res.step_policy).expect("a free run");

@@ -111,19 +111,49 @@ pub enum SizeDistribution {
     },
 }
 
-/// The container: an axis-aligned box with six walls.
+/// The container: an axis-aligned box with six walls (the default), a vertical cylinder
+/// (side wall, floor, optional lid) or a closed triangle mesh read from STL.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContainerSpec {
-    /// Edge lengths L, W, H (x, y, z), m.
-    pub size: [f64; 3],
-    /// Lower corner, m.
+    /// `box` (default), `cylinder` or `mesh`.
+    #[serde(default)]
+    pub shape: ShapeKind,
+    /// Box: edge lengths L, W, H (x, y, z), m.
+    #[serde(default)]
+    pub size: Option<[f64; 3]>,
+    /// Box: lower corner, m. Mesh: added to every vertex (after `mesh_scale`), m.
     #[serde(default)]
     pub origin: [f64; 3],
     /// Take the height from the final plate position of this result file (a GP box from
-    /// its FF run); relative to the case file. Overrides `size[2]`.
+    /// its FF run); relative to the case file. Overrides `size[2]` (a cylinder: `height`).
     #[serde(default)]
     pub height_from: Option<String>,
+    /// Cylinder: x and y of the axis, m (default 0, 0).
+    #[serde(default)]
+    pub center: Option<[f64; 2]>,
+    /// Cylinder: the axis, `z` (the only one: gravity and the plate act along z).
+    #[serde(default)]
+    pub axis: Option<String>,
+    /// Cylinder: inner radius, m.
+    #[serde(default)]
+    pub radius: Option<f64>,
+    /// Cylinder: height of the floor, m (default 0).
+    #[serde(default)]
+    pub floor: Option<f64>,
+    /// Cylinder: height from the floor to the lid (or the rim), m.
+    #[serde(default)]
+    pub height: Option<f64>,
+    /// Cylinder: whether it has a lid, the plate FF compresses with (default true).
+    #[serde(default)]
+    pub lid: Option<bool>,
+    /// Mesh: the STL file (binary or ASCII), relative to the case file; a closed surface
+    /// with outward normals, the particles inside.
+    #[serde(default)]
+    pub mesh: Option<String>,
+    /// Mesh: factor from the file's units to metres (default 1; an STL in mm: 1e-3).
+    #[serde(default)]
+    pub mesh_scale: Option<f64>,
     /// Friction coefficient of every wall (unless set per face).
     #[serde(default)]
     pub wall_friction: f64,
@@ -147,8 +177,23 @@ pub struct FacesSpec {
     pub y_max: Option<WallMaterial>,
     /// The floor, z = origin.z.
     pub floor: Option<WallMaterial>,
-    /// The top plate.
+    /// The top plate (a cylinder's lid).
     pub top: Option<WallMaterial>,
+    /// The side wall of a cylinder, or the whole of a mesh.
+    pub side: Option<WallMaterial>,
+}
+
+/// The kind of container.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeKind {
+    /// An axis-aligned box, six walls.
+    #[default]
+    Box,
+    /// A vertical cylinder: side wall, floor, optional lid.
+    Cylinder,
+    /// A closed triangle mesh.
+    Mesh,
 }
 
 /// Which contact law.

@@ -274,6 +274,7 @@ ITEM: ATOMS id diameter x y z vx vy vz fx fy fz\n2 2e-5 1e-4 2e-4 3e-4 0 0 -1 0 
             materials: (0..n).map(|i| (i % 2) as u16).collect(),
             contact_forces: None,
             bounds: Aabb::from_size(1e-4, 2e-4, 3e-4 + f),
+            shape: None,
         }
     }
 

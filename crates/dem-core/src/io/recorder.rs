@@ -37,6 +37,7 @@ pub fn snapshot_of(sim: &dyn SimView, stage: &str) -> Snapshot {
         materials: p.material.clone(),
         contact_forces: Some(p.force.clone()),
         bounds: sim.walls().bounds,
+        shape: sim.shape().cloned(),
     }
 }
 

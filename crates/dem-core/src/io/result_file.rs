@@ -152,11 +152,18 @@ pub struct Snapshot {
     /// Contact force on each particle (particles and walls, body forces excluded), N;
     /// `None` when the file predates it.
     pub contact_forces: Option<Vec<Vec3>>,
-    /// The box at that step (the plate may have moved).
+    /// The box at that step (the plate may have moved); a cylinder's or mesh's bounding box.
     pub bounds: Aabb,
+    /// The side wall of a container that is not a plain box (`/container` in the file).
+    pub shape: Option<crate::container::Shape>,
 }
 
 impl Snapshot {
+    /// The state as the analysis takes it: in its box, and inside its side wall if any.
+    pub fn packing(&self) -> Result<crate::analysis::Packing<'_>, crate::analysis::AnalysisError> {
+        Ok(crate::analysis::Packing::new(&self.positions, &self.radii, self.bounds)?.within(self.shape.as_ref()))
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.positions.len()
@@ -354,6 +361,11 @@ impl ResultWriter {
             }
             self.put_vec3(&g, "contact_forces", f)?;
         }
+        if let Some(shape) = &s.shape
+            && !f.link_exists("container")
+        {
+            self.write_container(shape)?;
+        }
         self.put_scalar(&g, "step", s.step)?;
         self.put_scalar(&g, "time", s.time)?;
         self.put_str(&g, "stage", &s.stage)?;
@@ -364,6 +376,27 @@ impl ResultWriter {
             .create("bounds")
             .map(|_| ())
             .map_err(h5(&self.work_path, format!("attribute bounds of /{group_path}")))
+    }
+
+    /// Writes `/container`, the side wall of the states' container (once per file).
+    fn write_container(&self, shape: &crate::container::Shape) -> IoResult<()> {
+        let g = self.fresh_group("container")?;
+        let record = shape.record();
+        self.put_str(&g, "kind", shape.kind())?;
+        let json =
+            serde_json::to_string(&record.geometry).map_err(|e| IoError::invalid(&self.work_path, e.to_string()))?;
+        self.put_str(&g, "json", &json)?;
+        if let Some((vertices, triangles)) = &record.mesh {
+            self.put_vec3(&g, "vertices", vertices)?;
+            let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
+            let view = ArrayView2::from_shape((triangles.len(), 3), &flat)
+                .map_err(|e| IoError::invalid(&self.work_path, e.to_string()))?;
+            g.new_dataset_builder()
+                .with_data(view)
+                .create("triangles")
+                .map_err(h5(&self.work_path, "dataset /container/triangles"))?;
+        }
+        Ok(())
     }
 
     /// Appends a snapshot as `/snapshots/NNNNNN`, numbered from 000000 in call order.
@@ -622,6 +655,8 @@ fn xdmf_text(h5_name: &str, grids: &[GridRef]) -> String {
 pub struct ResultFile {
     file: hdf5::File,
     path: PathBuf,
+    /// `/container`, read once.
+    shape: std::sync::OnceLock<Option<crate::container::Shape>>,
 }
 
 /// The 8-byte signature that starts every HDF5 file (at offset 0, or 512, 1024... after a
@@ -667,7 +702,7 @@ impl ResultFile {
                 });
             }
         }
-        Ok(ResultFile { file, path })
+        Ok(ResultFile { file, path, shape: std::sync::OnceLock::new() })
     }
 
     /// Whether `path` opens as a result file (see [`ResultFile::open`]).
@@ -863,7 +898,45 @@ impl ResultFile {
             },
             radii,
             bounds: Aabb::new(Vec3::new(b[0], b[1], b[2]), Vec3::new(b[3], b[4], b[5])),
+            shape: self.container()?,
         })
+    }
+
+    /// The side wall of the run's container (`/container`; None for a box, or a file
+    /// written before containers had one).
+    pub fn container(&self) -> IoResult<Option<crate::container::Shape>> {
+        if let Some(s) = self.shape.get() {
+            return Ok(s.clone());
+        }
+        let shape = if self.file.link_exists("container") {
+            let g = self.group("container")?;
+            let json = self.attr_str(&g, "json")?;
+            let geometry = serde_json::from_str(&json)
+                .map_err(|e| IoError::invalid(&self.path, format!("/container json: {e}")))?;
+            let mesh = if g.link_exists("triangles") {
+                let t: Vec<u32> = g
+                    .dataset("triangles")
+                    .and_then(|d| d.read_raw::<u32>())
+                    .map_err(h5(&self.path, "dataset /container/triangles"))?;
+                let v: Vec<f64> = g
+                    .dataset("vertices")
+                    .and_then(|d| d.read_raw::<f64>())
+                    .map_err(h5(&self.path, "dataset /container/vertices"))?;
+                let vertices = v.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+                Some((vertices, t.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()))
+            } else {
+                None
+            };
+            let record = crate::container::ShapeRecord { geometry, mesh };
+            Some(
+                crate::container::Shape::from_record(record)
+                    .map_err(|e| IoError::invalid(&self.path, format!("/container: {e}")))?,
+            )
+        } else {
+            None
+        };
+        let _ = self.shape.set(shape.clone());
+        Ok(shape)
     }
 
     /// The JSON report of `/analysis`, or `None` when no analysis was written.
@@ -950,6 +1023,7 @@ mod tests {
             materials: (0..n).map(|i| (i % 3) as u16).collect(),
             contact_forces: k.is_multiple_of(2).then(|| (0..n).map(|i| Vec3::new(1e-9 * i as f64, -f, 0.5)).collect()),
             bounds: Aabb::from_size(3.75e-4, 3.75e-4, 4.746e-4 - 1e-6 * f),
+            shape: None,
         }
     }
 

@@ -141,6 +141,7 @@ mod tests {
             materials: vec![0; n],
             contact_forces: Some(vec![Vec3::new(0.0, 0.0, 1e-9); n]),
             bounds: Aabb::from_size(1e-4, 1e-4, 1e-4),
+            shape: None,
         }
     }
 

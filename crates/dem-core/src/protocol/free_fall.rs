@@ -161,7 +161,7 @@ impl FreeFall {
         let h = bed_top(&sim.particles);
         self.settled_height = Some(h);
         let start = (h + self.params.plate_gap).min(b.hi.z);
-        let area = (b.hi.x - b.lo.x) * (b.hi.y - b.lo.y);
+        let area = sim.plate_area();
         let stop = match self.params.target {
             None => b.lo.z + self.params.compaction_ratio * (h - b.lo.z),
             Some(CompressionTarget::Height(z)) => z,
@@ -195,13 +195,14 @@ impl FreeFall {
         let Some(CompressionTarget::Porosity(target)) = self.params.target else { return Ok(false) };
         let b = sim.walls.bounds;
         let packing = Packing::new(&sim.particles.pos, &sim.particles.radius, b)
-            .map_err(|e| DemError::invalid("protocol.compress_to.porosity", e.to_string()))?;
+            .map_err(|e| DemError::invalid("protocol.compress_to.porosity", e.to_string()))?
+            .within(sim.shape.as_ref());
         let now = porosity(&packing).porosity;
         if now <= target + POROSITY_TOLERANCE || b.hi.z <= b.lo.z {
             return Ok(false);
         }
-        let solid = (1.0 - now) * b.volume();
-        let area = (b.hi.x - b.lo.x) * (b.hi.y - b.lo.y);
+        let solid = (1.0 - now) * packing.domain_volume();
+        let area = sim.plate_area();
         let stop = b.lo.z + solid / (area * (1.0 - target));
         self.target_height = Some(stop);
         sim.walls.plate = PlateMotion { velocity: self.params.plate_velocity, stop_at: Some(stop), servo: None };

@@ -1,11 +1,12 @@
 //! Random placement of spheres without overlap (random sequential addition), seeded, in a
 //! region of the container: the Generate stage of FF and the Seed stage of GP.
 //!
-//! Guarantee: either every sphere is placed, inside the region and overlapping no other
-//! (nor any wall), or an error says how many could be placed and why the fill is out of
-//! reach. Random sequential addition jams near a solid fraction of 0.38 for equal spheres;
+//! Guarantee: either every sphere is placed, inside the region (and wholly inside the side
+//! wall of a cylinder or mesh) and overlapping no other (nor any wall), or an error says how
+//! many could be placed and why the fill is out of reach. Random sequential addition jams near a solid fraction of 0.38 for equal spheres;
 //! fills above `MAX_RSA_FILL` are refused up front.
 
+use crate::container::Shape;
 use crate::error::{DemError, Result};
 use crate::math::{Aabb, Vec3};
 use rand::{Rng, RngExt};
@@ -15,6 +16,18 @@ pub const MAX_RSA_FILL: f64 = 0.35;
 
 /// Places spheres of radii `radii` (largest first is fastest) at random in `region`.
 pub fn place_random(radii: &[f64], region: &Aabb, rng: &mut impl Rng, field: &str) -> Result<Vec<Vec3>> {
+    place_random_in(radii, region, None, rng, field)
+}
+
+/// [`place_random`] in the part of `region` inside the side wall `shape` (a candidate whose
+/// sphere is not wholly inside is drawn again).
+pub fn place_random_in(
+    radii: &[f64],
+    region: &Aabb,
+    shape: Option<&Shape>,
+    rng: &mut impl Rng,
+    field: &str,
+) -> Result<Vec<Vec3>> {
     let n = radii.len();
     if n == 0 {
         return Ok(Vec::new());
@@ -28,7 +41,8 @@ pub fn place_random(radii: &[f64], region: &Aabb, rng: &mut impl Rng, field: &st
         ));
     }
     let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
-    let fill = solid / region.volume();
+    let space = shape.map_or(region.volume(), |s| s.volume(region));
+    let fill = solid / space;
     if fill > MAX_RSA_FILL {
         return Err(DemError::invalid(
             field,
@@ -52,6 +66,11 @@ pub fn place_random(radii: &[f64], region: &Aabb, rng: &mut impl Rng, field: &st
         let mut placed = false;
         for _ in 0..max_tries.saturating_mul(1 + i / 1000) {
             let p = Vec3::from_fn(|k, _| rng.random_range(region.lo[k] + r..region.hi[k] - r));
+            if let Some(s) = shape
+                && !s.holds(&p, r)
+            {
+                continue;
+            }
             let c = idx(&p);
             let mut ok = true;
             'scan: for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {

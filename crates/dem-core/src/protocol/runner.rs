@@ -11,6 +11,7 @@
 use super::packing_limit::{CLOSE, random_close_packing, solid_fraction};
 use super::{Protocol, Stage, StageRecord};
 use crate::contact::ContactLaw;
+use crate::container::Shape;
 use crate::error::{DemError, Result};
 use crate::particles::Particles;
 use crate::simulation::Simulation;
@@ -23,6 +24,8 @@ pub trait SimView {
     fn particles(&self) -> &Particles;
     /// The container.
     fn walls(&self) -> &BoxWalls;
+    /// The container's side wall, when it is not a plain box.
+    fn shape(&self) -> Option<&Shape>;
     /// Simulated time, s.
     fn time(&self) -> f64;
     /// Steps taken.
@@ -45,6 +48,9 @@ impl<L: ContactLaw> SimView for Simulation<L> {
     }
     fn walls(&self) -> &BoxWalls {
         &self.walls
+    }
+    fn shape(&self) -> Option<&Shape> {
+        self.shape.as_ref()
     }
     fn time(&self) -> f64 {
         self.time
@@ -277,7 +283,8 @@ fn check_guards<L: ContactLaw>(sim: &Simulation<L>, stage: Stage) -> Result<()> 
             ));
         }
         let r = p.radius[i];
-        if (0..3).any(|k| x[k] < b.lo[k] - r || x[k] > b.hi[k] + r) {
+        let beyond_side = sim.shape.as_ref().is_some_and(|s| s.clearance(&x) < -r);
+        if beyond_side || (0..3).any(|k| x[k] < b.lo[k] - r || x[k] > b.hi[k] + r) {
             return unstable(format!(
                 "particle {i} left the container at {:?} in stage {}: it passed through a wall, \
                  usually because the time step {:e} s is too large for the impact speed {:.3e} m/s",

@@ -17,13 +17,14 @@
 
 use super::body::Body;
 use super::plan::ForcePlan;
+use super::side::SideWall;
 use super::{gather, pairs};
 use crate::contact::ContactLaw;
 use crate::effects::BodyForce;
 use crate::material::PairTable;
 use crate::math::Vec3;
 use crate::neighbor::NeighborList;
-use crate::walls::BoxWalls;
+use crate::walls::{BoxWalls, SideContacts};
 
 /// Everything the pass reads.
 pub(crate) struct Inputs<'a> {
@@ -45,6 +46,8 @@ pub(crate) struct Outputs<'a, H> {
     /// Per particle: whether any of its wall histories is not the default (so the wall
     /// pass need not touch, or even read, the histories of the particles far from walls).
     pub wall_engaged: &'a mut [bool],
+    /// Per particle: its contacts with the side wall (empty for a box).
+    pub side_history: &'a mut [SideContacts<H>],
     pub plate_force: &'a mut [f64],
 }
 
@@ -60,10 +63,11 @@ pub(crate) struct Kick<'a, B> {
     pub inv_inertia: &'a [f64],
 }
 
-/// Runs the pass: contact forces, torques and plate forces of the current state, and
-/// the second half kick when `kick` is given.
-pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
+/// Runs the pass: contact forces, torques and plate forces of the current state, with the
+/// container's side wall `side`, and the second half kick when `kick` is given.
+pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
     inp: &Inputs,
+    side: &S,
     plan: &mut ForcePlan,
     out: Outputs<L::History>,
     kick: Option<Kick<B>>,
@@ -89,8 +93,9 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce>(
         torque: out.torque,
         wall_history: out.wall_history,
         wall_engaged: out.wall_engaged,
+        side_history: out.side_history,
         plate_force: out.plate_force,
         kick: None,
     };
-    gather::pass::<L, B>(inp, part, kick, cross_col_start, cross_col, cross, cuts, parallel);
+    gather::pass::<L, B, S>(inp, side, part, kick, cross_col_start, cross_col, cross, cuts, parallel);
 }

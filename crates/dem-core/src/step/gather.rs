@@ -7,16 +7,18 @@ use super::forces::{Inputs, Kick};
 use super::kick;
 use super::plan::CrossOut;
 use super::policy::BLOCK;
+use super::side::{SideWall, flat_wall_contact};
 use super::threads::for_blocks;
-use crate::contact::{ContactGeometry, ContactLaw};
+use crate::contact::ContactLaw;
 use crate::effects::BodyForce;
 use crate::math::{Aabb, Vec3};
-use crate::walls::{FACES, TOP};
+use crate::walls::{FACES, SideContacts, TOP};
 
-/// Runs pass 2 over every block.
+/// Runs pass 2 over every block, with the container's side wall `side` (a box: [`super::side::NoSide`]).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn pass<L: ContactLaw, B: BodyForce>(
+pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
     inp: &Inputs,
+    side: &S,
     part: Part<L::History>,
     kick: Option<Kick<B>>,
     cross_col_start: &[u32],
@@ -46,6 +48,8 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce>(
                 let (a, n) = (p.first, p.force.len());
                 let (force, torque, plate_force) = (p.force, &mut p.torque[..n], &mut p.plate_force[..n]);
                 let (wall_history, wall_engaged) = (&mut p.wall_history[..n], &mut p.wall_engaged[..n]);
+                // Empty for a box (never indexed then: `S::ON` is false).
+                let side_history = &mut p.side_history[..if S::ON { n } else { 0 }];
                 let (bodies, col_start) = (&inp.bodies[a..a + n], &cross_col_start[a..a + n + 1]);
                 let mut kick =
                     p.kick.map(|(v, o)| (&mut v[..n], &mut o[..n], &inv_mass[a..a + n], &inv_inertia[a..a + n]));
@@ -76,6 +80,7 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce>(
                             && !wall_engaged[l..l + 4].iter().any(|&e| e)
                             // SAFETY: `lanes` holds only where `avx2()` found AVX2.
                             && unsafe { super::lanes::none_near_wall4(&bodies[l..l + 4], &inner) }
+                            && (!S::ON || !bodies[l..l + 4].iter().any(|b| side.near(b, inp.reach)))
                         {
                             quiet_until = l + 4;
                         }
@@ -101,6 +106,16 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce>(
                         } else if wall_engaged[l] {
                             wall_history[l] = Default::default();
                             wall_engaged[l] = false;
+                        }
+                        if S::ON {
+                            let sh = &mut side_history[l];
+                            if side.near(b, inp.reach) {
+                                let (fs, ts) = side.forces::<L>(b, inp.table, inp.dt, inp.reach, sh);
+                                (f, t) = (f + fs, t + ts);
+                            } else if sh.engaged() {
+                                *sh = SideContacts::default();
+                            }
+                            wall_engaged[l] |= sh.engaged();
                         }
                         force[l] = f;
                         if L::ROTATES {
@@ -155,6 +170,8 @@ pub(super) struct Part<'a, H> {
     pub(super) torque: &'a mut [Vec3],
     pub(super) wall_history: &'a mut [[H; 6]],
     pub(super) wall_engaged: &'a mut [bool],
+    /// Side-wall histories; empty for a box.
+    pub(super) side_history: &'a mut [SideContacts<H>],
     pub(super) plate_force: &'a mut [f64],
     pub(super) kick: Option<(&'a mut [Vec3], &'a mut [Vec3])>,
 }
@@ -167,6 +184,7 @@ impl<H> Part<'_, H> {
         let (t0, t1) = self.torque.split_at_mut(at);
         let (w0, w1) = self.wall_history.split_at_mut(at);
         let (e0, e1) = self.wall_engaged.split_at_mut(at);
+        let (s0, s1) = self.side_history.split_at_mut(at.min(self.side_history.len()));
         let (p0, p1) = self.plate_force.split_at_mut(at);
         let (k0, k1) = match self.kick {
             Some((v, o)) => {
@@ -177,13 +195,23 @@ impl<H> Part<'_, H> {
         };
         let first = self.first;
         (
-            Part { first, force: f0, torque: t0, wall_history: w0, wall_engaged: e0, plate_force: p0, kick: k0 },
+            Part {
+                first,
+                force: f0,
+                torque: t0,
+                wall_history: w0,
+                wall_engaged: e0,
+                side_history: s0,
+                plate_force: p0,
+                kick: k0,
+            },
             Part {
                 first: mid * BLOCK,
                 force: f1,
                 torque: t1,
                 wall_history: w1,
                 wall_engaged: e1,
+                side_history: s1,
                 plate_force: p1,
                 kick: k1,
             },
@@ -225,19 +253,14 @@ fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) 
         }
         let mut normal = Vec3::zeros();
         normal[axis] = side;
-        let l = r - 0.5 * overlap;
-        let mut v_rel = b.vel - walls.velocity(face);
-        if L::ROTATES {
-            v_rel += (l * b.omega).cross(&normal);
-        }
-        let g = ContactGeometry::new(overlap, normal, r, b.mass, v_rel);
-        if let Some(c) = L::evaluate(table.wall(b.material, face), &g, h, dt) {
-            f += c.force;
+        let params = table.wall(b.material, face);
+        if let Some((cf, ct)) = flat_wall_contact::<L>(b, overlap, normal, walls.velocity(face), params, h, dt) {
+            f += cf;
             if L::ROTATES {
-                t += l * c.torque_dir;
+                t += ct;
             }
             if face == TOP {
-                plate = -c.force.z;
+                plate = -cf.z;
             }
         }
     }

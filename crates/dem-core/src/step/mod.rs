@@ -27,16 +27,18 @@ mod lanes;
 mod pairs;
 mod plan;
 pub mod policy;
+mod side;
 mod team;
 pub(crate) use team::after_fork;
 mod threads;
 
 use crate::contact::ContactLaw;
+use crate::container::Shape;
 use crate::effects::{BodyForce, Growth, NoGravity};
 use crate::material::PairTable;
 use crate::neighbor::NeighborList;
 use crate::particles::Particles;
-use crate::walls::BoxWalls;
+use crate::walls::{BoxWalls, SideContacts};
 use body::Body;
 use drift::{kick_drift, kick_drift_pack};
 use plan::ForcePlan;
@@ -46,6 +48,8 @@ use policy::ParallelPolicy;
 pub(crate) struct World<'a> {
     pub particles: &'a mut Particles,
     pub walls: &'a BoxWalls,
+    /// The side wall, for a container that is not a plain box.
+    pub shape: Option<&'a Shape>,
     pub table: &'a PairTable,
     pub dt: f64,
 }
@@ -59,8 +63,10 @@ pub(crate) struct Stepper<L: ContactLaw> {
     bodies: Vec<Body>,
     plan: ForcePlan,
     wall_history: Vec<[L::History; 6]>,
-    /// Whether a particle has wall history (derived from `wall_history`).
+    /// Whether a particle has wall history (derived from `wall_history` and `side_history`).
     wall_engaged: Vec<bool>,
+    /// Each particle's contacts with the side wall; empty for a box.
+    side_history: Vec<SideContacts<L::History>>,
     plate_force: Vec<f64>,
     /// Largest reach of any contact kind, m.
     reach: f64,
@@ -69,9 +75,9 @@ pub(crate) struct Stepper<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> Stepper<L> {
-    /// For `n` particles, a neighbour skin `skin` and the laws' largest reach `reach`; empty
-    /// until the first [`Stepper::refresh`].
-    pub(crate) fn new(n: usize, skin: f64, reach: f64) -> Self {
+    /// For `n` particles, a neighbour skin `skin`, the laws' largest reach `reach` and a side
+    /// wall if `side`; empty until the first [`Stepper::refresh`].
+    pub(crate) fn new(n: usize, skin: f64, reach: f64, side: bool) -> Self {
         Stepper {
             neighbors: NeighborList::new(skin),
             history: Vec::new(),
@@ -80,6 +86,7 @@ impl<L: ContactLaw> Stepper<L> {
             plan: ForcePlan::default(),
             wall_history: vec![Default::default(); n],
             wall_engaged: vec![false; n],
+            side_history: if side { vec![Default::default(); n] } else { Vec::new() },
             plate_force: vec![0.0; n],
             reach,
             rebuild_seconds: 0.0,
@@ -99,6 +106,11 @@ impl<L: ContactLaw> Stepper<L> {
     /// History of each particle's wall contacts.
     pub(crate) fn wall_history(&self) -> &[[L::History; 6]] {
         &self.wall_history
+    }
+
+    /// Each particle's contacts with the side wall (empty for a box).
+    pub(crate) fn side_history(&self) -> &[SideContacts<L::History>] {
+        &self.side_history
     }
 
     /// Force of each particle on the plate, N.
@@ -124,11 +136,18 @@ impl<L: ContactLaw> Stepper<L> {
         (rows, js): (&[u32], &[u32]),
         history: &[L::History],
         wall_history: Vec<[L::History; 6]>,
+        side_history: Vec<SideContacts<L::History>>,
         plate_force: Vec<f64>,
     ) {
         self.neighbors.remap(rows, js, history, &mut self.history);
         self.wall_engaged = wall_history.iter().map(|w| w.iter().any(|h| *h != L::History::default())).collect();
+        for (e, s) in self.wall_engaged.iter_mut().zip(&side_history) {
+            *e |= s.engaged();
+        }
         self.wall_history = wall_history;
+        if !self.side_history.is_empty() {
+            self.side_history = side_history;
+        }
         self.plate_force = plate_force;
     }
 
@@ -219,6 +238,7 @@ impl<L: ContactLaw> Stepper<L> {
             history: &mut self.history,
             wall_history: &mut self.wall_history,
             wall_engaged: &mut self.wall_engaged,
+            side_history: &mut self.side_history,
             plate_force: &mut self.plate_force,
         };
         let kick = kick.map(|(h, body)| forces::Kick {
@@ -229,7 +249,12 @@ impl<L: ContactLaw> Stepper<L> {
             inv_mass: &p.inv_mass,
             inv_inertia: &p.inv_inertia,
         });
-        forces::compute::<L, B>(&inp, &mut self.plan, out, kick, policy.forces());
+        // The one match on the container's kind: each kind's pass is compiled apart.
+        let parallel = policy.forces();
+        match w.shape {
+            None => forces::compute::<L, B, _>(&inp, &side::NoSide, &mut self.plan, out, kick, parallel),
+            Some(Shape::Cylinder(c)) => forces::compute::<L, B, _>(&inp, c, &mut self.plan, out, kick, parallel),
+        }
     }
 }
 

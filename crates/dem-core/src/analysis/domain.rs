@@ -1,0 +1,199 @@
+//! The analysis in a container that is not a plain box: the domain is the part of the box
+//! inside the side wall ([`crate::container::Shape`]), and every volume is taken in it.
+//!
+//! - A sphere wholly inside the side wall is split among the cells exactly, as in a box. A
+//!   sphere the side wall cuts is split by octree over its bounding box: a box whose centre
+//!   is at least its half-diagonal inside the wall (the wall's clearance is a distance, so
+//!   the whole box is then inside) counts with the sphere's exact volume in it (closed form,
+//!   [`super::sphere_box`]), one at least that far outside counts nothing, and the rest are
+//!   cut in eight down to [`SPHERE_DEPTH`] levels, where a leaf counts half its sphere
+//!   volume and the other half goes to a rigorous error bound. Spheres in contact with a
+//!   wall overlap it by a thin cap, so few leaves straddle it and the bound stays small.
+//! - A lens between two spheres is exact where one of them is wholly inside the wall (the
+//!   lens is inside that sphere); otherwise its quadrature points outside the wall are
+//!   dropped and its volume goes to the bound. The triple correction (`super::triple`) is
+//!   clipped by the box only, its whole volume added to the bound.
+//! - A cell's volume is its part inside the wall: closed form for a cylinder (a rectangle
+//!   in a circle times the height), by the same octree for a mesh (with its bound). Cells
+//!   wholly outside have no porosity (NaN, `null` in JSON).
+
+use super::Packing;
+use super::cuboid_grid::CuboidGrid;
+use super::lens::{Overlap, overlapping_pairs};
+use super::porosity::{SolidCells, accumulate};
+use super::sphere_box::sphere_box_volume;
+use crate::container::Shape;
+use crate::math::{Aabb, Vec3};
+
+/// Octree levels below a cut sphere's bounding box: leaves of 1/32 of its diameter.
+pub const SPHERE_DEPTH: u32 = 5;
+/// Octree levels below a cell for its volume inside a mesh: leaves of 1/64 of its edges.
+pub const CELL_DEPTH: u32 = 6;
+
+/// Calls `f(piece, certain)` for boxes covering the part of `b` inside the side wall: each
+/// `certain` piece is wholly inside, the others straddle it (at the finest level). `skip`
+/// drops a box that cannot matter (outside the sphere being split).
+fn octree(shape: &Shape, b: Aabb, depth: u32, skip: &impl Fn(&Aabb) -> bool, f: &mut impl FnMut(&Aabb, bool)) {
+    if skip(&b) {
+        return;
+    }
+    let m = 0.5 * (b.lo + b.hi);
+    let h = 0.5 * (b.hi - b.lo).norm();
+    let clearance = shape.clearance(&m);
+    if clearance >= h {
+        f(&b, true);
+    } else if clearance > -h {
+        if depth == 0 {
+            f(&b, false);
+            return;
+        }
+        for octant in 0..8 {
+            let pick = |k: usize, lo: f64, hi: f64| if octant >> k & 1 == 0 { (lo, m[k]) } else { (m[k], hi) };
+            let (x, y, z) = (pick(0, b.lo.x, b.hi.x), pick(1, b.lo.y, b.hi.y), pick(2, b.lo.z, b.hi.z));
+            let child = Aabb::new(Vec3::new(x.0, y.0, z.0), Vec3::new(x.1, y.1, z.1));
+            octree(shape, child, depth - 1, skip, f);
+        }
+    }
+}
+
+/// Volume of the box `b` inside the side wall, and a bound on its error (0 when exact).
+pub fn box_volume(shape: &Shape, b: &Aabb) -> (f64, f64) {
+    match shape {
+        Shape::Cylinder(c) => (c.rectangle_area(b.lo.x, b.hi.x, b.lo.y, b.hi.y) * (b.hi.z - b.lo.z).max(0.0), 0.0),
+    }
+}
+
+/// Volume of the sphere (`c`, `r`) inside the side wall and the box `bounds`, and a bound on
+/// its error (see the module documentation).
+pub fn sphere_volume(shape: &Shape, bounds: &Aabb, c: &Vec3, r: f64) -> (f64, f64) {
+    let (mut v, mut bound) = (0.0, 0.0);
+    sphere_pieces(shape, bounds, c, r, |piece, certain| {
+        let w = sphere_box_volume(c, r, &piece.lo, &piece.hi);
+        if certain {
+            v += w;
+        } else {
+            v += 0.5 * w;
+            bound += 0.5 * w;
+        }
+    });
+    (v, bound)
+}
+
+/// The octree pieces of a sphere the side wall cuts, within `bounds`.
+fn sphere_pieces(shape: &Shape, bounds: &Aabb, c: &Vec3, r: f64, mut f: impl FnMut(&Aabb, bool)) {
+    let lo = (c - Vec3::repeat(r)).sup(&bounds.lo);
+    let hi = (c + Vec3::repeat(r)).inf(&bounds.hi);
+    if (0..3).any(|k| lo[k] >= hi[k]) {
+        return;
+    }
+    let outside_sphere = |b: &Aabb| {
+        let nearest = c.sup(&b.lo).inf(&b.hi);
+        (nearest - c).norm_squared() >= r * r
+    };
+    octree(shape, Aabb::new(lo, hi), SPHERE_DEPTH, &outside_sphere, &mut f);
+}
+
+/// Splits the box `b` among the grid's cells: `f(cell, part of b in it)`.
+fn split_box(grid: &CuboidGrid, b: &Aabb, mut f: impl FnMut(usize, &Aabb)) {
+    let Some(range) = grid.cells_touched(&b.lo, &b.hi) else { return };
+    for i in range[0].0..=range[0].1 {
+        for j in range[1].0..=range[1].1 {
+            for k in range[2].0..=range[2].1 {
+                let cell = [(0, i), (1, j), (2, k)];
+                let lo = Vec3::from_fn(|a, _| b.lo[a].max(grid.plane(a, cell[a].1)));
+                let hi = Vec3::from_fn(|a, _| b.hi[a].min(grid.plane(a, cell[a].1 + 1)));
+                if (0..3).all(|a| lo[a] < hi[a]) {
+                    f(grid.flat(i, j, k), &Aabb::new(lo, hi));
+                }
+            }
+        }
+    }
+}
+
+/// The solid of each cell inside the side wall `shape` (see the module documentation).
+pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid, shape: &Shape) -> SolidCells {
+    let (pos, rad) = (p.positions(), p.radii());
+    let (n_cells, bounds) = (grid.len(), grid.container());
+    // Sphere volumes, then their bounds, in one accumulation.
+    let both = accumulate(pos.len(), 2 * n_cells, |i, acc| {
+        let (c, r) = (&pos[i], rad[i]);
+        if shape.holds(c, r) {
+            grid.split_sphere(c, r, |cell, v| acc[cell] += v);
+            return;
+        }
+        sphere_pieces(shape, &bounds, c, r, |piece, certain| {
+            split_box(grid, piece, |cell, part| {
+                let v = sphere_box_volume(c, r, &part.lo, &part.hi);
+                if certain {
+                    acc[cell] += v;
+                } else {
+                    acc[cell] += 0.5 * v;
+                    acc[n_cells + cell] += 0.5 * v;
+                }
+            })
+        });
+    });
+    let (sphere, sphere_bound) = both.split_at(n_cells);
+    let pairs = overlapping_pairs(pos, rad);
+    let overlap = |k: usize| {
+        let (i, j) = pairs[k];
+        let inside = shape.holds(&pos[i], rad[i]) || shape.holds(&pos[j], rad[j]);
+        Overlap::between(&pos[i], rad[i], &pos[j], rad[j]).map(|o| (o, inside))
+    };
+    let keep = |x: &Vec3| shape.clearance(x) >= 0.0;
+    let lens_and_bound = accumulate(pairs.len(), 2 * n_cells, |k, acc| {
+        let Some((o, inside)) = overlap(k) else { return };
+        let (lens, bound) = acc.split_at_mut(n_cells);
+        if inside {
+            o.split(grid, |c, v| lens[c] += v, |c, v| bound[c] += v);
+        } else {
+            o.split_where(grid, keep, |c, v| lens[c] += v, |c, v| bound[c] += v);
+        }
+    });
+    let (lens, lens_bound) = lens_and_bound.split_at(n_cells);
+    let triple = super::triple::triple_correction(p, grid, &pairs);
+    let bound =
+        (0..n_cells).map(|c| sphere_bound[c] + lens_bound[c] + triple.bound[c] + triple.volume[c].abs()).collect();
+    SolidCells {
+        sphere: sphere.to_vec(),
+        lens: lens.to_vec(),
+        triple: triple.volume,
+        bound,
+        n_overlaps: pairs.len(),
+        n_triples: triple.triples,
+    }
+}
+
+/// Each cell's volume inside the side wall and the bound on its error.
+pub(crate) fn cell_volumes(grid: &CuboidGrid, shape: &Shape) -> (Vec<f64>, Vec<f64>) {
+    let [nx, ny, nz] = grid.dims();
+    let mut volume = vec![0.0; grid.len()];
+    let mut bound = vec![0.0; grid.len()];
+    for i in 0..nx {
+        for j in 0..ny {
+            for k in 0..nz {
+                let lo = Vec3::new(grid.plane(0, i), grid.plane(1, j), grid.plane(2, k));
+                let hi = Vec3::new(grid.plane(0, i + 1), grid.plane(1, j + 1), grid.plane(2, k + 1));
+                let (v, b) = box_volume(shape, &Aabb::new(lo, hi));
+                volume[grid.flat(i, j, k)] = v;
+                bound[grid.flat(i, j, k)] = b;
+            }
+        }
+    }
+    (volume, bound)
+}
+
+/// Volume of `b` inside the side wall by octree, and its error bound.
+pub fn octree_volume(shape: &Shape, b: &Aabb, depth: u32) -> (f64, f64) {
+    let (mut v, mut bound) = (0.0, 0.0);
+    octree(shape, *b, depth, &|_: &Aabb| false, &mut |piece, certain| {
+        let w = piece.volume();
+        if certain {
+            v += w;
+        } else {
+            v += 0.5 * w;
+            bound += 0.5 * w;
+        }
+    });
+    (v, bound)
+}
