@@ -107,17 +107,8 @@ impl<L: ContactLaw> Simulation<L> {
         let n = particles.len();
         let max_radius = settings.max_radius.max(particles.max_radius());
         let reach = table.all().map(|p| L::reach(p, max_radius)).fold(0.0, f64::max);
-        let side = shape.is_some();
-        let mut sim = Simulation {
-            particles,
-            walls,
-            shape,
-            table,
-            dt: settings.dt,
-            time: 0.0,
-            steps: 0,
-            core: Stepper::new(n, settings.skin, reach, side),
-        };
+        let core = Stepper::new(n, settings.skin, reach, shape.as_ref(), max_radius);
+        let mut sim = Simulation { particles, walls, shape, table, dt: settings.dt, time: 0.0, steps: 0, core };
         sim.refresh();
         Ok(sim)
     }

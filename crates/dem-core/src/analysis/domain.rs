@@ -60,6 +60,7 @@ fn octree(shape: &Shape, b: Aabb, depth: u32, skip: &impl Fn(&Aabb) -> bool, f: 
 pub fn box_volume(shape: &Shape, b: &Aabb) -> (f64, f64) {
     match shape {
         Shape::Cylinder(c) => (c.rectangle_area(b.lo.x, b.hi.x, b.lo.y, b.hi.y) * (b.hi.z - b.lo.z).max(0.0), 0.0),
+        Shape::Mesh(_) => octree_volume(shape, b, CELL_DEPTH),
     }
 }
 

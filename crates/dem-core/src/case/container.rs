@@ -3,12 +3,14 @@
 //! material, each refusal naming its field.
 
 use super::schema::{ContainerSpec, ShapeKind};
+use crate::container::mesh::{MeshWall, stl};
 use crate::container::{Cylinder, Shape};
 use crate::error::{DemError, Result, require_positive};
 use crate::material::WallMaterial;
 use crate::math::{Aabb, Vec3};
 use crate::walls::{BOTTOM, TOP};
 use std::path::Path;
+use std::sync::Arc;
 
 /// A resolved container.
 #[derive(Clone, Debug, PartialEq)]
@@ -133,7 +135,33 @@ pub fn resolve_container(
                 side: Some(side),
             })
         }
-        ShapeKind::Mesh => Err(DemError::invalid("container.shape", "mesh containers are not in this build")),
+        ShapeKind::Mesh => {
+            for (k, w) in given.iter().enumerate() {
+                if w.is_some() {
+                    return Err(DemError::invalid(
+                        format!("container.faces.{}", FACE_NAMES[k]),
+                        "a mesh's walls are its triangles: give their material as container.faces.side",
+                    ));
+                }
+            }
+            if c.height_from.is_some() {
+                return Err(DemError::invalid("container.height_from", "a mesh's height is its own"));
+            }
+            let file =
+                c.mesh.as_ref().ok_or_else(|| DemError::invalid("container.mesh", "is missing (an STL file)"))?;
+            let scale = c.mesh_scale.unwrap_or(1.0);
+            require_positive("container.mesh_scale", scale)?;
+            let path = dir.join(file);
+            let (vertices, triangles) = stl::read(&path, scale, Vec3::from(c.origin), "container.mesh")?;
+            let mesh = MeshWall::new(vertices, triangles, "container.mesh", &path.display().to_string())?;
+            Ok(ResolvedContainer {
+                bounds: mesh.bounds(),
+                active: [false; 6],
+                shape: Some(Shape::Mesh(Arc::new(mesh))),
+                faces,
+                side: Some(side),
+            })
+        }
     }
 }
 

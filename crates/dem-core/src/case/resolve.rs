@@ -332,10 +332,16 @@ impl Resolved {
         if let Some(s) = shape {
             refuse_narrow(s, &bounds, r_max)?;
             if matches!(protocol, ProtocolSpec::FreeFall { .. }) && !container.active[crate::walls::TOP] {
-                return Err(DemError::invalid(
-                    "container.lid",
-                    "free_fall compresses the bed with the lid: set lid = true (or use grow_in_place or run)",
-                ));
+                return Err(match s {
+                    Shape::Cylinder(_) => DemError::invalid(
+                        "container.lid",
+                        "free_fall compresses the bed with the lid: set lid = true (or use grow_in_place or run)",
+                    ),
+                    Shape::Mesh(_) => DemError::invalid(
+                        "container.shape",
+                        "free_fall compresses the bed with a plate, and a mesh has none: use grow_in_place or run",
+                    ),
+                });
             }
         }
         match protocol {
@@ -618,6 +624,20 @@ fn snapshot_bytes(interval: Option<f64>, n: usize, t_end: f64) -> f64 {
 fn refuse_narrow(shape: &Shape, bounds: &Aabb, r_max: f64) -> Result<()> {
     let field = match shape {
         Shape::Cylinder(_) => "container.radius",
+        Shape::Mesh(m) => {
+            let fit = m.largest_fit(24);
+            if fit <= r_max {
+                return Err(DemError::invalid(
+                    "container.mesh",
+                    format!(
+                        "{}: the largest sphere inside has a radius of about {fit:e} m, no more than the largest \
+                         particle's {r_max:e} m",
+                        m.file()
+                    ),
+                ));
+            }
+            "container.mesh"
+        }
     };
     let size = bounds.size();
     if size.x.min(size.y) <= 2.0 * r_max || size.z <= 2.0 * r_max {

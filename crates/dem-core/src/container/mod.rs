@@ -9,11 +9,14 @@
 //! the plate): placement puts spheres wholly inside it, the analysis measures it.
 
 pub mod cylinder;
+pub mod mesh;
 
 pub use cylinder::Cylinder;
+pub use mesh::MeshWall;
 
 use crate::math::{Aabb, Vec3};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// The side wall of a container that is not a plain box (serialised as its
 /// [`ShapeRecord`]).
@@ -22,6 +25,8 @@ use serde::{Deserialize, Serialize};
 pub enum Shape {
     /// A vertical cylinder; the box's floor and top are its floor and lid.
     Cylinder(Cylinder),
+    /// A closed triangle mesh; the box is its bounding box, every face off.
+    Mesh(Arc<MeshWall>),
 }
 
 impl Shape {
@@ -29,6 +34,7 @@ impl Shape {
     pub fn kind(&self) -> &'static str {
         match self {
             Shape::Cylinder(_) => "cylinder",
+            Shape::Mesh(_) => "mesh",
         }
     }
 
@@ -37,6 +43,7 @@ impl Shape {
     pub fn clearance(&self, p: &Vec3) -> f64 {
         match self {
             Shape::Cylinder(c) => c.clearance(p),
+            Shape::Mesh(m) => m.signed_distance(p),
         }
     }
 
@@ -59,12 +66,21 @@ impl Shape {
         self.clearance(p) >= r
     }
 
-    /// Volume of the domain inside the box `bounds`, m^3 (closed form).
+    /// Volume of the domain inside the box `bounds`, m^3: closed form for a cylinder; a mesh's
+    /// signed volume when `bounds` holds it, else by octree ([`crate::analysis::domain`]).
     pub fn volume(&self, bounds: &Aabb) -> f64 {
         match self {
             Shape::Cylinder(c) => {
                 let h = (bounds.hi.z - bounds.lo.z).max(0.0);
                 c.rectangle_area(bounds.lo.x, bounds.hi.x, bounds.lo.y, bounds.hi.y) * h
+            }
+            Shape::Mesh(m) => {
+                let mb = m.bounds();
+                if (0..3).all(|k| bounds.lo[k] <= mb.lo[k] && bounds.hi[k] >= mb.hi[k]) {
+                    m.volume()
+                } else {
+                    crate::analysis::domain::octree_volume(self, bounds, crate::analysis::domain::CELL_DEPTH).0
+                }
             }
         }
     }
@@ -73,6 +89,8 @@ impl Shape {
     pub fn plate_area(&self, bounds: &Aabb) -> f64 {
         match self {
             Shape::Cylinder(c) => c.rectangle_area(bounds.lo.x, bounds.hi.x, bounds.lo.y, bounds.hi.y),
+            // No plate presses on a mesh (its walls are all triangles): its mean cross-section.
+            Shape::Mesh(m) => m.volume() / m.bounds().size().z,
         }
     }
 
@@ -88,6 +106,16 @@ impl Shape {
                 volume: self.volume(bounds),
                 mesh_file: None,
                 triangles: None,
+            },
+            Shape::Mesh(m) => ContainerInfo {
+                kind: "mesh".into(),
+                center: None,
+                radius: None,
+                floor: bounds.lo.z,
+                height: bounds.hi.z - bounds.lo.z,
+                volume: self.volume(bounds),
+                mesh_file: Some(m.file().to_string()),
+                triangles: Some(m.triangles().len()),
             },
         }
     }
@@ -123,6 +151,11 @@ impl TryFrom<ShapeRecord> for Shape {
 pub enum ShapeGeometry {
     /// A cylinder.
     Cylinder(Cylinder),
+    /// A mesh, with the file it was read from.
+    Mesh {
+        /// The STL file.
+        file: String,
+    },
 }
 
 impl Shape {
@@ -130,6 +163,10 @@ impl Shape {
     pub fn record(&self) -> ShapeRecord {
         match self {
             Shape::Cylinder(c) => ShapeRecord { geometry: ShapeGeometry::Cylinder(*c), mesh: None },
+            Shape::Mesh(m) => ShapeRecord {
+                geometry: ShapeGeometry::Mesh { file: m.file().to_string() },
+                mesh: Some((m.vertices().to_vec(), m.triangles().to_vec())),
+            },
         }
     }
 
@@ -139,6 +176,15 @@ impl Shape {
             ShapeGeometry::Cylinder(c) => {
                 crate::error::require_positive("container.radius", c.radius)?;
                 Ok(Shape::Cylinder(c))
+            }
+            ShapeGeometry::Mesh { file } => {
+                let Some((vertices, triangles)) = r.mesh else {
+                    return Err(crate::error::DemError::invalid(
+                        "container.mesh",
+                        "a mesh record without its triangles",
+                    ));
+                };
+                Ok(Shape::Mesh(Arc::new(MeshWall::new(vertices, triangles, "container.mesh", &file)?)))
             }
         }
     }

@@ -67,6 +67,8 @@ pub(crate) struct Stepper<L: ContactLaw> {
     wall_engaged: Vec<bool>,
     /// Each particle's contacts with the side wall; empty for a box.
     side_history: Vec<SideContacts<L::History>>,
+    /// A mesh's triangles by cell (for the largest radius and the reach).
+    mesh_grid: Option<crate::container::mesh::grid::TriangleGrid>,
     plate_force: Vec<f64>,
     /// Largest reach of any contact kind, m.
     reach: f64,
@@ -75,9 +77,14 @@ pub(crate) struct Stepper<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> Stepper<L> {
-    /// For `n` particles, a neighbour skin `skin`, the laws' largest reach `reach` and a side
-    /// wall if `side`; empty until the first [`Stepper::refresh`].
-    pub(crate) fn new(n: usize, skin: f64, reach: f64, side: bool) -> Self {
+    /// For `n` particles of radius at most `r_max`, a neighbour skin `skin`, the laws' largest
+    /// reach `reach` and the side wall `shape`; empty until the first [`Stepper::refresh`].
+    pub(crate) fn new(n: usize, skin: f64, reach: f64, shape: Option<&Shape>, r_max: f64) -> Self {
+        let side = shape.is_some();
+        let mesh_grid = match shape {
+            Some(Shape::Mesh(m)) => Some(crate::container::mesh::grid::TriangleGrid::new(m, r_max, reach)),
+            _ => None,
+        };
         Stepper {
             neighbors: NeighborList::new(skin),
             history: Vec::new(),
@@ -87,6 +94,7 @@ impl<L: ContactLaw> Stepper<L> {
             wall_history: vec![Default::default(); n],
             wall_engaged: vec![false; n],
             side_history: if side { vec![Default::default(); n] } else { Vec::new() },
+            mesh_grid,
             plate_force: vec![0.0; n],
             reach,
             rebuild_seconds: 0.0,
@@ -254,6 +262,11 @@ impl<L: ContactLaw> Stepper<L> {
         match w.shape {
             None => forces::compute::<L, B, _>(&inp, &side::NoSide, &mut self.plan, out, kick, parallel),
             Some(Shape::Cylinder(c)) => forces::compute::<L, B, _>(&inp, c, &mut self.plan, out, kick, parallel),
+            Some(Shape::Mesh(m)) => {
+                let grid = self.mesh_grid.as_ref().expect("a mesh's grid is built with the stepper");
+                let side = side::MeshSide { wall: m, grid };
+                forces::compute::<L, B, _>(&inp, &side, &mut self.plan, out, kick, parallel)
+            }
         }
     }
 }

@@ -6,6 +6,8 @@
 use super::body::Body;
 use crate::contact::{ContactGeometry, ContactLaw};
 use crate::container::Cylinder;
+use crate::container::mesh::grid::TriangleGrid;
+use crate::container::mesh::{MAX_CONTACTS, MeshContact, MeshWall};
 use crate::material::{PairParams, PairTable};
 use crate::math::Vec3;
 use crate::walls::SideContacts;
@@ -72,6 +74,49 @@ pub(crate) fn flat_wall_contact<L: ContactLaw>(
     }
     let g = ContactGeometry::new(overlap, normal, r, b.mass, v_rel);
     L::evaluate(params, &g, h, dt).map(|c| (c.force, if L::ROTATES { l * c.torque_dir } else { Vec3::zeros() }))
+}
+
+/// A mesh with the grid of its triangles near each cell.
+pub(crate) struct MeshSide<'a> {
+    pub wall: &'a MeshWall,
+    pub grid: &'a TriangleGrid,
+}
+
+impl SideWall for MeshSide<'_> {
+    const ON: bool = true;
+    #[inline(always)]
+    fn near(&self, b: &Body, _: f64) -> bool {
+        !self.grid.candidates(&b.pos).is_empty()
+    }
+    #[inline(never)]
+    fn forces<L: ContactLaw>(
+        &self,
+        b: &Body,
+        table: &PairTable,
+        dt: f64,
+        reach: f64,
+        h: &mut SideContacts<L::History>,
+    ) -> (Vec3, Vec3) {
+        let mut found = [MeshContact { key: 0, overlap: 0.0, normal: Vec3::zeros() }; MAX_CONTACTS];
+        let n = self.wall.contacts(&b.pos, b.radius, reach, self.grid.candidates(&b.pos), &mut found);
+        let old = *h;
+        *h = SideContacts::default();
+        let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
+        let params = table.side(b.material);
+        for c in &found[..n] {
+            if c.overlap <= -reach {
+                continue;
+            }
+            let mut hist = old.get(c.key);
+            if let Some((cf, ct)) = flat_wall_contact::<L>(b, c.overlap, c.normal, Vec3::zeros(), params, &mut hist, dt)
+            {
+                f += cf;
+                t += ct;
+            }
+            h.put(c.key, hist);
+        }
+        (f, t)
+    }
 }
 
 impl SideWall for Cylinder {

@@ -1,0 +1,284 @@
+//! A closed triangle mesh as a container's wall (read from STL, [`stl`]; checked by
+//! [`topology`]). Its queries (closest points on triangles, inside tests, distances) are
+//! parry's, on its BVH; `grid` lists the triangles near each cell of space for the force
+//! pass.
+//!
+//! Contacts of a sphere with the mesh ([`MeshWall::contacts`]): each triangle within reach
+//! gives its closest point and the feature it lies on (the face's interior, an edge, a
+//! vertex), and the contact is the flat-wall law at that point. Every face contact counts
+//! (two faces of a concave corner both push). An edge or vertex contact counts once, under
+//! its feature's key, and:
+//! - on a convex or flat edge (or a vertex all of whose edges are), only when every
+//!   triangle around the feature finds its closest point on it: a sphere over a ridge
+//!   touches it once, not once per triangle, and a sphere over a flat join, whose closest
+//!   point on one triangle is inside that face, takes no extra contact from its neighbour;
+//! - on a concave edge (or a vertex with one), always: there the sphere does cross the
+//!   neighbour's triangle at its edge, and dropping that contact would make it appear with a
+//!   finite overlap when the closest point moves into the face (a force jump that pumps
+//!   energy into a bed at rest).
+//!
+//! Every contact starts at zero overlap and the rule's switches happen where two features
+//! give the same point, so the force is continuous along any path.
+
+pub mod grid;
+pub mod stl;
+pub mod topology;
+
+use crate::error::{DemError, Result};
+use crate::math::{Aabb, Vec3};
+use parry3d_f64::math::Vector as PVec;
+use parry3d_f64::query::{PointQuery, PointQueryWithLocation};
+use parry3d_f64::shape::{TriMesh, TriMeshFlags, Triangle, TrianglePointLocation};
+
+/// Most contacts one sphere has with a mesh at once (beyond: the farthest are dropped).
+pub const MAX_CONTACTS: usize = 8;
+
+/// A closed, outward-oriented triangle mesh.
+#[derive(Clone)]
+pub struct MeshWall {
+    vertices: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    edges: topology::Edges,
+    mesh: TriMesh,
+    /// Per triangle: its outward unit normal and the plane's offset (n . x for x on it).
+    planes: Vec<(Vec3, f64)>,
+    /// Per edge, then per vertex: whether it is concave seen from inside.
+    concave: Vec<bool>,
+    volume: f64,
+    bounds: Aabb,
+    file: String,
+}
+
+impl std::fmt::Debug for MeshWall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "MeshWall({}: {} triangles, volume {:e} m^3)", self.file, self.triangles.len(), self.volume)
+    }
+}
+
+impl PartialEq for MeshWall {
+    fn eq(&self, other: &Self) -> bool {
+        self.vertices == other.vertices && self.triangles == other.triangles
+    }
+}
+
+fn p(v: &Vec3) -> PVec {
+    PVec::new(v.x, v.y, v.z)
+}
+fn v(p: PVec) -> Vec3 {
+    Vec3::new(p.x, p.y, p.z)
+}
+
+/// One contact of a sphere with the mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshContact {
+    /// The feature's key: a triangle's index for its face, then edges, then vertices.
+    pub key: u32,
+    /// Overlap, m (negative: apart, within reach).
+    pub overlap: f64,
+    /// Unit normal from the sphere's centre towards the wall.
+    pub normal: Vec3,
+}
+
+impl MeshWall {
+    /// The mesh of `vertices` (m) and `triangles`, checked ([`topology::check`]); `field` and
+    /// `file` name it in errors.
+    pub fn new(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>, field: &str, file: &str) -> Result<Self> {
+        let edges = topology::check(&vertices, &triangles, field, file)?;
+        let volume = topology::signed_volume(&vertices, &triangles);
+        let pv: Vec<PVec> = vertices.iter().map(p).collect();
+        let flags = TriMeshFlags::ORIENTED | TriMeshFlags::HALF_EDGE_TOPOLOGY;
+        let mesh = TriMesh::with_flags(pv, triangles.clone(), flags)
+            .map_err(|e| DemError::invalid(field, format!("{file}: {e}")))?;
+        let lo = vertices.iter().fold(Vec3::repeat(f64::INFINITY), |m, x| m.inf(x));
+        let hi = vertices.iter().fold(Vec3::repeat(f64::NEG_INFINITY), |m, x| m.sup(x));
+        let planes: Vec<(Vec3, f64)> = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| vertices[i as usize]);
+                let n = (b - a).cross(&(c - a)).normalize();
+                (n, n.dot(&a))
+            })
+            .collect();
+        // An edge is concave when the far vertex of one triangle lies on the inner side of the
+        // other's plane (beyond rounding: a flat join is not); a vertex when one of its edges is.
+        let scale = (hi - lo).norm();
+        let mut concave = vec![false; edges.count + vertices.len()];
+        let mut first: Vec<Option<(usize, u32)>> = vec![None; edges.count];
+        for (t, tri) in triangles.iter().enumerate() {
+            for k in 0..3 {
+                let e = edges.of_triangle[t][k] as usize;
+                let far = tri[(k + 2) % 3];
+                match first[e] {
+                    None => first[e] = Some((t, far)),
+                    Some((t0, far0)) => {
+                        let (n0, d0) = planes[t0];
+                        let (n1, d1) = planes[t];
+                        let inner = |n: Vec3, d: f64, w: u32| n.dot(&vertices[w as usize]) - d < -1e-9 * scale;
+                        if inner(n0, d0, far) || inner(n1, d1, far0) {
+                            concave[e] = true;
+                            let (u, v) = (tri[k], tri[(k + 1) % 3]);
+                            concave[edges.count + u as usize] = true;
+                            concave[edges.count + v as usize] = true;
+                        }
+                    }
+                }
+            }
+        }
+        let bounds = Aabb::new(lo, hi);
+        Ok(MeshWall { vertices, triangles, edges, mesh, planes, concave, volume, bounds, file: file.into() })
+    }
+
+    /// The vertices, m.
+    pub fn vertices(&self) -> &[Vec3] {
+        &self.vertices
+    }
+
+    /// The triangles (vertex indices, counter-clockwise seen from outside).
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// The enclosed volume, m^3.
+    pub fn volume(&self) -> f64 {
+        self.volume
+    }
+
+    /// The bounding box of the vertices.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// The file it was read from.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    /// Distance from `x` to the surface, positive inside.
+    pub fn signed_distance(&self, x: &Vec3) -> f64 {
+        let proj = self.mesh.project_local_point(p(x), false);
+        let d = (v(proj.point) - x).norm();
+        if proj.is_inside { d } else { -d }
+    }
+
+    fn triangle(&self, t: u32) -> Triangle {
+        let [a, b, c] = self.triangles[t as usize].map(|i| p(&self.vertices[i as usize]));
+        Triangle::new(a, b, c)
+    }
+
+    /// Distance from `x` to triangle `t`.
+    pub fn triangle_distance(&self, t: u32, x: &Vec3) -> f64 {
+        let proj = self.triangle(t).project_local_point(p(x), false);
+        (v(proj.point) - x).norm()
+    }
+
+    /// Calls `f(triangle)` for the triangles whose bounding boxes come within `margin` of the
+    /// box `b` (a superset of those within `margin`).
+    pub(crate) fn triangles_near(&self, b: &Aabb, margin: f64, mut f: impl FnMut(u32)) {
+        let lo = b.lo - Vec3::repeat(margin);
+        let hi = b.hi + Vec3::repeat(margin);
+        let query = parry3d_f64::bounding_volume::Aabb::new(p(&lo), p(&hi));
+        for leaf in self.mesh.bvh().intersect_aabb(&query) {
+            f(leaf);
+        }
+    }
+
+    /// The contacts of a sphere at `x` of radius `r` with the triangles `candidates`, those
+    /// within `reach` beyond touch, by the rule of the module documentation; returns how many
+    /// it wrote into `out`.
+    pub fn contacts(
+        &self,
+        x: &Vec3,
+        r: f64,
+        reach: f64,
+        candidates: &[u32],
+        out: &mut [MeshContact; MAX_CONTACTS],
+    ) -> usize {
+        let (t_count, e_count) = (self.triangles.len() as u32, self.edges.count as u32);
+        // (key, overlap, normal, is_face) of each triangle within reach.
+        let mut found: [(u32, f64, Vec3, bool); 3 * MAX_CONTACTS] = [(0, 0.0, Vec3::zeros(), false); 3 * MAX_CONTACTS];
+        let mut n = 0;
+        for &t in candidates {
+            // Far from the triangle's plane: far from the triangle (most candidates).
+            let (plane_n, plane_d) = self.planes[t as usize];
+            if (plane_n.dot(x) - plane_d).abs() >= r + reach {
+                continue;
+            }
+            let tri = self.triangle(t);
+            let (proj, loc) = tri.project_local_point_and_get_location(p(x), false);
+            let q = v(proj.point);
+            let d = q - x;
+            let dist = d.norm();
+            if dist >= r + reach {
+                continue;
+            }
+            let tri_idx = self.triangles[t as usize];
+            let (key, face) = match loc {
+                TrianglePointLocation::OnEdge(i, _) => {
+                    // parry's edges: 0 = AB, 1 = BC, 2 = AC; ours: AB, BC, CA.
+                    (t_count + self.edges.of_triangle[t as usize][i as usize], false)
+                }
+                TrianglePointLocation::OnVertex(i) => (t_count + e_count + tri_idx[i as usize], false),
+                _ => (t, true),
+            };
+            let outward = plane_n;
+            // The centre behind a face (it passed through): pushed back along the normal.
+            let behind = face && (x - q).dot(&outward) > 0.0;
+            let (overlap, normal) =
+                if dist > 1e-12 * r && !behind { (r - dist, d / dist) } else { (r + dist, outward) };
+            if n < found.len() {
+                found[n] = (key, overlap, normal, face);
+                n += 1;
+            }
+        }
+        let valence = |key: u32| -> usize {
+            if key < t_count + e_count {
+                2
+            } else {
+                self.edges.vertex_valence[(key - t_count - e_count) as usize] as usize
+            }
+        };
+        let mut m = 0;
+        for k in 0..n {
+            let (key, overlap, normal, face) = found[k];
+            if !face {
+                // Once per feature; on a convex one, only when every triangle around it agrees.
+                if found[..k].iter().any(|f| f.0 == key) {
+                    continue;
+                }
+                let concave = self.concave[(key - t_count) as usize];
+                if !concave && found[..n].iter().filter(|f| f.0 == key).count() < valence(key) {
+                    continue;
+                }
+            }
+            if m < MAX_CONTACTS {
+                out[m] = MeshContact { key, overlap, normal };
+                m += 1;
+            }
+        }
+        m
+    }
+
+    /// A sphere's contacts as [`MeshWall::contacts`] finds them among the triangles near it.
+    pub fn contacts_near(&self, x: &Vec3, r: f64, reach: f64, out: &mut [MeshContact; MAX_CONTACTS]) -> usize {
+        let mut near = Vec::new();
+        self.triangles_near(&Aabb::new(*x, *x), r + reach, |t| near.push(t));
+        self.contacts(x, r, reach, &near, out)
+    }
+
+    /// The radius of the largest sphere that fits inside, estimated on a grid of `k^3` points
+    /// over the bounds (for the check that the particles fit).
+    pub fn largest_fit(&self, k: usize) -> f64 {
+        let s = self.bounds.size();
+        let mut best: f64 = 0.0;
+        for i in 0..k {
+            for j in 0..k {
+                for l in 0..k {
+                    let f = Vec3::new(i as f64 + 0.5, j as f64 + 0.5, l as f64 + 0.5) / k as f64;
+                    let x = self.bounds.lo + s.component_mul(&f);
+                    best = best.max(self.signed_distance(&x));
+                }
+            }
+        }
+        best
+    }
+}
