@@ -124,5 +124,6 @@ fn a_small_gp1_in_a_cylinder_comes_to_rest_inside_at_a_plausible_porosity() {
 
 #[test]
 fn a_small_gp1_in_a_mesh_die_comes_to_rest_inside_at_a_plausible_porosity() {
-    run_shape("mesh_gp1", &["particles.count=150"], (0.35, 0.7));
+    // The quick die at half its volume (a scale of 0.5^(1/3)) for half its particles.
+    run_shape("mesh_gp1", &["particles.count=150", "container.mesh_scale=0.7937e-6"], (0.35, 0.5));
 }

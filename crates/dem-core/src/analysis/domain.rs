@@ -2,13 +2,16 @@
 //! inside the side wall ([`crate::container::Shape`]), and every volume is taken in it.
 //!
 //! - A sphere wholly inside the side wall is split among the cells exactly, as in a box. A
-//!   sphere the side wall cuts is split by octree over its bounding box: a box whose centre
-//!   is at least its half-diagonal inside the wall (the wall's clearance is a distance, so
-//!   the whole box is then inside) counts with the sphere's exact volume in it (closed form,
-//!   [`super::sphere_box`]), one at least that far outside counts nothing, and the rest are
-//!   cut in eight down to [`SPHERE_DEPTH`] levels, where a leaf counts half its sphere
-//!   volume and the other half goes to a rigorous error bound. Spheres in contact with a
-//!   wall overlap it by a thin cap, so few leaves straddle it and the bound stays small.
+//!   sphere the side wall cuts is split exactly too, less its part beyond the wall, found by
+//!   octree over its bounding box: a box whose centre is at least its half-diagonal inside
+//!   the wall (the wall's clearance is a distance, so the whole box is then inside) takes
+//!   nothing off, one at least that far outside takes off the sphere's exact volume in it
+//!   (closed form, [`super::sphere_box`]), and the rest are cut in eight down to
+//!   [`sphere_depth`] levels. What of such a leaf lies beyond the wall is between none and all
+//!   of its part in the sphere: the leaf takes off half its volume when its centre is in the
+//!   sphere (nothing otherwise), and the most that can be off (half its volume, or all of it)
+//!   goes to a rigorous error bound. Spheres in contact with a wall overlap it by a thin cap,
+//!   so the octree only walks a thin band and the bound stays small.
 //! - A lens between two spheres is exact where one of them is wholly inside the wall (the
 //!   lens is inside that sphere); otherwise its quadrature points outside the wall are
 //!   dropped and its volume goes to the bound. The triple correction (`super::triple`) is
@@ -25,14 +28,24 @@ use super::sphere_box::sphere_box_volume;
 use crate::container::Shape;
 use crate::math::{Aabb, Vec3};
 
-/// Octree levels below a cut sphere's bounding box: leaves of 1/32 of its diameter.
-pub const SPHERE_DEPTH: u32 = 5;
-/// Octree levels below a cell for its volume inside a mesh: leaves of 1/64 of its edges.
-pub const CELL_DEPTH: u32 = 6;
+/// Octree levels below a cut sphere's bounding box: leaves of 1/256 (cylinder) or 1/128
+/// (mesh, whose distance query costs more) of its diameter. The leaves left uncertain are
+/// those within a leaf's half-diagonal of the wall: for a sphere pressed on it (a thin cap) a
+/// ring of about `5.4 r / leaf` of them, so the cost and the bound go as `2^depth` and
+/// `2^-depth`.
+pub fn sphere_depth(shape: &Shape) -> u32 {
+    match shape {
+        Shape::Cylinder(_) => 8,
+        Shape::Mesh(_) => 7,
+    }
+}
+/// Octree levels below a cell for its volume inside a mesh: leaves of 1/32 of its edges.
+pub const CELL_DEPTH: u32 = 5;
 
-/// Calls `f(piece, certain)` for boxes covering the part of `b` inside the side wall: each
-/// `certain` piece is wholly inside, the others straddle it (at the finest level). `skip`
-/// drops a box that cannot matter (outside the sphere being split).
+/// Calls `f(piece, certain)` for boxes covering the part of `b` beyond the side wall: each
+/// `certain` piece is wholly beyond, the others straddle it (at the finest level); what is
+/// wholly inside is not visited further. `skip` drops a box that cannot matter (outside the
+/// sphere being split).
 fn octree(shape: &Shape, b: Aabb, depth: u32, skip: &impl Fn(&Aabb) -> bool, f: &mut impl FnMut(&Aabb, bool)) {
     if skip(&b) {
         return;
@@ -40,9 +53,9 @@ fn octree(shape: &Shape, b: Aabb, depth: u32, skip: &impl Fn(&Aabb) -> bool, f: 
     let m = 0.5 * (b.lo + b.hi);
     let h = 0.5 * (b.hi - b.lo).norm();
     let clearance = shape.clearance(&m);
-    if clearance >= h {
+    if clearance <= -h {
         f(&b, true);
-    } else if clearance > -h {
+    } else if clearance < h {
         if depth == 0 {
             f(&b, false);
             return;
@@ -67,20 +80,30 @@ pub fn box_volume(shape: &Shape, b: &Aabb) -> (f64, f64) {
 /// Volume of the sphere (`c`, `r`) inside the side wall and the box `bounds`, and a bound on
 /// its error (see the module documentation).
 pub fn sphere_volume(shape: &Shape, bounds: &Aabb, c: &Vec3, r: f64) -> (f64, f64) {
-    let (mut v, mut bound) = (0.0, 0.0);
+    let (mut v, mut bound) = (sphere_box_volume(c, r, &bounds.lo, &bounds.hi), 0.0);
     sphere_pieces(shape, bounds, c, r, |piece, certain| {
-        let w = sphere_box_volume(c, r, &piece.lo, &piece.hi);
-        if certain {
-            v += w;
-        } else {
-            v += 0.5 * w;
-            bound += 0.5 * w;
-        }
+        let (take, b) = beyond(c, r, piece, certain);
+        v -= take;
+        bound += b;
     });
     (v, bound)
 }
 
-/// The octree pieces of a sphere the side wall cuts, within `bounds`.
+/// What the piece `b` of the sphere (`c`, `r`) takes off its volume in the domain, and the
+/// error bound it adds: a piece wholly beyond the wall (`certain`) its exact sphere volume
+/// (the box's own when the sphere holds it: no transcendental functions); a straddling one
+/// its estimate of the module documentation.
+fn beyond(c: &Vec3, r: f64, b: &Aabb, certain: bool) -> (f64, f64) {
+    if certain {
+        let far = Vec3::from_fn(|k, _| (b.lo[k] - c[k]).abs().max((b.hi[k] - c[k]).abs()));
+        let v = if far.norm_squared() <= r * r { b.volume() } else { sphere_box_volume(c, r, &b.lo, &b.hi) };
+        return (v, 0.0);
+    }
+    let v = b.volume();
+    if (0.5 * (b.lo + b.hi) - c).norm_squared() <= r * r { (0.5 * v, 0.5 * v) } else { (0.0, v) }
+}
+
+/// The octree pieces beyond the side wall of a sphere it cuts, within `bounds`.
 fn sphere_pieces(shape: &Shape, bounds: &Aabb, c: &Vec3, r: f64, mut f: impl FnMut(&Aabb, bool)) {
     let lo = (c - Vec3::repeat(r)).sup(&bounds.lo);
     let hi = (c + Vec3::repeat(r)).inf(&bounds.hi);
@@ -91,7 +114,7 @@ fn sphere_pieces(shape: &Shape, bounds: &Aabb, c: &Vec3, r: f64, mut f: impl FnM
         let nearest = c.sup(&b.lo).inf(&b.hi);
         (nearest - c).norm_squared() >= r * r
     };
-    octree(shape, Aabb::new(lo, hi), SPHERE_DEPTH, &outside_sphere, &mut f);
+    octree(shape, Aabb::new(lo, hi), sphere_depth(shape), &outside_sphere, &mut f);
 }
 
 /// Splits the box `b` among the grid's cells: `f(cell, part of b in it)`.
@@ -118,19 +141,15 @@ pub(crate) fn solid_by_cell(p: &Packing, grid: &CuboidGrid, shape: &Shape) -> So
     // Sphere volumes, then their bounds, in one accumulation.
     let both = accumulate(pos.len(), 2 * n_cells, |i, acc| {
         let (c, r) = (&pos[i], rad[i]);
+        grid.split_sphere(c, r, |cell, v| acc[cell] += v);
         if shape.holds(c, r) {
-            grid.split_sphere(c, r, |cell, v| acc[cell] += v);
             return;
         }
         sphere_pieces(shape, &bounds, c, r, |piece, certain| {
             split_box(grid, piece, |cell, part| {
-                let v = sphere_box_volume(c, r, &part.lo, &part.hi);
-                if certain {
-                    acc[cell] += v;
-                } else {
-                    acc[cell] += 0.5 * v;
-                    acc[n_cells + cell] += 0.5 * v;
-                }
+                let (take, bound) = beyond(c, r, part, certain);
+                acc[cell] -= take;
+                acc[n_cells + cell] += bound;
             })
         });
     });
@@ -186,15 +205,15 @@ pub(crate) fn cell_volumes(grid: &CuboidGrid, shape: &Shape) -> (Vec<f64>, Vec<f
 
 /// Volume of `b` inside the side wall by octree, and its error bound.
 pub fn octree_volume(shape: &Shape, b: &Aabb, depth: u32) -> (f64, f64) {
-    let (mut v, mut bound) = (0.0, 0.0);
+    let (mut v, mut bound) = (b.volume(), 0.0);
     octree(shape, *b, depth, &|_: &Aabb| false, &mut |piece, certain| {
         let w = piece.volume();
         if certain {
-            v += w;
+            v -= w;
         } else {
-            v += 0.5 * w;
+            v -= 0.5 * w;
             bound += 0.5 * w;
         }
     });
-    (v, bound)
+    (v.max(0.0), bound)
 }

@@ -194,8 +194,8 @@ impl MeshWall {
         out: &mut [MeshContact; MAX_CONTACTS],
     ) -> usize {
         let (t_count, e_count) = (self.triangles.len() as u32, self.edges.count as u32);
-        // (key, overlap, normal, is_face) of each triangle within reach.
-        let mut found: [(u32, f64, Vec3, bool); 3 * MAX_CONTACTS] = [(0, 0.0, Vec3::zeros(), false); 3 * MAX_CONTACTS];
+        // (key, overlap, normal, is_face, closest point) of each triangle within reach.
+        let mut found = [(0u32, 0.0, Vec3::zeros(), false, Vec3::zeros()); 3 * MAX_CONTACTS];
         let mut n = 0;
         for &t in candidates {
             // Far from the triangle's plane: far from the triangle (most candidates).
@@ -226,7 +226,7 @@ impl MeshWall {
             let (overlap, normal) =
                 if dist > 1e-12 * r && !behind { (r - dist, d / dist) } else { (r + dist, outward) };
             if n < found.len() {
-                found[n] = (key, overlap, normal, face);
+                found[n] = (key, overlap, normal, face, q);
                 n += 1;
             }
         }
@@ -238,8 +238,14 @@ impl MeshWall {
             }
         };
         let mut m = 0;
+        let mut kept = [Vec3::zeros(); MAX_CONTACTS];
         for k in 0..n {
-            let (key, overlap, normal, face) = found[k];
+            let (key, overlap, normal, face, q) = found[k];
+            // Two triangles whose closest points coincide touch at their common boundary: one
+            // contact (a point exactly over a shared edge may read as inside both faces).
+            if kept[..m].iter().any(|p| (p - q).norm() <= 1e-9 * r) {
+                continue;
+            }
             if !face {
                 // Once per feature; on a convex one, only when every triangle around it agrees.
                 if found[..k].iter().any(|f| f.0 == key) {
@@ -252,6 +258,7 @@ impl MeshWall {
             }
             if m < MAX_CONTACTS {
                 out[m] = MeshContact { key, overlap, normal };
+                kept[m] = q;
                 m += 1;
             }
         }
