@@ -53,7 +53,7 @@ fn main() {
     let state = back.state.decode::<HertzLaw, ()>().unwrap();
     drop(back);
     let settings = Settings { dt: 1e-8, skin: 2.5e-6, max_radius: 0.0 };
-    let mut resumed = Simulation::<HertzLaw>::restore(state.sim, straight.table.clone(), settings).unwrap();
+    let mut resumed = Simulation::<HertzLaw>::restore(state.sim, None, straight.table.clone(), settings).unwrap();
     let read_s = t.elapsed().as_secs_f64();
     println!(
         "checkpoint {:.0} MB ({:.0} B per particle), written in {write_s:.1} s, read and restored in {read_s:.1} s, peak memory {:.0} MiB",

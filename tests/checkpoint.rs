@@ -47,7 +47,8 @@ fn split_run<L: ContactLaw>(mat: Material) {
     assert!(again == bytes, "the state survives CBOR exactly");
     let table = b.table.clone();
     drop(b);
-    let mut b = Simulation::<L>::restore(state, table, Settings { dt: 1e-8, skin: 0.2 * R, max_radius: 0.0 }).unwrap();
+    let mut b =
+        Simulation::<L>::restore(state, None, table, Settings { dt: 1e-8, skin: 0.2 * R, max_radius: 0.0 }).unwrap();
     let mut contacts = 0;
     for k in 0..40_000 {
         a.step(&g, &mut NoGrowth);

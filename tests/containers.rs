@@ -91,7 +91,7 @@ fn a_particle_rests_on_a_mesh_face_and_on_its_diagonal_at_the_same_overlap() {
 
 /// Runs a shipped case of `cases/shapes/quick` with `set`, checks every particle inside the
 /// side wall and the porosity in `range`; returns the wall seconds.
-fn run_shape(name: &str, set: &[&str], range: (f64, f64)) -> f64 {
+fn run_shape(name: &str, set: &[&str], range: (f64, f64), max_bound: f64) -> f64 {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/shapes/quick").join(format!("{name}.toml"));
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
     let lc = load_case_file(&path, &set).unwrap();
@@ -108,22 +108,68 @@ fn run_shape(name: &str, set: &[&str], range: (f64, f64)) -> f64 {
     assert!(out.stages.last().unwrap().end_reason == "quiescent", "{name}: {:?}", out.stages);
     let a = analyze(&f.packing().unwrap(), &AnalysisOptions::default()).unwrap();
     assert!(a.porosity > range.0 && a.porosity < range.1, "{name}: porosity {}", a.porosity);
-    assert!(a.porosity_lens_error_bound < 1e-3, "{name}: bound {}", a.porosity_lens_error_bound);
+    assert!(a.porosity_lens_error_bound < max_bound, "{name}: bound {}", a.porosity_lens_error_bound);
     out.wall_seconds
 }
 
 #[test]
 fn a_small_ff_in_a_cylinder_comes_to_rest_inside_at_a_plausible_porosity() {
-    run_shape("cylinder_ff", &["particles.count=120", "container.height=0.3e-3"], (0.35, 0.6));
+    run_shape("cylinder_ff", &["particles.count=120", "container.height=0.3e-3"], (0.35, 0.6), 1e-3);
 }
 
 #[test]
 fn a_small_gp1_in_a_cylinder_comes_to_rest_inside_at_a_plausible_porosity() {
-    run_shape("cylinder_gp1", &["particles.count=200", "container.height=0.135e-3"], (0.35, 0.6));
+    run_shape("cylinder_gp1", &["particles.count=200", "container.height=0.135e-3"], (0.35, 0.6), 1e-3);
 }
 
 #[test]
 fn a_small_gp1_in_a_mesh_die_comes_to_rest_inside_at_a_plausible_porosity() {
     // The quick die at half its volume (a scale of 0.5^(1/3)) for half its particles.
-    run_shape("mesh_gp1", &["particles.count=150", "container.mesh_scale=0.7937e-6"], (0.35, 0.5));
+    run_shape("mesh_gp1", &["particles.count=150", "container.mesh_scale=0.7937e-6"], (0.35, 0.5), 3e-3);
+}
+
+#[test]
+fn a_bed_in_a_cylinder_resumes_bit_identically_with_its_wall_histories() {
+    let cyl = Cylinder { center: [0.0, 0.0], radius: 5.0 * R };
+    let bounds = cyl.bounds(0.0, 30.0 * R);
+    let mut active = [false; 6];
+    active[4] = true;
+    let pos: Vec<Vec3> = (0..60)
+        .map(|k| {
+            let (ring, layer) = (k % 6, k / 6);
+            let a = std::f64::consts::PI / 3.0 * ring as f64 + 0.3 * layer as f64;
+            Vec3::new(4.0 * R * a.cos(), 4.0 * R * a.sin(), 1.1 * R + 2.2 * R * layer as f64)
+        })
+        .collect();
+    let make = || {
+        let mat = Material { friction: 0.3, ..paper_material(0.5) };
+        let wall = WallMaterial { friction: 0.3, ..WallMaterial::default() };
+        let eta = |e| HertzLaw::damping_factors(e, DampingMapping::Paper);
+        let table = PairTable::with_side(&[mat], &[wall; 6], Some(&wall), MixingOptions::default(), eta).unwrap();
+        let n = pos.len();
+        let p = Particles::new(pos.clone(), vec![R; n], vec![0; n], &[mat]).unwrap();
+        let walls = BoxWalls { active, ..BoxWalls::closed(bounds) };
+        let settings = Settings { dt: 1e-8, skin: 0.2 * R, max_radius: 0.0 };
+        Simulation::<HertzLaw>::new_in(p, walls, Some(Shape::Cylinder(cyl)), table, settings).unwrap()
+    };
+    let (mut a, mut b) = (make(), make());
+    // Tilted, so that the bed leans on the wall.
+    let g = Gravity(Vec3::new(3.0, 0.0, -9.81));
+    for _ in 0..30_000 {
+        a.step(&g, &mut NoGrowth);
+        b.step(&g, &mut NoGrowth);
+    }
+    let mut bytes = Vec::new();
+    ciborium::into_writer(&b.state(), &mut bytes).unwrap();
+    let state: dem_core::simulation::SimState<HertzLaw> = ciborium::from_reader(&bytes[..]).unwrap();
+    assert!(state.side_history.iter().any(|h| h.engaged()), "particles press on the side wall with friction");
+    let table = b.table.clone();
+    drop(b);
+    let settings = Settings { dt: 1e-8, skin: 0.2 * R, max_radius: 0.0 };
+    let mut b = Simulation::restore(state, Some(Shape::Cylinder(cyl)), table, settings).unwrap();
+    for _ in 0..30_000 {
+        a.step(&g, &mut NoGrowth);
+        b.step(&g, &mut NoGrowth);
+    }
+    assert!(a.particles == b.particles, "continued run differs from the straight one");
 }

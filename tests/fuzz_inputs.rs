@@ -1,5 +1,6 @@
 //! Property tests (proptest) of everything that reads user input: the case parser and its
-//! resolution, `--set` overrides, and the CSV / LAMMPS initial-state readers. The property
+//! resolution, `--set` overrides, the CSV / LAMMPS initial-state readers and the STL meshes
+//! of mesh containers (binary and ASCII, read and checked). The property
 //! is always the same: no panic, and either Ok (with the documented guarantees) or an Err
 //! whose message is not empty.
 //!
@@ -20,8 +21,10 @@ const DEFAULT_TOTAL: u64 = 100_000;
 
 /// Each test's share of the total, in per mille (sums to 1000).
 const SHARE: &[(&str, u64)] = &[
-    ("grammar", 250),
-    ("mutated_case", 200),
+    ("grammar", 220),
+    ("mutated_case", 180),
+    ("stl_mutated", 30),
+    ("stl_random", 20),
     ("random_text", 50),
     ("overrides", 100),
     ("override_table", 50),
@@ -134,7 +137,25 @@ fn any_lit() -> impl Strategy<Value = String> {
 const SECTIONS: &[(&str, &[&str])] = &[
     ("material", &["density", "youngs_modulus", "poisson_ratio", "restitution", "friction", "surface_energy"]),
     ("particles", &["count", "radius", "diameter", "distribution", "initial_state"]),
-    ("container", &["size", "origin", "height_from", "wall_friction", "faces"]),
+    (
+        "container",
+        &[
+            "shape",
+            "size",
+            "origin",
+            "height_from",
+            "wall_friction",
+            "faces",
+            "center",
+            "axis",
+            "radius",
+            "floor",
+            "height",
+            "lid",
+            "mesh",
+            "mesh_scale",
+        ],
+    ),
     ("contact", &["law", "damping", "impact_velocity", "kt_ratio", "ct_ratio"]),
     ("effects", &["gravity", "gravity_acceleration", "friction", "adhesion"]),
     ("time", &["step", "rayleigh_fraction", "allow_beyond_critical"]),
@@ -207,6 +228,20 @@ fn value_for(k: &'static str) -> BoxedStrategy<String> {
         .boxed(),
         "seed" | "hold" => int_lit().boxed(),
         "law" => prop::sample::select(vec!["\"hertz\"", "\"jkr\"", "\"linear\"", "\"dmt\""]).prop_map(str::to_string).boxed(),
+        "shape" => prop::sample::select(vec!["\"box\"", "\"cylinder\"", "\"cylinder\"", "\"mesh\"", "\"sphere\""]).prop_map(str::to_string).boxed(),
+        "axis" => prop::sample::select(vec!["\"z\"", "\"x\"", "\"\""]).prop_map(str::to_string).boxed(),
+        "lid" => any::<bool>().prop_map(|b| b.to_string()).boxed(),
+        "center" => prop::collection::vec(float_lit(), 2).prop_map(|v| format!("[{}]", v.join(", "))).boxed(),
+        "mesh" => prop::sample::select(vec![
+            "\"cases/shapes/quick/stepped_die.stl\"",
+            "\"cases/bad/data/open_die.stl\"",
+            "\"cases/bad/data/inverted_die.stl\"",
+            "\"cases/bad/data/not_stl.stl\"",
+            "\"no/such.stl\"",
+        ])
+        .prop_map(str::to_string)
+        .boxed(),
+        "mesh_scale" => prop::sample::select(vec!["1e-6", "1.0", "1e-8", "-1.0", "0.0", "nan"]).prop_map(str::to_string).boxed(),
         "damping" => prop::sample::select(vec!["\"paper\"", "\"restitution_exact\"", "\"none\""]).prop_map(str::to_string).boxed(),
         "kind" => prop::sample::select(vec!["\"free_fall\"", "\"grow_in_place\"", "\"ff\""]).prop_map(str::to_string).boxed(),
         "gravity" | "friction_on" | "adhesion" | "allow_beyond_critical" | "gravity_during_growth" | "adaptive_step"
@@ -356,7 +391,7 @@ fn tame(text: &str) -> bool {
 
 fn real_cases() -> Vec<String> {
     let mut v = Vec::new();
-    for dir in ["cases/quick", "cases/paper", "cases/hard", "cases/bad", "cases/powders"] {
+    for dir in ["cases/quick", "cases/paper", "cases/hard", "cases/bad", "cases/powders", "cases/shapes/quick"] {
         let mut files: Vec<_> = std::fs::read_dir(root().join(dir)).unwrap().flatten().map(|e| e.path()).collect();
         files.sort();
         for p in files {
@@ -652,6 +687,72 @@ fn reader_edit() -> impl Strategy<Value = Edit> {
         2 => any::<usize>().prop_map(Edit::DupLine),
         1 => any::<usize>().prop_map(Edit::Truncate),
     ]
+}
+
+/// The quick stepped die, binary, and a closed tetrahedron as ASCII STL.
+fn base_stl() -> &'static (Vec<u8>, Vec<u8>) {
+    static F: std::sync::OnceLock<(Vec<u8>, Vec<u8>)> = std::sync::OnceLock::new();
+    F.get_or_init(|| {
+        let binary = std::fs::read(root().join("cases/shapes/quick/stepped_die.stl")).unwrap();
+        let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut ascii = String::from("solid tetra\n");
+        for t in [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]] {
+            ascii += "facet normal 0 0 0\nouter loop\n";
+            for i in t {
+                let p: [f64; 3] = v[i];
+                ascii += &format!("vertex {} {} {}\n", p[0], p[1], p[2]);
+            }
+            ascii += "endloop\nendfacet\n";
+        }
+        ascii += "endsolid tetra\n";
+        let a = scratch("stl_base").join("tetra.stl");
+        std::fs::write(&a, &ascii).unwrap();
+        // Both read back as closed, outward meshes.
+        for (p, volume) in [(root().join("cases/shapes/quick/stepped_die.stl"), None), (a, Some(1.0 / 6.0))] {
+            let (vx, t) = dem_core::container::mesh::stl::read(&p, 1.0, Vec3::zeros(), "mesh").unwrap();
+            let m = dem_core::container::MeshWall::new(vx, t, "mesh", "stl").unwrap();
+            if let Some(want) = volume {
+                assert!((m.volume() - want).abs() < 1e-12, "{}", m.volume());
+            }
+        }
+        (binary, ascii.into_bytes())
+    })
+}
+
+/// Writes `bytes` as an STL and reads it into a mesh container: Ok is a closed, outward mesh
+/// with a positive volume, Err names the field.
+fn read_stl_back(name: &str, bytes: &[u8]) -> Result<(), TestCaseError> {
+    let p = scratch(name).join("f.stl");
+    std::fs::write(&p, bytes).unwrap();
+    let r = dem_core::container::mesh::stl::read(&p, 1.0, Vec3::zeros(), "container.mesh")
+        .and_then(|(v, t)| dem_core::container::MeshWall::new(v, t, "container.mesh", "f.stl"));
+    match r {
+        Ok(m) => prop_assert!(m.volume() > 0.0 && m.volume().is_finite(), "volume {}", m.volume()),
+        Err(e) => prop_assert!(e.to_string().starts_with("container.mesh: "), "{e}"),
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(cfg("stl_mutated", 0xD3E1))]
+    #[test]
+    fn stl_mutated(edits in prop::collection::vec(reader_edit(), 1..6), ascii in any::<bool>()) {
+        let (b, a) = base_stl();
+        read_stl_back("stl_mutated", &apply_edits(if ascii { a.clone() } else { b.clone() }, &edits))?;
+    }
+}
+
+proptest! {
+    #![proptest_config(cfg("stl_random", 0xD3E2))]
+    #[test]
+    fn stl_random(bytes in prop::collection::vec(any::<u8>(), 0..400), count in any::<u32>()) {
+        read_stl_back("stl_random", &bytes)?;
+        // A binary header announcing `count` triangles, followed by what there is.
+        let mut b = vec![b' '; 80];
+        b.extend_from_slice(&count.to_le_bytes());
+        b.extend_from_slice(&bytes);
+        read_stl_back("stl_random", &b)?;
+    }
 }
 
 proptest! {

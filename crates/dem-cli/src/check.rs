@@ -18,8 +18,19 @@ pub fn check(path: &Path, json: bool, set: &[String]) -> Result<(), CliError> {
         "particles         {} (radius {:.4e} .. {:.4e} m, mass {:.4e} kg)",
         r.n_particles, r.radius_min, r.radius_max, r.particle_mass
     );
+    let c = &r.container_info;
+    let kind = match (c.kind.as_str(), c.center, c.radius, &c.mesh_file) {
+        ("cylinder", Some([x, y]), Some(radius), _) => format!(
+            "cylinder, radius {radius:.4e} m about ({x:.4e}, {y:.4e}), floor {:.4e} m, height {:.4e} m, {:.4e} m3; box ",
+            c.floor, c.height, c.volume
+        ),
+        ("mesh", _, _, Some(file)) => {
+            format!("mesh {file} ({} triangles, {:.4e} m3); box ", c.triangles.unwrap_or(0), c.volume)
+        }
+        _ => String::new(),
+    };
     println!(
-        "container         {:.4e} x {:.4e} x {:.4e} m (final solid fraction {:.3}; densest random packing of these sizes ~{:.3})",
+        "container         {kind}{:.4e} x {:.4e} x {:.4e} m (final solid fraction {:.3}; densest random packing of these sizes ~{:.3})",
         r.container[0], r.container[1], r.container[2], r.solid_fraction_final_box, r.packing_limit
     );
     if r.protocol.starts_with("grow_in_place") && r.solid_fraction_final_box > r.packing_limit - CLOSE {

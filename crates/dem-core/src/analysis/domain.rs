@@ -217,3 +217,110 @@ pub fn octree_volume(shape: &Shape, b: &Aabb, depth: u32) -> (f64, f64) {
     });
     (v.max(0.0), bound)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::sphere_box::sphere_volume as ball;
+    use crate::analysis::{porosity, spatial_porosity};
+    use crate::container::Cylinder;
+    use std::f64::consts::PI;
+
+    fn cylinder(radius: f64) -> Shape {
+        Shape::Cylinder(Cylinder { center: [0.0, 0.0], radius })
+    }
+
+    #[test]
+    fn a_sphere_through_a_narrower_cylinder_keeps_the_napkin_ring_formula_within_its_bound() {
+        // The part of a ball of radius r inside a coaxial cylinder of radius a < r: the ball
+        // less its napkin ring, 4/3 pi (r^3 - (r^2 - a^2)^(3/2)).
+        let (r, a) = (1.0, 0.6);
+        let bounds = Aabb::new(Vec3::repeat(-2.0), Vec3::repeat(2.0));
+        let (v, bound) = sphere_volume(&cylinder(a), &bounds, &Vec3::zeros(), r);
+        let want = 4.0 / 3.0 * PI * (r * r * r - (r * r - a * a).powf(1.5));
+        assert!((v - want).abs() <= bound, "{v} vs {want}, bound {bound}");
+        assert!(bound < 0.02 * want, "bound {bound} of {want}");
+        // A sphere pressed into the wall by 1% of its radius: the cap beyond is tiny, its
+        // bound smaller still against the sphere.
+        let wide = Aabb::new(Vec3::repeat(-12.0), Vec3::repeat(12.0));
+        let (v, bound) = sphere_volume(&cylinder(10.0), &wide, &Vec3::new(9.01, 0.0, 0.0), 1.0);
+        assert!(v < ball(1.0), "the wall cuts it");
+        assert!((ball(1.0) - v) < 1e-3 * ball(1.0) && bound < 2e-4 * ball(1.0), "{v} {bound}");
+    }
+
+    #[test]
+    fn octree_volumes_bracket_the_closed_form_of_a_box_in_a_cylinder() {
+        let shape = cylinder(1.0);
+        for b in [
+            Aabb::new(Vec3::new(0.5, 0.2, 0.0), Vec3::new(0.9, 0.9, 0.3)),
+            Aabb::new(Vec3::new(-1.2, -0.3, 0.0), Vec3::new(-0.4, 0.4, 1.0)),
+            Aabb::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.5)),
+        ] {
+            let (exact, zero) = box_volume(&shape, &b);
+            let (v, bound) = octree_volume(&shape, &b, 6);
+            assert_eq!(zero, 0.0);
+            assert!((v - exact).abs() <= bound && bound < 0.05 * b.volume(), "{b:?}: {v} vs {exact} +- {bound}");
+        }
+    }
+
+    /// Spheres of radius `r` on a cubic lattice of pitch 2 r (touching), those wholly inside a
+    /// cylinder of radius `a` about the box's centre line; the box's height is `layers` pitches.
+    fn lattice_in_cylinder(r: f64, a: f64, layers: usize) -> (Vec<Vec3>, Aabb) {
+        let bounds = Aabb::new(Vec3::new(-a, -a, 0.0), Vec3::new(a, a, 2.0 * r * layers as f64));
+        let n = (a / (2.0 * r)).ceil() as i64;
+        let mut pos = Vec::new();
+        for k in 0..layers {
+            for i in -n..=n {
+                for j in -n..=n {
+                    let x = Vec3::new(2.0 * r * i as f64, 2.0 * r * j as f64, r + 2.0 * r * k as f64);
+                    if a - x.xy().norm() >= r {
+                        pos.push(x);
+                    }
+                }
+            }
+        }
+        (pos, bounds)
+    }
+
+    #[test]
+    fn a_lattice_in_a_cylinder_has_the_porosity_of_its_count() {
+        let (r, a) = (1.0, 7.3);
+        let (pos, bounds) = lattice_in_cylinder(r, a, 5);
+        let rad = vec![r; pos.len()];
+        let shape = cylinder(a);
+        let p = Packing::new(&pos, &rad, bounds).unwrap().within(Some(&shape));
+        let got = porosity(&p);
+        let want = 1.0 - pos.len() as f64 * ball(r) / (PI * a * a * bounds.size().z);
+        assert!((got.porosity - want).abs() < 1e-12, "{} vs {want}", got.porosity);
+        assert_eq!(got.lens_error_bound, 0.0);
+        // The cells: those wholly outside have none; the mean over the rest, weighted by
+        // their parts inside, is the global porosity.
+        let s = spatial_porosity(&p, [6, 6, 5]).unwrap();
+        assert!(s.porosity[0][0].iter().all(|c| !c.is_nan()) || s.porosity[0][0].iter().all(|c| c.is_nan()));
+        assert!((s.mean - want).abs() < 1e-9, "{} vs {want}", s.mean);
+        // A 12 x 12 grid: the corner cell's nearest point to the axis, (6.08, 6.08), is 8.6 out.
+        let outside = Packing::new(&pos, &rad, bounds).unwrap().within(Some(&shape));
+        let s = spatial_porosity(&outside, [12, 12, 1]).unwrap();
+        assert!(s.porosity[0][0][0].is_nan(), "the corner cell lies wholly outside the circle");
+    }
+
+    #[test]
+    fn the_same_lattice_in_a_mesh_cylinder_differs_by_the_polygons_deficit() {
+        let (r, a, n) = (1.0, 7.3, 256);
+        let (pos, bounds) = lattice_in_cylinder(r, a, 5);
+        let rad = vec![r; pos.len()];
+        // A mesh cylinder through the vertices at a / cos(pi / n): it holds the circle, and the
+        // lattice's spheres are wholly inside both.
+        let mesh = crate::container::mesh::polygon_cylinder(n, a / (PI / n as f64).cos(), bounds.size().z);
+        let shape = Shape::Mesh(std::sync::Arc::new(mesh));
+        let mb = if let Shape::Mesh(m) = &shape { m.bounds() } else { unreachable!() };
+        let exact = 1.0 - pos.len() as f64 * ball(r) / (PI * a * a * bounds.size().z);
+        let p = Packing::new(&pos, &rad, mb).unwrap().within(Some(&shape));
+        let got = porosity(&p);
+        // The polygon circumscribes the circle: its area is larger by tan(pi/n) / (pi/n).
+        let deficit = (PI / n as f64).tan() / (PI / n as f64) - 1.0;
+        let want = 1.0 - (1.0 - exact) / (1.0 + deficit);
+        assert!((got.porosity - want).abs() < 1e-9 + got.lens_error_bound, "{} vs {want}", got.porosity);
+        assert!((got.porosity - exact).abs() < 2.0 * deficit, "{} vs the circle's {exact}", got.porosity);
+    }
+}

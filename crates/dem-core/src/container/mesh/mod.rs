@@ -289,3 +289,156 @@ impl MeshWall {
         best
     }
 }
+
+/// A regular `n`-gon prism about the z axis (radius `r` to its vertices, floor 0, top `h`),
+/// closed and outward: a mesh cylinder for the tests.
+#[cfg(test)]
+pub(crate) fn polygon_cylinder(n: usize, r: f64, h: f64) -> MeshWall {
+    let mut v = vec![Vec3::zeros(), Vec3::new(0.0, 0.0, h)];
+    for z in [0.0, h] {
+        for k in 0..n {
+            let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+            v.push(Vec3::new(r * a.cos(), r * a.sin(), z));
+        }
+    }
+    let (bot, top) = (|k: usize| (2 + k % n) as u32, |k: usize| (2 + n + k % n) as u32);
+    let mut t = Vec::new();
+    for k in 0..n {
+        t.push([0, bot(k + 1), bot(k)]);
+        t.push([bot(k), bot(k + 1), top(k + 1)]);
+        t.push([bot(k), top(k + 1), top(k)]);
+        t.push([1, top(k), top(k + 1)]);
+    }
+    MeshWall::new(v, t, "test", "polygon cylinder").unwrap()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn a_polygon_cylinder_has_the_polygons_volume_and_distances() {
+        let (n, r, h) = (256, 1.0, 2.0);
+        let m = polygon_cylinder(n, r, h);
+        // The n-gon's area exactly; the circle's less its known deficit.
+        let polygon = 0.5 * n as f64 * r * r * (2.0 * PI / n as f64).sin();
+        assert!((m.volume() / (polygon * h) - 1.0).abs() < 1e-12, "{}", m.volume());
+        let deficit = 1.0 - polygon / (PI * r * r);
+        assert!((m.volume() / (PI * r * r * h) - (1.0 - deficit)).abs() < 1e-12);
+        // Signed distances: the cylinder's within the polygon's sagitta r (1 - cos(pi / n)).
+        let sagitta = r * (1.0 - (PI / n as f64).cos());
+        for x in
+            [Vec3::new(0.3, 0.2, 1.0), Vec3::new(0.95, 0.0, 0.7), Vec3::new(-0.5, 0.5, 1.9), Vec3::new(1.2, 0.0, 1.0)]
+        {
+            let want = (r - x.xy().norm()).min(x.z).min(h - x.z);
+            let got = m.signed_distance(&x);
+            assert!((got - want).abs() <= sagitta + 1e-12, "{x:?}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn open_inconsistent_and_inverted_meshes_are_refused() {
+        let m = polygon_cylinder(8, 1.0, 1.0);
+        let (v, t) = (m.vertices().to_vec(), m.triangles().to_vec());
+        let err = |t: Vec<[u32; 3]>| MeshWall::new(v.clone(), t, "container.mesh", "die.stl").unwrap_err().to_string();
+        assert!(err(t[1..].to_vec()).contains("container.mesh: die.stl: the edge from"), "{}", err(t[1..].to_vec()));
+        assert!(err(t[1..].to_vec()).contains("the mesh is not closed"));
+        let mut one = t.clone();
+        one[3] = [one[3][0], one[3][2], one[3][1]];
+        assert!(err(one).contains("not consistently oriented"));
+        let inverted: Vec<[u32; 3]> = t.iter().map(|x| [x[0], x[2], x[1]]).collect();
+        assert!(err(inverted).contains("the normals point inwards"));
+        let mut degenerate = t.clone();
+        degenerate[0] = [degenerate[0][0], degenerate[0][0], degenerate[0][2]];
+        assert!(err(degenerate).contains("degenerate"));
+    }
+
+    fn contacts(m: &MeshWall, x: Vec3, r: f64) -> Vec<MeshContact> {
+        let mut out = [MeshContact { key: 0, overlap: 0.0, normal: Vec3::zeros() }; MAX_CONTACTS];
+        let n = m.contacts_near(&x, r, 0.0, &mut out);
+        out[..n].to_vec()
+    }
+
+    #[test]
+    fn each_feature_touched_counts_once() {
+        let m = polygon_cylinder(64, 1.0, 1.0);
+        let r = 0.1;
+        // On the floor away from everything: one face contact, overlap 0.01, normal -z.
+        let c = contacts(&m, Vec3::new(0.2, 0.13, 0.09), r);
+        assert_eq!(c.len(), 1, "{c:?}");
+        assert!((c[0].overlap - 0.01).abs() < 1e-12 && (c[0].normal - Vec3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
+        // Over an edge of the floor's fan (flat, shared by two triangles): still one.
+        let a = 2.0 * PI * 5.0 / 64.0;
+        assert_eq!(contacts(&m, Vec3::new(0.5 * a.cos(), 0.5 * a.sin(), 0.09), r).len(), 1);
+        // In the floor's corner with the side wall (a concave edge): the floor and the wall.
+        let c = contacts(&m, Vec3::new(0.0, 0.0, 0.09) + Vec3::new(1.0, 0.0, 0.0) * (1.0 - 0.095), r);
+        assert!(c.len() >= 2 && c.iter().any(|c| c.normal.z < -0.99) && c.iter().any(|c| c.normal.x > 0.99), "{c:?}");
+    }
+
+    #[test]
+    fn a_sphere_over_a_convex_ridge_touches_it_once() {
+        // A stepped die (a 32-gon 0.5 up to 1, a 32-gon 1 up to 2): the step's inner rim is a
+        // ridge seen from inside; a sphere resting on it, over the rim, touches it once.
+        let mut v = Vec::new();
+        let n = 32;
+        let ring = |v: &mut Vec<Vec3>, r: f64, z: f64| {
+            let first = v.len() as u32;
+            for k in 0..n {
+                let a = 2.0 * PI * k as f64 / n as f64;
+                v.push(Vec3::new(r * a.cos(), r * a.sin(), z));
+            }
+            first
+        };
+        v.push(Vec3::zeros());
+        v.push(Vec3::new(0.0, 0.0, 2.0));
+        let (b, lt, so, tp) =
+            (ring(&mut v, 0.5, 0.0), ring(&mut v, 0.5, 1.0), ring(&mut v, 1.0, 1.0), ring(&mut v, 1.0, 2.0));
+        let mut t = Vec::new();
+        for k in 0..n as u32 {
+            let j = (k + 1) % n as u32;
+            t.push([0, b + j, b + k]);
+            t.extend([[b + k, b + j, lt + j], [b + k, lt + j, lt + k]]);
+            t.extend([[lt + k, lt + j, so + j], [lt + k, so + j, so + k]]);
+            t.extend([[so + k, so + j, tp + j], [so + k, tp + j, tp + k]]);
+            t.push([1, tp + k, tp + j]);
+        }
+        let m = MeshWall::new(v, t, "test", "stepped").unwrap();
+        let a = 2.0 * PI * 0.37 / n as f64;
+        let rim = Vec3::new(0.5 * a.cos(), 0.5 * a.sin(), 1.0);
+        let x = rim + Vec3::new(0.0, 0.0, 0.099);
+        let c = contacts(&m, x, 0.1);
+        assert_eq!(c.len(), 1, "{c:?}");
+        assert!((c[0].overlap - 0.001).abs() < 1e-9, "{c:?}");
+    }
+
+    #[test]
+    fn binary_and_ascii_stl_read_back() {
+        let m = polygon_cylinder(16, 2.0, 3.0);
+        let d = std::env::temp_dir().join(format!("dem-stl-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let b = d.join("c.stl");
+        stl::write_binary(&b, m.vertices(), m.triangles()).unwrap();
+        let (v, t) = stl::read(&b, 0.5, Vec3::new(1.0, 0.0, 0.0), "container.mesh").unwrap();
+        let back = MeshWall::new(v, t, "container.mesh", "c.stl").unwrap();
+        // f32 vertices: the volume to single precision; scaled by 0.5^3, moved by +x.
+        assert!((back.volume() / (m.volume() / 8.0) - 1.0).abs() < 1e-6);
+        assert!((back.bounds().lo.x - (1.0 - 1.0)).abs() < 1e-6);
+        let mut ascii = String::from("solid c\n");
+        for tri in m.triangles() {
+            ascii += "  facet normal 0 0 0\n    outer loop\n";
+            for &i in tri {
+                let p = m.vertices()[i as usize];
+                ascii += &format!("      vertex {:e} {:e} {:e}\n", p.x as f32, p.y as f32, p.z as f32);
+            }
+            ascii += "    endloop\n  endfacet\n";
+        }
+        ascii += "endsolid c\n";
+        let a = d.join("a.stl");
+        std::fs::write(&a, ascii).unwrap();
+        let (v, t) = stl::read(&a, 1.0, Vec3::zeros(), "container.mesh").unwrap();
+        assert!((MeshWall::new(v, t, "f", "a").unwrap().volume() / m.volume() - 1.0).abs() < 1e-6);
+        let err = stl::read(&d.join("none.stl"), 1.0, Vec3::zeros(), "container.mesh").unwrap_err().to_string();
+        assert!(err.starts_with("container.mesh: ") && err.contains("none.stl"), "{err}");
+    }
+}

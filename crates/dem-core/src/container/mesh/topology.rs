@@ -70,6 +70,9 @@ pub fn check(vertices: &[Vec3], triangles: &[[u32; 3]], field: &str, file: &str)
         of_triangle.push(ids);
     }
     let volume = signed_volume(vertices, triangles);
+    if !volume.is_finite() {
+        return Err(bad(format!("the enclosed volume is not finite ({volume}): coordinates too large")));
+    }
     if volume <= 0.0 {
         return Err(bad(format!(
             "the normals point inwards (signed volume {volume:e} m^3): the triangles must turn counter-clockwise \
