@@ -16,7 +16,8 @@ pub fn print_summary(a: &AnalysisReport) {
     println!(
         "  porosity {:.4} (mean of {} cells {:.4})",
         a.porosity,
-        a.porosity_cells.len() * a.porosity_cells.first().map_or(0, |v| v.len() * v.first().map_or(0, Vec::len)),
+        // Cells wholly outside a cylinder or mesh have none (NaN).
+        a.porosity_cells.iter().flatten().flatten().filter(|c| !c.is_nan()).count(),
         a.porosity_cells_mean
     );
     println!(

@@ -90,6 +90,7 @@ class Result:
     angular_velocities: np.ndarray
     materials: np.ndarray
     bounds: np.ndarray
+    container: Dict[str, Any]
     stages: List[Dict[str, Any]]
     timeseries: Dict[str, np.ndarray]
     case: Dict[str, Any]
@@ -105,6 +106,10 @@ class Result:
         self.path = os.fspath(raw["path"])
         for k in ("positions", "radii", "velocities", "angular_velocities", "materials", "bounds"):
             setattr(self, k, raw[k])
+        # The container's kind ("box", "cylinder", "mesh") and dimensions; ``bounds`` stays
+        # its bounding box. The side wall itself (JSON) goes to :func:`analyze`.
+        self.container = json.loads(raw["container_json"])
+        self._shape_json: Optional[str] = raw["shape_json"]
         self.stages = raw["stages"]
         self.timeseries = raw["timeseries"]
         self.info = raw["info"]
@@ -205,6 +210,7 @@ def analyze(
     grid: Optional[Tuple[int, int, int]] = None,
     rdf_max: Optional[float] = None,
     rdf_bins: Optional[int] = None,
+    container: Optional[Dict[str, Any]] = None,
 ) -> Dict[str, Any]:
     """Analyse a packing: porosity (global and per cell), coordination, RDF.
 
@@ -214,11 +220,20 @@ def analyze(
     r_i + r_j, a 10 x 10 x 14 grid, the RDF to 3 diameters in 300 bins). Returns the keys of
     ``dem analyze --json`` with arrays as numpy arrays: ``porosity_cells`` (nx, ny, nz),
     ``porosity_cells_mid`` and ``cn_map_*`` (nx, ny; NaN for empty cells), ``rdf_r``,
-    ``rdf_g``, ``cn_histogram``.
+    ``rdf_g``, ``cn_histogram``. A Result in a cylinder or mesh is analysed inside its side
+    wall; with arrays, ``container={"kind": "cylinder", "center": [x, y], "radius": R}``
+    does the same for a cylinder (``bounds`` its bounding box, floor to top; cells wholly
+    outside have a NaN porosity).
     """
+    shape: Optional[str] = None
+    if container is not None:
+        if not isinstance(container, dict) or container.get("kind") != "cylinder":
+            raise ConfigError(f"container: expected {{'kind': 'cylinder', 'center': [x, y], 'radius': R}}, got {container!r}")
+        shape = json.dumps({k: container[k] for k in ("kind", "center", "radius") if k in container})
     if isinstance(positions, Result):
-        if radii is not None or bounds is not None:
+        if radii is not None or bounds is not None or container is not None:
             raise ConfigError("analyze: give either a Result or positions, radii and bounds")
+        shape = positions._shape_json
         positions, radii, bounds = positions.positions, positions.radii, positions.bounds
     if radii is None or bounds is None:
         raise ConfigError("analyze: radii and bounds are required with positions")
@@ -240,6 +255,7 @@ def analyze(
         grid=g,
         rdf_max=None if rdf_max is None else float(rdf_max),
         rdf_bins=None if rdf_bins is None else int(rdf_bins),
+        shape=shape,
     )
     return report
 

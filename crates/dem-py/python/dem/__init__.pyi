@@ -28,6 +28,7 @@ class Result:
     """(N, 3) rad/s."""
     materials: npt.NDArray[np.uint16]
     bounds: F64
+    container: Dict[str, Any]
     @property
     def box(self) -> F64: ...
     """(2, 3): lower and upper corner of the container at the end, m."""
@@ -66,6 +67,7 @@ def analyze(
     grid: Optional[Tuple[int, int, int]] = None,
     rdf_max: Optional[float] = None,
     rdf_bins: Optional[int] = None,
+    container: Optional[Dict[str, Any]] = None,
 ) -> Dict[str, Any]: ...
 def resume(checkpoint: PathLike, progress: bool = False, threads: Optional[int] = None) -> Result: ...
 

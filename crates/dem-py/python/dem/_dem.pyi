@@ -39,4 +39,5 @@ def analyze(
     grid: Optional[Tuple[int, int, int]] = None,
     rdf_max: Optional[float] = None,
     rdf_bins: Optional[int] = None,
+    shape: Optional[str] = None,
 ) -> Dict[str, Any]: ...
