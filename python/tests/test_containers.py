@@ -30,8 +30,9 @@ def test_a_cylinder_result_gives_its_container_and_is_analysed_inside_it(tmp_pat
     # The same from arrays with the cylinder named; without it, the box's porosity (larger).
     arrays = dem.analyze(r.positions, r.radii, r.bounds, container={"kind": "cylinder", "center": [0, 0], "radius": 0.085e-3})
     assert arrays["porosity"] == pytest.approx(again["porosity"], abs=1e-12)
+    # Every sphere is inside both: the solid is the same, over pi/4 of the box's volume.
     boxed = dem.analyze(r.positions, r.radii, r.bounds)
-    assert boxed["porosity"] > again["porosity"] + 0.1
+    assert 1 - boxed["porosity"] == pytest.approx((1 - again["porosity"]) * math.pi / 4, abs=2e-3)
     # The corner cells of the 10 x 10 grid lie wholly outside the circle.
     cells = again["porosity_cells"]
     assert np.isnan(cells[0, 0, :]).all() and not np.isnan(cells[5, 5, :]).any()

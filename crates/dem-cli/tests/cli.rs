@@ -807,3 +807,33 @@ fn render_draws_shaded_spheres_in_the_box_and_refuses_bad_requests() {
     refused(&["render", &s(&d.join("missing.h5")), "-o", &x("a.png")], 2, "missing.h5");
     assert_eq!(listing(&d), before, "a refused render writes nothing");
 }
+
+#[test]
+fn a_cylinder_case_is_checked_run_and_analysed_inside_its_wall() {
+    let case = "cases/shapes/quick/cylinder_gp1.toml";
+    let out = dem(&["check", case]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("container         cylinder, radius 8.5000e-5 m"), "{text}");
+    let d = tmp("cylinder");
+    let h5 = d.join("c.h5");
+    let h5s = h5.to_str().unwrap();
+    let out = dem(&["run", case, "-o", h5s, "--set", "particles.count=80", "--set", "container.height=0.08e-3"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stored = String::from_utf8_lossy(&out.stdout).to_string();
+    let out = dem(&["analyze", h5s, "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The corner cells of the grid over the bounding box lie outside the circle: null.
+    assert!(
+        v["porosity_cells"][0][0][0].is_null() && v["porosity_cells"][5][5][0].is_number(),
+        "{}",
+        v["porosity_cells"]
+    );
+    let p = v["porosity"].as_f64().unwrap();
+    assert!(stored.contains(&format!("porosity {p:.4}")), "analyze gives the run's porosity {p:.4}: {stored}");
+    // A cylinder narrower than a particle, and an axis other than z, are refused with exit 2.
+    for (set, msg) in [("container.radius=1e-6", "container.radius"), ("container.axis=\"x\"", "container.axis")] {
+        let out = dem(&["check", case, "--set", set]);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&out.stderr).contains(msg), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+}

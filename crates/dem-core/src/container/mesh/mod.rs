@@ -32,6 +32,10 @@ use parry3d_f64::shape::{TriMesh, TriMeshFlags, Triangle, TrianglePointLocation}
 
 /// Most contacts one sphere has with a mesh at once (beyond: the farthest are dropped).
 pub const MAX_CONTACTS: usize = 8;
+/// Most triangles within reach of one sphere that are weighed (a fan of triangles about a
+/// vertex, as an STL's floor often is, puts them all within reach of a sphere over it);
+/// beyond it the shallowest are dropped, never a deeper one.
+const MAX_WITHIN_REACH: usize = 128;
 
 /// A closed, outward-oriented triangle mesh.
 #[derive(Clone)]
@@ -195,7 +199,7 @@ impl MeshWall {
     ) -> usize {
         let (t_count, e_count) = (self.triangles.len() as u32, self.edges.count as u32);
         // (key, overlap, normal, is_face, closest point) of each triangle within reach.
-        let mut found = [(0u32, 0.0, Vec3::zeros(), false, Vec3::zeros()); 3 * MAX_CONTACTS];
+        let mut found = [(0u32, 0.0, Vec3::zeros(), false, Vec3::zeros()); MAX_WITHIN_REACH];
         let mut n = 0;
         for &t in candidates {
             // Far from the triangle's plane: far from the triangle (most candidates).
@@ -228,6 +232,10 @@ impl MeshWall {
             if n < found.len() {
                 found[n] = (key, overlap, normal, face, q);
                 n += 1;
+            } else if let Some(k) = (0..n).min_by(|&a, &b| found[a].1.total_cmp(&found[b].1))
+                && found[k].1 < overlap
+            {
+                found[k] = (key, overlap, normal, face, q);
             }
         }
         let valence = |key: u32| -> usize {
@@ -371,6 +379,13 @@ mod tests {
         // Over an edge of the floor's fan (flat, shared by two triangles): still one.
         let a = 2.0 * PI * 5.0 / 64.0;
         assert_eq!(contacts(&m, Vec3::new(0.5 * a.cos(), 0.5 * a.sin(), 0.09), r).len(), 1);
+        // At and near the floor's centre, where its 64 triangles meet: one contact still (all
+        // 64 are within reach; a list cut short dropped the one holding the sphere).
+        for x in [Vec3::new(0.0, 0.0, 0.09), Vec3::new(0.01, 0.003, 0.09)] {
+            let c = contacts(&m, x, r);
+            assert_eq!(c.len(), 1, "{x:?}: {c:?}");
+            assert!((c[0].overlap - 0.01).abs() < 1e-12, "{c:?}");
+        }
         // In the floor's corner with the side wall (a concave edge): the floor and the wall.
         let c = contacts(&m, Vec3::new(0.0, 0.0, 0.09) + Vec3::new(1.0, 0.0, 0.0) * (1.0 - 0.095), r);
         assert!(c.len() >= 2 && c.iter().any(|c| c.normal.z < -0.99) && c.iter().any(|c| c.normal.x > 0.99), "{c:?}");
