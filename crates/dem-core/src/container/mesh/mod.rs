@@ -32,10 +32,17 @@ use parry3d_f64::shape::{TriMesh, TriMeshFlags, Triangle, TrianglePointLocation}
 
 /// Most contacts one sphere has with a mesh at once (beyond: the farthest are dropped).
 pub const MAX_CONTACTS: usize = 8;
-/// Most triangles within reach of one sphere that are weighed (a fan of triangles about a
-/// vertex, as an STL's floor often is, puts them all within reach of a sphere over it);
-/// beyond it the shallowest are dropped, never a deeper one.
-const MAX_WITHIN_REACH: usize = 128;
+/// One triangle within reach: its feature's key, overlap, normal, whether it is its face's
+/// interior, and the closest point.
+type Found = (u32, f64, Vec3, bool, Vec3);
+
+thread_local! {
+    /// Each thread's list of the triangles within reach of the sphere it weighs (every one:
+    /// a fan of triangles about a vertex, as an STL's floor often is, puts them all within
+    /// reach of a sphere over it), kept between calls so that no call allocates or clears
+    /// more than it uses.
+    static FOUND: std::cell::RefCell<Vec<Found>> = const { std::cell::RefCell::new(Vec::new()) };
+}
 
 /// A closed, outward-oriented triangle mesh.
 #[derive(Clone)]
@@ -46,6 +53,8 @@ pub struct MeshWall {
     mesh: TriMesh,
     /// Per triangle: its outward unit normal and the plane's offset (n . x for x on it).
     planes: Vec<(Vec3, f64)>,
+    /// Per triangle: a ball holding it (its centroid, the farthest vertex's distance).
+    balls: Vec<(Vec3, f64)>,
     /// Per edge, then per vertex: whether it is concave seen from inside.
     concave: Vec<bool>,
     volume: f64,
@@ -103,6 +112,14 @@ impl MeshWall {
                 (n, n.dot(&a))
             })
             .collect();
+        let balls = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| vertices[i as usize]);
+                let m = (a + b + c) / 3.0;
+                (m, (a - m).norm().max((b - m).norm()).max((c - m).norm()))
+            })
+            .collect();
         // An edge is concave when the far vertex of one triangle lies on the inner side of the
         // other's plane (beyond rounding: a flat join is not); a vertex when one of its edges is.
         let scale = (hi - lo).norm();
@@ -129,7 +146,7 @@ impl MeshWall {
             }
         }
         let bounds = Aabb::new(lo, hi);
-        Ok(MeshWall { vertices, triangles, edges, mesh, planes, concave, volume, bounds, file: file.into() })
+        Ok(MeshWall { vertices, triangles, edges, mesh, planes, balls, concave, volume, bounds, file: file.into() })
     }
 
     /// The vertices, m.
@@ -197,14 +214,23 @@ impl MeshWall {
         candidates: &[u32],
         out: &mut [MeshContact; MAX_CONTACTS],
     ) -> usize {
+        FOUND.with_borrow_mut(|found| {
+            found.clear();
+            self.within_reach(x, r, reach, candidates, found);
+            self.select(found, r, out)
+        })
+    }
+
+    /// The triangles among `candidates` within `reach` of the sphere, into `found`.
+    fn within_reach(&self, x: &Vec3, r: f64, reach: f64, candidates: &[u32], found: &mut Vec<Found>) {
         let (t_count, e_count) = (self.triangles.len() as u32, self.edges.count as u32);
-        // (key, overlap, normal, is_face, closest point) of each triangle within reach.
-        let mut found = [(0u32, 0.0, Vec3::zeros(), false, Vec3::zeros()); MAX_WITHIN_REACH];
-        let mut n = 0;
         for &t in candidates {
-            // Far from the triangle's plane: far from the triangle (most candidates).
+            // Far from the triangle's plane or from a ball holding it: far from the triangle
+            // (most candidates; the second drops a fan's far triangles, coplanar with the near).
             let (plane_n, plane_d) = self.planes[t as usize];
-            if (plane_n.dot(x) - plane_d).abs() >= r + reach {
+            let (centre, radius) = self.balls[t as usize];
+            let within = r + reach;
+            if (plane_n.dot(x) - plane_d).abs() >= within || (x - centre).norm_squared() >= (radius + within).powi(2) {
                 continue;
             }
             let tri = self.triangle(t);
@@ -229,15 +255,14 @@ impl MeshWall {
             let behind = face && (x - q).dot(&outward) > 0.0;
             let (overlap, normal) =
                 if dist > 1e-12 * r && !behind { (r - dist, d / dist) } else { (r + dist, outward) };
-            if n < found.len() {
-                found[n] = (key, overlap, normal, face, q);
-                n += 1;
-            } else if let Some(k) = (0..n).min_by(|&a, &b| found[a].1.total_cmp(&found[b].1))
-                && found[k].1 < overlap
-            {
-                found[k] = (key, overlap, normal, face, q);
-            }
+            found.push((key, overlap, normal, face, q));
         }
+    }
+
+    /// The contacts of the rule of the module documentation among `found`, into `out`.
+    fn select(&self, found: &[Found], r: f64, out: &mut [MeshContact; MAX_CONTACTS]) -> usize {
+        let (t_count, e_count) = (self.triangles.len() as u32, self.edges.count as u32);
+        let n = found.len();
         let valence = |key: u32| -> usize {
             if key < t_count + e_count {
                 2
