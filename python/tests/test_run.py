@@ -106,7 +106,10 @@ def test_check_matches_cli(cli: Path) -> None:
 
 
 CTRL_C = """
-import sys, dem
+import signal, sys, dem
+# A shell that starts a job in the background makes it ignore SIGINT, and Python then installs
+# no KeyboardInterrupt handler: install it, so the test does not depend on how it was started.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 print("started", flush=True)
 try:
     dem.run(sys.argv[1], output=sys.argv[2], threads=1)

@@ -77,7 +77,8 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
     if parallel {
         plan.cuts(inp.nl, n);
     }
-    let ForcePlan { cross_start, cross_col_start, cross_col, cross, cuts, near } = plan;
+    let ForcePlan { cross_start, cross_col_start, cross_col, cross, cuts, near, candidates, candidate_count, inner } =
+        plan;
     let span = pairs::Span {
         first_block: 0,
         force: &mut *out.force,
@@ -85,8 +86,10 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
         history: out.history,
         cross,
         near,
+        candidates,
+        candidate_count,
     };
-    pairs::pass::<L>(inp, span, cross_start, cuts, parallel);
+    pairs::pass::<L>(inp, span, inner, cross_start, cuts, parallel);
     let part = gather::Part {
         first: 0,
         force: out.force,

@@ -22,6 +22,7 @@ mod body;
 mod drift;
 mod forces;
 mod gather;
+mod inner;
 mod kick;
 mod lanes;
 #[cfg(target_arch = "x86_64")]
@@ -276,7 +277,7 @@ impl<L: ContactLaw> Stepper<L> {
 #[cfg(test)]
 mod tests {
     use crate::contact::HertzLaw;
-    use crate::effects::{Gravity, NoGrowth};
+    use crate::effects::{ExponentialGrowth, Gravity, NoGrowth};
     use crate::material::{Material, MixingOptions, PairTable, WallMaterial};
     use crate::math::{Aabb, Vec3};
     use crate::particles::Particles;
@@ -287,8 +288,9 @@ mod tests {
     /// 4096 particles of radius r on a 16^3 lattice of pitch 2.2 r, jostled, moving: some
     /// blocks' pairs mostly within reach (the lower half, squeezed to pitch 1.98 r), others
     /// mostly apart; 600 steps under gravity in a closed box on `threads`, with pass 1's
-    /// blocks forced one way (`way`, see `pairs::FORCED_WAY`).
-    fn run(way: u8, threads: usize) -> (Particles, Vec<u64>) {
+    /// blocks forced one way (`way`, see `pairs::FORCED_WAY`); with `grow`, from 0.9 r to r
+    /// by the paper's growth law over the steps.
+    fn run(way: u8, threads: usize, grow: bool) -> (Particles, Vec<u64>) {
         super::pairs::FORCED_WAY.store(way, Ordering::Relaxed);
         let r = 1e-5;
         let mut s = 0x2545_f491_4f6c_dd1du64;
@@ -309,7 +311,8 @@ mod tests {
             }
         }
         let n = pos.len();
-        let mut p = Particles::new(pos, vec![r; n], vec![0; n], &[Material::paper()]).unwrap();
+        let r0 = if grow { 0.9 * r } else { r };
+        let mut p = Particles::new(pos, vec![r0; n], vec![0; n], &[Material::paper()]).unwrap();
         for v in p.vel.iter_mut() {
             *v = Vec3::new(next(), next(), next()) * 3.0;
         }
@@ -324,8 +327,13 @@ mod tests {
             let mut sim =
                 Simulation::<HertzLaw>::new(p, walls, t, Settings { dt: 2e-9, skin: 0.3 * r, max_radius: 0.0 })
                     .unwrap();
+            let mut growth = ExponentialGrowth::new(vec![r; n], 0.9, 4e-7, 0.0);
             for _ in 0..600 {
-                sim.step(&Gravity::earth(), &mut NoGrowth);
+                if grow {
+                    sim.step(&Gravity::earth(), &mut growth);
+                } else {
+                    sim.step(&Gravity::earth(), &mut NoGrowth);
+                }
             }
             let h = sim.state().history.iter().flat_map(|h| h.1.xi.map(f64::to_bits)).collect();
             (sim.particles, h)
@@ -334,18 +342,26 @@ mod tests {
 
     #[test]
     fn the_dense_and_sparse_ways_of_pass_1_give_the_same_bits() {
-        let dense = run(1, 1);
-        let sparse = run(2, 1);
-        let chosen = run(0, 2);
-        super::pairs::FORCED_WAY.store(0, Ordering::Relaxed);
-        assert!(dense.1.iter().any(|&b| b != 0), "contacts with tangential history");
-        for (name, other) in [("sparse", &sparse), ("each block's choice, two threads", &chosen)] {
-            assert!(
-                dense.0.pos == other.0.pos && dense.0.vel == other.0.vel && dense.0.omega == other.0.omega,
-                "{name}"
-            );
-            assert!(dense.0.force == other.0.force && dense.0.torque == other.0.torque, "{name}");
-            assert_eq!(dense.1, other.1, "{name}: histories");
+        for grow in [false, true] {
+            let dense = run(1, 1, grow);
+            let sparse = run(2, 1, grow);
+            let no_inner = run(3, 1, grow);
+            let chosen = run(0, 2, grow);
+            super::pairs::FORCED_WAY.store(0, Ordering::Relaxed);
+            assert!(dense.1.iter().any(|&b| b != 0), "contacts with tangential history");
+            for (name, other) in [
+                ("sparse", &sparse),
+                ("sparse without the inner list", &no_inner),
+                ("each block's choice, two threads", &chosen),
+            ] {
+                let name = format!("{name}, growing: {grow}");
+                assert!(
+                    dense.0.pos == other.0.pos && dense.0.vel == other.0.vel && dense.0.omega == other.0.omega,
+                    "{name}"
+                );
+                assert!(dense.0.force == other.0.force && dense.0.torque == other.0.torque, "{name}");
+                assert_eq!(dense.1, other.1, "{name}: histories");
+            }
         }
     }
 }

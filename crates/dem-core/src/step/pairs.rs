@@ -3,6 +3,7 @@
 
 use super::body::Body;
 use super::forces::Inputs;
+use super::inner::{self, Candidate, Plan};
 #[cfg(target_arch = "x86_64")]
 use super::law_lanes;
 use super::plan::CrossOut;
@@ -14,39 +15,65 @@ use crate::math::Vec3;
 use crate::neighbor::NeighborList;
 
 /// Runs pass 1 over every block: forces and torques of the pairs (`span` holds the
-/// particles' force and torque arrays, the pairs' histories and the cross slots).
+/// particles' force and torque arrays, the pairs' histories, the cross slots and the inner
+/// list's candidates; `inner` the inner list's reference).
 pub(super) fn pass<L: ContactLaw>(
     inp: &Inputs,
     span: Span<L::History>,
+    inner: &mut inner::Reference,
     cross_start: &[u32],
     cuts: &[usize],
     parallel: bool,
 ) {
-    let reach = pair_reach::<L>(inp);
+    let forced = forced_way();
+    let nl = inp.nl;
     let blocks = 0..inp.bodies.len().div_ceil(BLOCK);
+    // The inner list where the sparse blocks held at least half the listed pairs in the
+    // last pass: its check of every particle's displacement costs about 1% of a step, and
+    // where few blocks are sparse they save less (the state `mid30`: 1% slower with it).
+    let sparse_pairs: usize = (blocks.clone().zip(span.near.iter()))
+        .map(|(b, &near)| {
+            let pairs = nl.row_start(((b + 1) * BLOCK).min(inp.bodies.len())) - nl.row_start(b * BLOCK);
+            if is_sparse(near, pairs as u32) { pairs } else { 0 }
+        })
+        .sum();
+    let wanted = forced == 2 || forced == 0 && 2 * sparse_pairs >= nl.len().max(1);
+    let Plan { mode, reach, candidate_reach } =
+        inner.plan(inp.bodies, (nl.skin(), inp.dt, inp.reach), wanted, |v2| pair_reach::<L>(inp, v2));
+    let pass = Pass { reach, mode, candidate_reach };
     for_blocks(
         span,
         blocks,
-        &|s: Span<L::History>, mid| s.split(mid, inp.nl, cross_start),
-        &|s, _| block_pairs::<L>(inp, reach, s),
+        &|s: Span<L::History>, mid| s.split(mid, nl, cross_start),
+        &|s, _| block_pairs::<L>(inp, pass, s),
         &|(), ()| (),
         cuts,
         parallel,
     );
 }
 
-/// The separation beyond touch within which a listed pair is evaluated this step: the law's
-/// reach, and for a law that acts only through its edge window (not adhesive) no more than
-/// that window can be, dt times the largest contact speed. The window of a pair is half its
-/// overlap change, 0.5 |v_n| dt, with |v_n| <= |v_i| + |v_j| <= 2 v_max, and a pair farther
-/// apart than its window gets no force; twice that bound leaves room for rounding. In a bed
-/// where particles move slowly (a growth between collisions, a bed near rest) this culls the
-/// pairs that have just parted, a third of the listed pairs in the middle of a GP1 growth.
-fn pair_reach<L: ContactLaw>(inp: &Inputs) -> f64 {
+/// What every block of one pass 1 shares.
+#[derive(Clone, Copy, Debug)]
+struct Pass {
+    /// Separation beyond touch within which a pair is evaluated ([`pair_reach`]).
+    reach: f64,
+    mode: inner::Mode,
+    /// Separation beyond touch within which a pair is a candidate of the inner list.
+    candidate_reach: f64,
+}
+
+/// The separation beyond touch within which a listed pair is evaluated this step (`v2`: the
+/// square of the largest body speed): the law's reach, and for a law that acts only through
+/// its edge window (not adhesive) no more than that window can be, dt times the largest
+/// contact speed. The window of a pair is half its overlap change, 0.5 |v_n| dt, with
+/// |v_n| <= |v_i| + |v_j| <= 2 v_max, and a pair farther apart than its window gets no
+/// force; twice that bound leaves room for rounding. In a bed where particles move slowly
+/// (a growth between collisions, a bed near rest) this culls the pairs that have just
+/// parted, a third of the listed pairs in the middle of a GP1 growth.
+fn pair_reach<L: ContactLaw>(inp: &Inputs, v2: f64) -> f64 {
     if L::ADHESIVE {
         return inp.reach;
     }
-    let v2 = inp.bodies.iter().fold(0.0f64, |m, b| m.max(b.vel.norm_squared()));
     // A NaN speed leaves the law's reach (`f64::max` drops NaN; `min` keeps the finite side).
     // The floor keeps a pair that touches by a rounding error listed in a bed at rest, as
     // the law's reach did.
@@ -62,6 +89,9 @@ pub(super) struct Span<'a, H> {
     pub(super) cross: &'a mut [CrossOut],
     /// Per block of the span: its pairs within reach in the last pass.
     pub(super) near: &'a mut [u32],
+    /// The inner list's candidates of the span's pairs, and per block their count.
+    pub(super) candidates: &'a mut [Candidate],
+    pub(super) candidate_count: &'a mut [u32],
 }
 
 impl<H> Span<'_, H> {
@@ -76,9 +106,29 @@ impl<H> Span<'_, H> {
         let (h0, h1) = self.history.split_at_mut(pair);
         let (c0, c1) = self.cross.split_at_mut(slot);
         let (n0, n1) = self.near.split_at_mut(mid - a);
+        let (k0, k1) = self.candidates.split_at_mut(pair);
+        let (m0, m1) = self.candidate_count.split_at_mut(mid - a);
         (
-            Span { first_block: a, force: f0, torque: t0, history: h0, cross: c0, near: n0 },
-            Span { first_block: mid, force: f1, torque: t1, history: h1, cross: c1, near: n1 },
+            Span {
+                first_block: a,
+                force: f0,
+                torque: t0,
+                history: h0,
+                cross: c0,
+                near: n0,
+                candidates: k0,
+                candidate_count: m0,
+            },
+            Span {
+                first_block: mid,
+                force: f1,
+                torque: t1,
+                history: h1,
+                cross: c1,
+                near: n1,
+                candidates: k1,
+                candidate_count: m1,
+            },
         )
     }
 }
@@ -87,38 +137,74 @@ impl<H> Span<'_, H> {
 /// pairs in flight at once), then their laws.
 pub(super) const BATCH: usize = 8;
 
+/// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in pair
+/// order.
+fn block_pairs<L: ContactLaw>(inp: &Inputs, pass: Pass, span: Span<L::History>) {
+    let pairs =
+        inp.nl.row_start(span.first_block * BLOCK + span.force.len()) - inp.nl.row_start(span.first_block * BLOCK);
+    // Where few of the block's pairs were within reach in the last pass, they are sorted
+    // out first. Both ways give the same bits (the other pairs add nothing either way).
+    let sparse = match forced_way() {
+        1 => false,
+        2 | 3 => true,
+        _ => is_sparse(span.near[0], pairs as u32),
+    };
+    // Each way compiled apart: inlined into one function, the sparse way's code made the
+    // dense way 4% slower.
+    if sparse { sparse_block::<L>(inp, pass, span) } else { dense_block::<L>(inp, pass, span) }
+}
+
 crate::isa::multiversion! {
-    /// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in
-    /// pair order.
-    fn block_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, span: Span<L::History>) => block_pairs_body
+    /// [`block_pairs`] the dense way.
+    fn dense_block<L: ContactLaw>(inp: &Inputs, pass: Pass, span: Span<L::History>) => dense_block_body
+}
+
+crate::isa::multiversion! {
+    /// [`block_pairs`] the sparse way.
+    fn sparse_block<L: ContactLaw>(inp: &Inputs, pass: Pass, span: Span<L::History>) => sparse_block_body
 }
 
 #[inline(always)]
-fn block_pairs_body<L: ContactLaw>(inp: &Inputs, reach: f64, mut span: Span<L::History>) {
+fn dense_block_body<L: ContactLaw>(inp: &Inputs, pass: Pass, mut span: Span<L::History>) {
+    let near = std::mem::take(&mut span.near);
+    if pass.mode == inner::Mode::Record {
+        span.candidate_count[0] = inner::NONE;
+    }
+    let (rows, span) = rows::<L>(inp, span);
+    near[0] = dense_pairs::<L>(inp, pass.reach, lanes::<L>(), rows, span);
+}
+
+#[inline(always)]
+fn sparse_block_body<L: ContactLaw>(inp: &Inputs, pass: Pass, mut span: Span<L::History>) {
     let near = std::mem::take(&mut span.near);
     let (rows, span) = rows::<L>(inp, span);
-    let pairs = rows.is.len() as u32;
-    // Where few of the block's pairs were within reach in the last pass, they are sorted
-    // out first. Both ways give the same bits (the other pairs add nothing either way).
-    #[cfg(test)]
-    let forced = FORCED_WAY.load(std::sync::atomic::Ordering::Relaxed);
-    #[cfg(not(test))]
-    let forced = 0;
-    let sparse = match forced {
-        1 => false,
-        2 => true,
-        _ => near[0] != u32::MAX && SPARSE * near[0] < pairs,
-    };
-    // The law's four-lane kernel, where it has one and the processor the registers.
+    near[0] = sparse_pairs::<L>(inp, pass, lanes::<L>(), rows, span);
+}
+
+/// Whether the law's four-lane kernel serves: it has one and the processor the registers.
+#[inline(always)]
+fn lanes<L: ContactLaw>() -> bool {
     #[cfg(target_arch = "x86_64")]
-    let wide = law_lanes::has_lanes::<L>() && crate::isa::avx2();
+    return law_lanes::has_lanes::<L>() && crate::isa::avx2();
     #[cfg(not(target_arch = "x86_64"))]
-    let wide = false;
-    near[0] = if sparse {
-        sparse_pairs::<L>(inp, reach, wide, rows, span)
-    } else {
-        dense_pairs::<L>(inp, reach, wide, rows, span)
-    };
+    false
+}
+
+/// Whether a block with `pairs` listed pairs, `near` of them within reach in the last pass
+/// (u32::MAX: not known), takes the sparse way.
+#[inline(always)]
+fn is_sparse(near: u32, pairs: u32) -> bool {
+    near != u32::MAX && SPARSE * near < pairs
+}
+
+/// For tests, which way pass 1's blocks take (`FORCED_WAY`); 0 (each block chooses) in a
+/// build that is not a test.
+#[inline(always)]
+fn forced_way() -> u8 {
+    #[cfg(test)]
+    return FORCED_WAY.load(std::sync::atomic::Ordering::Relaxed);
+    #[cfg(not(test))]
+    0
 }
 
 /// A block's first particle, its end, and its rows' pairs (first and second particles).
@@ -202,73 +288,170 @@ const SPARSE: u32 = 3;
 
 /// Pass 1 for one block whose pairs are mostly out of reach: those within it are found first,
 /// in pair order, the others' histories and cross shares cleared; then only they are
-/// evaluated, in full batches. Returns how many were within reach.
+/// evaluated, in full batches. With the inner list in use and recorded for the block, only
+/// its candidates are looked at; when it is being recorded, the block's candidates are
+/// noted on the way. Returns how many were within reach.
 #[inline(always)]
-fn sparse_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
-    let (Rows { a, end, is, js }, Span { force, torque, history: hist, cross, .. }) = (rows, span);
-    let bodies = inp.bodies;
-    // The next cross slot: cross pairs take them in pair order.
-    let mut slot = 0usize;
-    let (mut near_k, mut near_slot) = ([0u32; CHUNK], [0u32; CHUNK]);
-    let mut pre = [Pre::default(); BATCH];
+fn sparse_pairs<L: ContactLaw>(inp: &Inputs, pass: Pass, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
+    let Span { force, torque, history: hist, cross, candidates, candidate_count, .. } = span;
+    let mut out = Out { a: rows.a, force, torque, cross };
+    let count = &mut candidate_count[0];
+    if pass.mode == inner::Mode::Use && *count != inner::NONE {
+        return sort_candidates::<L>(inp, pass.reach, wide, rows, &mut out, hist, &candidates[..*count as usize]);
+    }
     let mut total = 0;
-    for c0 in (0..is.len()).step_by(CHUNK) {
-        let c1 = (c0 + CHUNK).min(is.len());
-        let mut m = 0;
-        for k in c0..c1 {
-            let (i, j) = (is[k] as usize, js[k] as usize);
-            let crossing = j >= end;
-            let within = near(&bodies[i], &bodies[j], reach);
-            near_k[m] = k as u32;
-            near_slot[m] = if crossing { slot as u32 } else { LOCAL };
-            m += within as usize;
-            if !within {
-                hist[k] = Default::default();
-                if crossing {
-                    cross[slot] = CrossOut::default();
-                }
-            }
-            slot += crossing as usize;
-        }
-        total += m as u32;
-        for b0 in (0..m).step_by(BATCH) {
-            let b1 = (b0 + BATCH).min(m);
-            let (mut bi, mut bj) = ([0u32; BATCH], [0u32; BATCH]);
-            for (l, &k) in near_k[b0..b1].iter().enumerate() {
-                (bi[l], bj[l]) = (is[k as usize], js[k as usize]);
-            }
-            let n = b1 - b0;
-            let hk: [usize; BATCH] = std::array::from_fn(|l| if l < n { near_k[b0 + l] as usize } else { 0 });
-            let (mut out, mut within) = ([PairOut::default(); BATCH], [false; BATCH]);
-            evaluate_batch::<L>(inp, reach, wide, &bi[..n], &bj[..n], hist, &hk, &mut pre, &mut out, &mut within);
-            for (l, o) in out[..n].iter().enumerate() {
-                let s = near_slot[b0 + l];
-                let li = bi[l] as usize - a;
-                force[li] += o.force;
-                if L::ROTATES {
-                    torque[li] += o.torque_i::<L>();
-                }
-                if s == LOCAL {
-                    let lj = bj[l] as usize - a;
-                    force[lj] -= o.force;
-                    if L::ROTATES {
-                        torque[lj] += o.torque_j::<L>();
-                    }
-                } else {
-                    let c = &mut cross[s as usize];
-                    c.force = -o.force;
-                    if L::ROTATES {
-                        c.torque = o.torque_j::<L>();
-                    }
-                }
-            }
-        }
+    if pass.mode == inner::Mode::Record {
+        *count = sort_all::<L, true>(inp, pass, wide, rows, &mut out, hist, candidates, &mut total) as u32;
+    } else {
+        sort_all::<L, false>(inp, pass, wide, rows, &mut out, hist, candidates, &mut total);
+        *count = inner::NONE;
     }
     total
 }
 
+/// [`sparse_pairs`] over the block's `candidates` only. Returns how many were within reach.
+#[inline(always)]
+fn sort_candidates<L: ContactLaw>(
+    inp: &Inputs,
+    reach: f64,
+    wide: bool,
+    rows: Rows,
+    out: &mut Out,
+    hist: &mut [L::History],
+    candidates: &[Candidate],
+) -> u32 {
+    let (bodies, (is, js)) = (inp.bodies, (rows.is, rows.js));
+    let (mut near_k, mut near_slot) = ([0u32; CHUNK], [0u32; CHUNK]);
+    let mut pre = [Pre::default(); BATCH];
+    let mut total = 0;
+    for chunk in candidates.chunks(CHUNK) {
+        let mut m = 0;
+        for c in chunk {
+            let k = c.k as usize;
+            let within = near(&bodies[is[k] as usize], &bodies[js[k] as usize], reach);
+            (near_k[m], near_slot[m]) = (c.k, c.slot);
+            m += within as usize;
+            if !within {
+                hist[k] = Default::default();
+                if c.slot != LOCAL {
+                    out.cross[c.slot as usize] = CrossOut::default();
+                }
+            }
+        }
+        total += m as u32;
+        evaluate_near::<L>(inp, reach, wide, is, js, &near_k[..m], &near_slot[..m], hist, out, &mut pre);
+    }
+    total
+}
+
+/// [`sparse_pairs`] over all the block's pairs, adding how many were within reach to
+/// `total`; with `RECORD`, noting the candidates into `candidates` and returning their count.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn sort_all<L: ContactLaw, const RECORD: bool>(
+    inp: &Inputs,
+    pass: Pass,
+    wide: bool,
+    rows: Rows,
+    out: &mut Out,
+    hist: &mut [L::History],
+    candidates: &mut [Candidate],
+    total: &mut u32,
+) -> usize {
+    let (reach, bodies, (is, js)) = (pass.reach, inp.bodies, (rows.is, rows.js));
+    let (mut near_k, mut near_slot) = ([0u32; CHUNK], [0u32; CHUNK]);
+    let mut pre = [Pre::default(); BATCH];
+    // The next cross slot: cross pairs take them in pair order.
+    let (mut slot, mut listed) = (0usize, 0usize);
+    for c0 in (0..is.len()).step_by(CHUNK) {
+        let c1 = (c0 + CHUNK).min(is.len());
+        let mut m = 0;
+        for k in c0..c1 {
+            let (bi, bj) = (&bodies[is[k] as usize], &bodies[js[k] as usize]);
+            let crossing = js[k] as usize >= rows.end;
+            let within = near(bi, bj, reach);
+            let s = if crossing { slot as u32 } else { LOCAL };
+            (near_k[m], near_slot[m]) = (k as u32, s);
+            m += within as usize;
+            if !within {
+                hist[k] = Default::default();
+                if crossing {
+                    out.cross[slot] = CrossOut::default();
+                }
+            }
+            if RECORD {
+                candidates[listed] = Candidate { k: k as u32, slot: s };
+                listed += near(bi, bj, pass.candidate_reach) as usize;
+            }
+            slot += crossing as usize;
+        }
+        *total += m as u32;
+        evaluate_near::<L>(inp, reach, wide, is, js, &near_k[..m], &near_slot[..m], hist, out, &mut pre);
+    }
+    listed
+}
+
+/// Where a sparse block's pairs add their forces: its particles (the first is `a`) and its
+/// cross slots.
+struct Out<'a> {
+    a: usize,
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    cross: &'a mut [CrossOut],
+}
+
+/// The pairs `near_k` of a block's rows (`is`, `js`), all within reach, with their cross
+/// slots `near_slot` ([`LOCAL`] for a local pair): their laws in full batches, their
+/// forces into `out` in pair order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn evaluate_near<L: ContactLaw>(
+    inp: &Inputs,
+    reach: f64,
+    wide: bool,
+    is: &[u32],
+    js: &[u32],
+    near_k: &[u32],
+    near_slot: &[u32],
+    hist: &mut [L::History],
+    out: &mut Out,
+    pre: &mut [Pre; BATCH],
+) {
+    for (ks, slots) in near_k.chunks(BATCH).zip(near_slot.chunks(BATCH)) {
+        let n = ks.len();
+        let (mut bi, mut bj) = ([0u32; BATCH], [0u32; BATCH]);
+        for (l, &k) in ks.iter().enumerate() {
+            (bi[l], bj[l]) = (is[k as usize], js[k as usize]);
+        }
+        let hk: [usize; BATCH] = std::array::from_fn(|l| if l < n { ks[l] as usize } else { 0 });
+        let (mut po, mut within) = ([PairOut::default(); BATCH], [false; BATCH]);
+        evaluate_batch::<L>(inp, reach, wide, &bi[..n], &bj[..n], hist, &hk, pre, &mut po, &mut within);
+        for (l, o) in po[..n].iter().enumerate() {
+            let li = bi[l] as usize - out.a;
+            out.force[li] += o.force;
+            if L::ROTATES {
+                out.torque[li] += o.torque_i::<L>();
+            }
+            if slots[l] == LOCAL {
+                let lj = bj[l] as usize - out.a;
+                out.force[lj] -= o.force;
+                if L::ROTATES {
+                    out.torque[lj] += o.torque_j::<L>();
+                }
+            } else {
+                let c = &mut out.cross[slots[l] as usize];
+                c.force = -o.force;
+                if L::ROTATES {
+                    c.torque = o.torque_j::<L>();
+                }
+            }
+        }
+    }
+}
+
 /// For tests: 0 lets each block choose its way, 1 makes every block take the dense way, 2
-/// the sparse one (safe beside other tests: both ways give the same bits).
+/// the sparse one with the inner list, 3 the sparse one without (safe beside other tests:
+/// every way gives the same bits).
 #[cfg(test)]
 pub(super) static FORCED_WAY: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 

@@ -1,6 +1,7 @@
 //! [`ForcePlan`]: which listed pairs cross force blocks and where their second particle's
 //! shares go; rebuilt with the neighbour list.
 
+use super::inner::{self, Candidate};
 use super::policy::BLOCK;
 use crate::math::Vec3;
 use crate::neighbor::NeighborList;
@@ -25,6 +26,12 @@ pub(crate) struct ForcePlan {
     /// Per block: how many of its pairs were within reach in the last pass (which of its
     /// two ways pass 1 takes next, `super::pairs`); u32::MAX after a rebuild.
     pub(super) near: Vec<u32>,
+    /// The inner list (`super::inner`): per listed pair a candidate slot (each block's
+    /// candidates first in its own pairs' range), per block its candidate count
+    /// ([`inner::NONE`] for none), and the positions they were recorded at.
+    pub(super) candidates: Vec<Candidate>,
+    pub(super) candidate_count: Vec<u32>,
+    pub(super) inner: inner::Reference,
     /// Block boundaries of each thread's run (`super::threads`), for the pool that last
     /// asked; empty until then and after each rebuild.
     pub(super) cuts: Vec<usize>,
@@ -89,6 +96,10 @@ impl ForcePlan {
         self.cross.resize(slots as usize, CrossOut::default());
         self.near.clear();
         self.near.resize(blocks, u32::MAX);
+        self.candidates.resize(nl.len(), Candidate::default());
+        self.candidate_count.clear();
+        self.candidate_count.resize(blocks, inner::NONE);
+        self.inner.invalidate();
     }
 
     /// Share of the pairs that are cross (for benchmarks and tuning).
