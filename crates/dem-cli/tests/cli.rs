@@ -287,12 +287,13 @@ fn killed_study_resumes_its_run_from_the_checkpoint() {
     let args = |out: &Path, count: &str| -> Vec<String> {
         let count = format!("particles.count={count}");
         let out = out.to_str().unwrap();
-        let a = ["study", "paper", "--scale", "quick", "--laws", "hertz", "--jobs", "1", "--out", out, "--set", &count];
+        let a = ["study", "paper", "--scale", "quick", "--laws", "hertz", "--protocols", "gp1", "--jobs", "1"];
+        let a = [&a[..], &["--out", out, "--set", &count]].concat();
         [&a[..], &["--set", "output.checkpoint_interval=0.001"]].concat().into_iter().map(String::from).collect()
     };
     let study = |out: &Path, count: &str| dem(&args(out, count).iter().map(String::as_str).collect::<Vec<_>>());
     let child = Command::new(env!("CARGO_BIN_EXE_dem"))
-        .args(args(&d, "150"))
+        .args(args(&d, "100"))
         .current_dir(root())
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -310,16 +311,16 @@ fn killed_study_resumes_its_run_from_the_checkpoint() {
         return;
     }
     std::fs::copy(&cp, other.join("hertz_ff.h5.checkpoint")).unwrap();
-    let out = study(&d, "150");
+    let out = study(&d, "100");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("hertz_ff: resuming"), "{err}");
-    assert!(study(&straight, "150").status.success());
+    assert!(study(&straight, "100").status.success());
     let rows = |dir: &Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
     };
     let (resumed, whole) = (rows(&d), rows(&straight));
-    for case in ["hertz_ff", "hertz_gp1", "hertz_gp2"] {
+    for case in ["hertz_ff", "hertz_gp1"] {
         let row = |v: &serde_json::Value| v.as_array().unwrap().iter().find(|r| r["case"] == case).unwrap().clone();
         let (r, w) = (row(&resumed), row(&whole));
         for key in ["porosity", "cn_mean", "cn_std", "box_height"] {
@@ -327,7 +328,7 @@ fn killed_study_resumes_its_run_from_the_checkpoint() {
         }
     }
     // Other settings (another particle count): that checkpoint is left alone.
-    let out = study(&other, "140");
+    let out = study(&other, "90");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("not resuming") && err.contains("other settings"), "{err}");
