@@ -20,9 +20,15 @@
 //! callers yield their core. A team left idle stops counting, so a pool whose job lands on
 //! another of its threads (each its own team) does not count as crowded for long.
 //!
+//! Other processes can take the cores too (two runs side by side, each on two threads, on a
+//! 2-core machine): a helper then waits for a time slice of the kernel's, milliseconds,
+//! while the caller waits for it; a 3000-particle case ran 48 s on two threads against
+//! 3.6 s on one. A caller whose helpers come late again and again runs every share itself
+//! for a while ([`LATE_OF`], [`SOLO_JOBS`]): the shares are the same, and so are the bits.
+//!
 //! A team made before a `fork` is abandoned in the child and made again (`crate::fork`).
 
-use std::cell::{RefCell, UnsafeCell};
+use std::cell::{Cell, RefCell, UnsafeCell};
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, OnceLock};
@@ -39,6 +45,21 @@ const CALLER_SPIN: Duration = Duration::from_micros(100);
 
 /// A team not run for this long stops counting among the teams in use (its helpers asleep).
 const IDLE: Duration = Duration::from_millis(20);
+
+/// A job is late when the caller, its own share done, waits for the helpers longer than
+/// this many times its share plus [`LATE_SLACK`]: the shares are cut to equal work, so a
+/// helper that far behind did not have a core (another process took it).
+const LATE_FACTOR: u32 = 4;
+const LATE_SLACK: Duration = Duration::from_micros(50);
+
+/// When [`LATE_OF`] of the last 16 jobs were late, the caller runs every share itself (the
+/// helpers asleep) for a period of jobs, then tries the team again: the first period is
+/// [`SOLO_JOBS`], each one that follows within [`SETTLED`] team jobs twice the last (up to
+/// [`SOLO_MAX`]).
+const LATE_OF: u32 = 4;
+const SOLO_JOBS: u32 = 4096;
+const SOLO_MAX: u32 = 1 << 20;
+const SETTLED: u32 = 1024;
 
 /// Threads of the teams in use, their callers included.
 static ACTIVE_THREADS: AtomicUsize = AtomicUsize::new(0);
@@ -100,6 +121,12 @@ impl Shared {
 pub(crate) struct Team {
     shared: Arc<Shared>,
     helpers: Vec<std::thread::JoinHandle<()>>,
+    /// Which of the last 32 team jobs were late (bit 0 the last), the team jobs since the
+    /// last period alone, the jobs left to run on the caller alone and the next period.
+    late: Cell<u32>,
+    since_solo: Cell<u32>,
+    solo: Cell<u32>,
+    next_solo: Cell<u32>,
     /// The fork generation it was made in (`crate::fork`): after a fork its helpers are gone.
     generation: u64,
 }
@@ -153,10 +180,18 @@ impl Team {
                     .expect("spawn a team thread")
             })
             .collect();
-        Team { shared, helpers, generation }
+        let c = Cell::new;
+        Team { shared, helpers, late: c(0), since_solo: c(0), solo: c(0), next_solo: c(SOLO_JOBS), generation }
     }
 
     fn run(&self, job: Job<'_>) {
+        if self.solo.get() > 0 {
+            self.solo.set(self.solo.get() - 1);
+            for k in 0..=self.helpers.len() {
+                job(k);
+            }
+            return;
+        }
         let s = &*self.shared;
         s.set_in_use(true);
         // SAFETY: no helper reads `job` now (all finished the previous one), and this call
@@ -171,8 +206,10 @@ impl Team {
             let _guard = s.lock.lock().unwrap_or_else(|e| e.into_inner());
             s.wake.notify_all();
         }
+        let own = Instant::now();
         let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
         let (start, spin) = (Instant::now(), if crowded() { Duration::ZERO } else { CALLER_SPIN });
+        let own = start - own;
         while s.remaining.load(Ordering::Acquire) != 0 {
             if start.elapsed() < spin {
                 std::hint::spin_loop();
@@ -180,6 +217,7 @@ impl Team {
                 std::thread::yield_now();
             }
         }
+        self.note_lateness(start.elapsed() > own * LATE_FACTOR + LATE_SLACK);
         // SAFETY: every helper has finished the job.
         unsafe { *s.job.get() = None };
         if let Err(p) = mine {
@@ -188,6 +226,24 @@ impl Team {
         }
         if s.panicked.swap(false, Ordering::Relaxed) {
             panic!("a thread of the step's team panicked");
+        }
+    }
+}
+
+impl Team {
+    /// Counts a team job late or not, and starts a period alone when enough were.
+    fn note_lateness(&self, late: bool) {
+        let bits = self.late.get() << 1 | late as u32;
+        self.late.set(bits);
+        self.since_solo.set(self.since_solo.get().saturating_add(1));
+        if self.since_solo.get() >= SETTLED {
+            self.next_solo.set(SOLO_JOBS);
+        }
+        if (bits & 0xffff).count_ones() >= LATE_OF {
+            self.solo.set(self.next_solo.get());
+            self.next_solo.set((2 * self.next_solo.get()).min(SOLO_MAX));
+            self.late.set(0);
+            self.since_solo.set(0);
         }
     }
 }
@@ -305,13 +361,15 @@ mod tests {
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) + 1;
         // On a thread of its own, so its team is dropped (and uncounted) when it ends.
         std::thread::spawn(move || {
-            for _ in 0..200 {
+            for i in 0..200 {
                 let hits: Vec<AtomicUsize> = (0..threads).map(|_| AtomicUsize::new(0)).collect();
                 assert!(run(threads, &|k| {
                     hits[k].fetch_add(1, Ordering::Relaxed);
                 }));
                 assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1));
-                assert!(crowded(), "a team of {threads} threads is more than the cores");
+                // (Its helpers, woken for every job, may come late enough that the caller
+                // then runs the shares alone, the team no longer in use.)
+                assert!(i > 0 || crowded(), "a team of {threads} threads is more than the cores");
             }
             // Left idle, it stops counting among the teams in use.
             let active = || TEAM.with(|t| t.borrow().as_ref().map(|t| t.shared.active.load(Ordering::Relaxed)));
@@ -373,6 +431,47 @@ mod tests {
             std::thread::sleep(Duration::from_millis(10));
         }
         assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "the child failed: status {status}");
+    }
+
+    #[test]
+    fn a_caller_whose_helper_comes_late_job_after_job_runs_every_share_itself() {
+        // On a thread of its own: a team of its own, dropped at the end.
+        std::thread::spawn(|| {
+            let caller = std::thread::current().id();
+            let on_caller = |k: usize| {
+                let ran = std::sync::Mutex::new(None);
+                assert!(run(2, &|s| {
+                    if s == k {
+                        *ran.lock().unwrap() = Some(std::thread::current().id());
+                    }
+                    // Share 1 takes 2 ms, share 0 nothing: as a helper without a core.
+                    if s == 1 {
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                }));
+                ran.into_inner().unwrap() == Some(caller)
+            };
+            assert!(!on_caller(1), "share 1 on the helper at first");
+            for _ in 0..LATE_OF {
+                on_caller(1);
+            }
+            for _ in 0..10 {
+                assert!(on_caller(1), "late job after job, the caller runs share 1 itself");
+            }
+            // In balance again (once the caller's period alone is over), the helper takes
+            // its share.
+            TEAM.with(|t| t.borrow().as_ref().unwrap().solo.set(0));
+            assert!(run(2, &|_| ()));
+            let ran = std::sync::Mutex::new(None);
+            assert!(run(2, &|s| {
+                if s == 1 {
+                    *ran.lock().unwrap() = Some(std::thread::current().id());
+                }
+            }));
+            assert_ne!(ran.into_inner().unwrap(), Some(caller));
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]
