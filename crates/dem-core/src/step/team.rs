@@ -48,9 +48,11 @@ const IDLE: Duration = Duration::from_millis(20);
 
 /// A job is late when the caller, its own share done, waits for the helpers longer than
 /// this many times its share plus [`LATE_SLACK`]: the shares are cut to equal work, so a
-/// helper that far behind did not have a core (another process took it).
+/// helper that far behind did not have a core (another process took it). The slack is a
+/// fraction of the kernel's time slice, which a thread without a core waits for; with 50 us
+/// instead, a healthy two-thread run went alone now and then.
 const LATE_FACTOR: u32 = 4;
-const LATE_SLACK: Duration = Duration::from_micros(50);
+const LATE_SLACK: Duration = Duration::from_micros(500);
 
 /// When [`LATE_OF`] of the last 16 jobs were late, the caller runs every share itself (the
 /// helpers asleep) for a period of jobs, then tries the team again: the first period is
