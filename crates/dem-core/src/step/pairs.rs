@@ -29,18 +29,16 @@ pub(super) fn pass<L: ContactLaw>(
     let nl = inp.nl;
     let blocks = 0..inp.bodies.len().div_ceil(BLOCK);
     // The inner list where the sparse blocks held at least half the listed pairs in the
-    // last pass: its check of every particle's displacement costs about 1% of a step, and
-    // where few blocks are sparse they save less (the state `mid30`: 1% slower with it).
+    // last pass: its sweep over every particle's displacement took 2% of a mid-growth step
+    // (perf, `mid20`), and where few blocks are sparse it saves less.
     let sparse_pairs: usize = (blocks.clone().zip(span.near.iter()))
         .map(|(b, &near)| {
-            let pairs = nl.row_start(((b + 1) * BLOCK).min(inp.bodies.len())) - nl.row_start(b * BLOCK);
+            let pairs = block_pair_count(nl, b, inp.bodies.len());
             if is_sparse(near, pairs as u32) { pairs } else { 0 }
         })
         .sum();
     let wanted = forced == 2 || forced == 0 && 2 * sparse_pairs >= nl.len().max(1);
-    let Plan { mode, reach, candidate_reach } =
-        inner.plan(inp.bodies, (nl.skin(), inp.dt, inp.reach), wanted, |v2| pair_reach::<L>(inp, v2));
-    let pass = Pass { reach, mode, candidate_reach };
+    let pass = inner.plan(inp.bodies, (nl.skin(), inp.dt, inp.reach), wanted, |v2| pair_reach::<L>(inp, v2));
     for_blocks(
         span,
         blocks,
@@ -52,14 +50,9 @@ pub(super) fn pass<L: ContactLaw>(
     );
 }
 
-/// What every block of one pass 1 shares.
-#[derive(Clone, Copy, Debug)]
-struct Pass {
-    /// Separation beyond touch within which a pair is evaluated ([`pair_reach`]).
-    reach: f64,
-    mode: inner::Mode,
-    /// Separation beyond touch within which a pair is a candidate of the inner list.
-    candidate_reach: f64,
+/// The listed pairs of block `b` of a bed of `n` particles.
+fn block_pair_count(nl: &NeighborList, b: usize, n: usize) -> usize {
+    nl.row_start(((b + 1) * BLOCK).min(n)) - nl.row_start(b * BLOCK)
 }
 
 /// The separation beyond touch within which a listed pair is evaluated this step (`v2`: the
@@ -139,9 +132,8 @@ pub(super) const BATCH: usize = 8;
 
 /// Pass 1 for one block: its rows' pairs, into its particles and its cross slots, in pair
 /// order.
-fn block_pairs<L: ContactLaw>(inp: &Inputs, pass: Pass, span: Span<L::History>) {
-    let pairs =
-        inp.nl.row_start(span.first_block * BLOCK + span.force.len()) - inp.nl.row_start(span.first_block * BLOCK);
+fn block_pairs<L: ContactLaw>(inp: &Inputs, pass: Plan, span: Span<L::History>) {
+    let pairs = block_pair_count(inp.nl, span.first_block, inp.bodies.len());
     // Where few of the block's pairs were within reach in the last pass, they are sorted
     // out first. Both ways give the same bits (the other pairs add nothing either way).
     let sparse = match forced_way() {
@@ -156,16 +148,16 @@ fn block_pairs<L: ContactLaw>(inp: &Inputs, pass: Pass, span: Span<L::History>) 
 
 crate::isa::multiversion! {
     /// [`block_pairs`] the dense way.
-    fn dense_block<L: ContactLaw>(inp: &Inputs, pass: Pass, span: Span<L::History>) => dense_block_body
+    fn dense_block<L: ContactLaw>(inp: &Inputs, pass: Plan, span: Span<L::History>) => dense_block_body
 }
 
 crate::isa::multiversion! {
     /// [`block_pairs`] the sparse way.
-    fn sparse_block<L: ContactLaw>(inp: &Inputs, pass: Pass, span: Span<L::History>) => sparse_block_body
+    fn sparse_block<L: ContactLaw>(inp: &Inputs, pass: Plan, span: Span<L::History>) => sparse_block_body
 }
 
 #[inline(always)]
-fn dense_block_body<L: ContactLaw>(inp: &Inputs, pass: Pass, mut span: Span<L::History>) {
+fn dense_block_body<L: ContactLaw>(inp: &Inputs, pass: Plan, mut span: Span<L::History>) {
     let near = std::mem::take(&mut span.near);
     if pass.mode == inner::Mode::Record {
         span.candidate_count[0] = inner::NONE;
@@ -175,7 +167,7 @@ fn dense_block_body<L: ContactLaw>(inp: &Inputs, pass: Pass, mut span: Span<L::H
 }
 
 #[inline(always)]
-fn sparse_block_body<L: ContactLaw>(inp: &Inputs, pass: Pass, mut span: Span<L::History>) {
+fn sparse_block_body<L: ContactLaw>(inp: &Inputs, pass: Plan, mut span: Span<L::History>) {
     let near = std::mem::take(&mut span.near);
     let (rows, span) = rows::<L>(inp, span);
     near[0] = sparse_pairs::<L>(inp, pass, lanes::<L>(), rows, span);
@@ -292,7 +284,7 @@ const SPARSE: u32 = 3;
 /// its candidates are looked at; when it is being recorded, the block's candidates are
 /// noted on the way. Returns how many were within reach.
 #[inline(always)]
-fn sparse_pairs<L: ContactLaw>(inp: &Inputs, pass: Pass, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
+fn sparse_pairs<L: ContactLaw>(inp: &Inputs, pass: Plan, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
     let Span { force, torque, history: hist, cross, candidates, candidate_count, .. } = span;
     let mut out = Out { a: rows.a, force, torque, cross };
     let count = &mut candidate_count[0];
@@ -350,7 +342,7 @@ fn sort_candidates<L: ContactLaw>(
 #[inline(always)]
 fn sort_all<L: ContactLaw, const RECORD: bool>(
     inp: &Inputs,
-    pass: Pass,
+    pass: Plan,
     wide: bool,
     rows: Rows,
     out: &mut Out,
