@@ -9,6 +9,8 @@ use super::plan::CrossOut;
 use super::policy::BLOCK;
 use super::side::{SideWall, flat_wall_contact};
 use super::threads::for_blocks;
+#[cfg(target_arch = "x86_64")]
+use super::wall_lanes::{BlockWalls, WallBatch};
 use crate::contact::ContactLaw;
 use crate::effects::BodyForce;
 use crate::math::{Aabb, Vec3};
@@ -59,6 +61,32 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                 let lanes = L::ROTATES && kick.is_some() && crate::isa::avx2();
                 #[cfg(not(target_arch = "x86_64"))]
                 let lanes = false;
+                // With lanes, the box faces' contacts too, noted as the particles come and
+                // evaluated four at a time (`super::wall_lanes`).
+                #[cfg(target_arch = "x86_64")]
+                let (wall_lanes, mut slot) =
+                    (lanes && !S::ON && WallBatch::serves::<L>(), std::mem::MaybeUninit::uninit());
+                #[cfg(target_arch = "x86_64")]
+                let batch = WallBatch::empty_in(&mut slot);
+                #[cfg(not(target_arch = "x86_64"))]
+                let wall_lanes = false;
+                // The noted wall contacts, into the particles' forces.
+                #[cfg(target_arch = "x86_64")]
+                macro_rules! flush {
+                    () => {{
+                        let w = BlockWalls {
+                            bodies,
+                            force: &mut *force,
+                            torque: &mut *torque,
+                            plate_force: &mut *plate_force,
+                            history: &mut *wall_history,
+                            engaged: &mut *wall_engaged,
+                        };
+                        // SAFETY: `wall_lanes` (every use's condition) holds only where
+                        // `avx2()` found AVX2 and the law has a lane kernel.
+                        unsafe { batch.flush::<L>(inp, w) };
+                    }};
+                }
                 let mut begin = 0;
                 while begin < n {
                     let end = (begin + BLOCK).min(n);
@@ -98,7 +126,17 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                         }
                         let b = &bodies[l];
                         plate_force[l] = 0.0;
-                        if near_wall(b, &inner) {
+                        #[cfg(target_arch = "x86_64")]
+                        let noted = wall_lanes && near_wall(b, &inner) && {
+                            if !batch.note::<L>(l, b, inp, &mut wall_history[l]) {
+                                wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
+                            }
+                            true
+                        };
+                        #[cfg(not(target_arch = "x86_64"))]
+                        let noted = false;
+                        if noted {
+                        } else if near_wall(b, &inner) {
                             let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
                             (f, t) = (f + fw, t + tw);
                             plate_force[l] = plate;
@@ -124,6 +162,14 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                         if !lanes && let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
                             kick_one::<B, L>(&mut vel[l], &mut omega[l], f, t, inv_mass[l], inv_inertia[l], h, g);
                         }
+                        #[cfg(target_arch = "x86_64")]
+                        if wall_lanes && batch.full() {
+                            flush!();
+                        }
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    if wall_lanes {
+                        flush!();
                     }
                     #[cfg(target_arch = "x86_64")]
                     if lanes && let Some((vel, omega, inv_mass, inv_inertia)) = &mut kick {
@@ -237,7 +283,7 @@ pub(crate) fn near_wall(b: &Body, inner: &Aabb) -> bool {
 /// particle [`near_wall`]. Out of line: such particles are few, and inlined into pass 2
 /// the law's registers pushed the loop's onto the stack (a dilute step ran 4% slower).
 #[inline(never)]
-fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) -> (Vec3, Vec3, f64) {
+pub(super) fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) -> (Vec3, Vec3, f64) {
     let (walls, table, dt, reach) = (inp.walls, inp.table, inp.dt, inp.reach);
     let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
     let (x, r) = (b.pos, b.radius);

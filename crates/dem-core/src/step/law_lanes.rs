@@ -44,6 +44,14 @@ pub(super) fn has_lanes<L: ContactLaw>() -> bool {
     id == TypeId::of::<HertzLaw>() || id == TypeId::of::<LinearLaw>() || id == TypeId::of::<JkrLaw>()
 }
 
+/// Whether `L` has a lane kernel whose contacts start at the edge of their window
+/// ([`LaneLaw::WINDOWED`]).
+#[inline(always)]
+pub(super) fn windowed<L: ContactLaw>() -> bool {
+    let id = TypeId::of::<L>();
+    id == TypeId::of::<HertzLaw>() || id == TypeId::of::<LinearLaw>()
+}
+
 /// Runs the groups of four of a batch of pairs (at most [`BATCH`]) through `K`'s kernel,
 /// marking in `done` the pairs it evaluated (see [`law4`]).
 ///
@@ -375,160 +383,307 @@ pub(super) unsafe fn law4<K: LaneLaw>(
     near: &mut [bool],
 ) -> u32 {
     let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
-    let valid = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(q.n as i64), _mm256_setr_epi64x(0, 1, 2, 3)));
+    // SAFETY: the caller has AVX2 and FMA.
+    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach) };
+    let p = Params::of(table, &bi, &bj);
+    // SAFETY: as above.
+    unsafe { contact4::<K>(&g, &p, hist, &q.hk, q.n, dt, out, near) }.left
+}
+
+/// Four contacts of particles with one flat wall (a box face), each the wall as a body of
+/// infinite radius and mass, as [`super::side::flat_wall_contact`] has it.
+pub(super) struct WallQuad<'a> {
+    pub bodies: [&'a Body; 4],
+    /// Overlap of each particle with the wall (all within reach).
+    pub overlap: [f64; 4],
+    /// The unit normal from the particles towards the wall, and the wall's velocity.
+    pub normal: Vec3,
+    pub wall_vel: Vec3,
+    pub params: [&'a PairParams; 4],
+    /// Index of each contact's history.
+    pub hk: [usize; 4],
+    /// Lanes in use (1..=4); the others repeat lane 0 and write nothing.
+    pub n: usize,
+}
+
+/// Evaluates the four wall contacts of `w`, as [`law4`] its pairs: `out[..w.n]` and the
+/// histories, except for the contacts in their edge window (returned as `left`); `live`
+/// says which of the others are in contact (the rest exert nothing).
+///
+/// # Safety
+/// The processor must have AVX2 and FMA (`crate::isa::avx2`).
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn wall4<K: LaneLaw>(w: &WallQuad, hist: &mut [K::History], dt: f64, out: &mut [PairOut]) -> Lanes4 {
+    // SAFETY: each row is 4 doubles of a 32-byte aligned `Body` (see `rows`).
+    let [_, _, _, r] = unsafe { rows(&w.bodies, 0) };
+    let [vx, vy, vz, m] = unsafe { rows(&w.bodies, 4) };
+    let [wx, wy, wz, _] = unsafe { rows(&w.bodies, 8) };
+    let zero = _mm256_setzero_pd();
+    // SAFETY: four doubles.
+    let overlap = unsafe { _mm256_loadu_pd(w.overlap.as_ptr()) };
+    // `ContactGeometry::new` with R* = r, m* = m.
+    let a = _mm256_sqrt_pd(_mm256_mul_pd(r, _mm256_max_pd(overlap, zero)));
+    let sam = _mm256_sqrt_pd(_mm256_mul_pd(a, m));
+    let (nx, ny, nz) = (_mm256_set1_pd(w.normal.x), _mm256_set1_pd(w.normal.y), _mm256_set1_pd(w.normal.z));
+    let wv = |c: usize| _mm256_set1_pd(w.wall_vel[c]);
+    let l = _mm256_sub_pd(r, _mm256_mul_pd(_mm256_set1_pd(0.5), overlap));
+    let (cx, cy, cz) = cross(_mm256_mul_pd(l, wx), _mm256_mul_pd(l, wy), _mm256_mul_pd(l, wz), nx, ny, nz);
+    let g = Geometry4 {
+        nx,
+        ny,
+        nz,
+        vrx: _mm256_add_pd(_mm256_sub_pd(vx, wv(0)), cx),
+        vry: _mm256_add_pd(_mm256_sub_pd(vy, wv(1)), cy),
+        vrz: _mm256_add_pd(_mm256_sub_pd(vz, wv(2)), cz),
+        l_i: l,
+        l_j: l,
+        overlap,
+        r_eff: r,
+        m_eff: m,
+        a,
+        sam,
+        within: valid(w.n),
+    };
+    let p = Params::of_each(w.params);
+    // SAFETY: the caller has AVX2 and FMA.
+    unsafe { contact4::<K>(&g, &p, hist, &w.hk, w.n, dt, out, &mut [false; 4]) }
+}
+
+/// What the law's core says of its lanes (lane l: bit l).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Lanes4 {
+    /// Within reach in the edge window: left as they were, for the caller.
+    pub left: u32,
+    /// In contact (and not left).
+    pub live: u32,
+}
+
+/// Lanes `0..n` set.
+#[inline(always)]
+fn valid(n: usize) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe { _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_set1_epi64x(n as i64), _mm256_setr_epi64x(0, 1, 2, 3))) }
+}
+
+/// The geometry of four contacts, as the law's core ([`contact4`]) takes it.
+#[derive(Clone, Copy)]
+struct Geometry4 {
+    /// The unit normal, from the first body towards the second.
+    nx: __m256d,
+    ny: __m256d,
+    nz: __m256d,
+    /// The first body's contact point's velocity relative to the second's.
+    vrx: __m256d,
+    vry: __m256d,
+    vrz: __m256d,
+    /// The distances from the centres to the contact point.
+    l_i: __m256d,
+    l_j: __m256d,
+    overlap: __m256d,
+    r_eff: __m256d,
+    m_eff: __m256d,
+    /// Hertz's contact radius sqrt(R* delta) and sqrt(a m*).
+    a: __m256d,
+    sam: __m256d,
+    /// The lanes in use within the law's reach.
+    within: __m256d,
+}
+
+/// The geometry of four pairs of bodies, as `batch_geometry` computes it; lanes `n..`
+/// are out of reach.
+///
+/// # Safety
+/// AVX2 and FMA.
+#[inline(always)]
+unsafe fn pair_geometry(bi: &[&Body; 4], bj: &[&Body; 4], n: usize, reach: f64) -> Geometry4 {
     // SAFETY: each row is 4 doubles of a 32-byte aligned `Body` (repr(C): pos, radius,
     // vel, mass, omega, material and padding); the last lane of the third row is not used.
-    let [xi, yi, zi, ri] = unsafe { rows(&bi, 0) };
-    let [vxi, vyi, vzi, mi] = unsafe { rows(&bi, 4) };
-    let [wxi, wyi, wzi, _] = unsafe { rows(&bi, 8) };
-    let [xj, yj, zj, rj] = unsafe { rows(&bj, 0) };
-    let [vxj, vyj, vzj, mj] = unsafe { rows(&bj, 4) };
-    let [wxj, wyj, wzj, _] = unsafe { rows(&bj, 8) };
-
-    // The geometry, as `batch_geometry`.
-    let (dx, dy, dz) = (_mm256_sub_pd(xj, xi), _mm256_sub_pd(yj, yi), _mm256_sub_pd(zj, zi));
-    let dist2 = dot(dx, dy, dz, dx, dy, dz);
-    let touch = _mm256_add_pd(ri, rj);
-    let rr = _mm256_mul_pd(ri, rj);
-    let (mm, msum) = (_mm256_mul_pd(mi, mj), _mm256_add_pd(mi, mj));
-    let one = _mm256_set1_pd(1.0);
-    let zero = _mm256_setzero_pd();
-    let dist = _mm256_sqrt_pd(dist2);
-    let inv = _mm256_div_pd(one, dist);
-    let r_eff = _mm256_div_pd(rr, touch);
-    let m_eff = _mm256_div_pd(mm, msum);
-    let overlap = _mm256_sub_pd(touch, dist);
-    let a = _mm256_sqrt_pd(_mm256_mul_pd(r_eff, _mm256_max_pd(overlap, zero)));
-    let sam = _mm256_sqrt_pd(_mm256_mul_pd(a, m_eff));
-    // Coincident centres have no line of centres; any direction pushes them apart.
-    let apart = _mm256_cmp_pd::<_CMP_GT_OQ>(dist, zero);
-    let nx = _mm256_blendv_pd(one, _mm256_mul_pd(dx, inv), apart);
-    let ny = _mm256_and_pd(_mm256_mul_pd(dy, inv), apart);
-    let nz = _mm256_and_pd(_mm256_mul_pd(dz, inv), apart);
-    let half = _mm256_set1_pd(0.5);
-    let l_i = _mm256_sub_pd(ri, _mm256_mul_pd(half, overlap));
-    let l_j = _mm256_sub_pd(rj, _mm256_mul_pd(half, overlap));
-    let sx = _mm256_add_pd(_mm256_mul_pd(l_i, wxi), _mm256_mul_pd(l_j, wxj));
-    let sy = _mm256_add_pd(_mm256_mul_pd(l_i, wyi), _mm256_mul_pd(l_j, wyj));
-    let sz = _mm256_add_pd(_mm256_mul_pd(l_i, wzi), _mm256_mul_pd(l_j, wzj));
-    let (cx, cy, cz) = cross(sx, sy, sz, nx, ny, nz);
-    let vrx = _mm256_add_pd(_mm256_sub_pd(vxi, vxj), cx);
-    let vry = _mm256_add_pd(_mm256_sub_pd(vyi, vyj), cy);
-    let vrz = _mm256_add_pd(_mm256_sub_pd(vzi, vzj), cz);
-    let far = _mm256_add_pd(touch, _mm256_set1_pd(reach));
-    let within = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(dist2, _mm256_mul_pd(far, far)), valid);
-
-    // The law's cases, as `Law::evaluate` and the normal part's `eval` (Hertz's and the
-    // linear spring's are the same).
-    let vn = dot(vrx, vry, vrz, nx, ny, nz);
-    let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vn);
-    let h = _mm256_mul_pd(_mm256_mul_pd(half, abs), _mm256_set1_pd(dt));
-    let p = Params::of(table, &bi, &bj);
-    let inside = Inside { overlap, r_eff, m_eff, a, sam, h };
-    let (live, left) = if K::WINDOWED {
-        let none = _mm256_or_pd(
-            _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, neg(h)),
-            _mm256_and_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(h, zero), _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, zero)),
-        );
-        let interior = _mm256_cmp_pd::<_CMP_GE_OQ>(overlap, _mm256_mul_pd(_mm256_set1_pd(8.0), h));
-        let touching = _mm256_andnot_pd(none, within);
-        let left = _mm256_movemask_pd(_mm256_andnot_pd(interior, touching)) as u32;
-        if left == (1 << q.n) - 1 {
-            return left;
+    let [xi, yi, zi, ri] = unsafe { rows(bi, 0) };
+    let [vxi, vyi, vzi, mi] = unsafe { rows(bi, 4) };
+    let [wxi, wyi, wzi, _] = unsafe { rows(bi, 8) };
+    let [xj, yj, zj, rj] = unsafe { rows(bj, 0) };
+    let [vxj, vyj, vzj, mj] = unsafe { rows(bj, 4) };
+    let [wxj, wyj, wzj, _] = unsafe { rows(bj, 8) };
+    // SAFETY: register operations only, in the caller's AVX2 context.
+    unsafe {
+        let (dx, dy, dz) = (_mm256_sub_pd(xj, xi), _mm256_sub_pd(yj, yi), _mm256_sub_pd(zj, zi));
+        let dist2 = dot(dx, dy, dz, dx, dy, dz);
+        let touch = _mm256_add_pd(ri, rj);
+        let rr = _mm256_mul_pd(ri, rj);
+        let (mm, msum) = (_mm256_mul_pd(mi, mj), _mm256_add_pd(mi, mj));
+        let one = _mm256_set1_pd(1.0);
+        let zero = _mm256_setzero_pd();
+        let dist = _mm256_sqrt_pd(dist2);
+        let inv = _mm256_div_pd(one, dist);
+        let r_eff = _mm256_div_pd(rr, touch);
+        let m_eff = _mm256_div_pd(mm, msum);
+        let overlap = _mm256_sub_pd(touch, dist);
+        let a = _mm256_sqrt_pd(_mm256_mul_pd(r_eff, _mm256_max_pd(overlap, zero)));
+        let sam = _mm256_sqrt_pd(_mm256_mul_pd(a, m_eff));
+        // Coincident centres have no line of centres; any direction pushes them apart.
+        let apart = _mm256_cmp_pd::<_CMP_GT_OQ>(dist, zero);
+        let nx = _mm256_blendv_pd(one, _mm256_mul_pd(dx, inv), apart);
+        let ny = _mm256_and_pd(_mm256_mul_pd(dy, inv), apart);
+        let nz = _mm256_and_pd(_mm256_mul_pd(dz, inv), apart);
+        let half = _mm256_set1_pd(0.5);
+        let l_i = _mm256_sub_pd(ri, _mm256_mul_pd(half, overlap));
+        let l_j = _mm256_sub_pd(rj, _mm256_mul_pd(half, overlap));
+        let sx = _mm256_add_pd(_mm256_mul_pd(l_i, wxi), _mm256_mul_pd(l_j, wxj));
+        let sy = _mm256_add_pd(_mm256_mul_pd(l_i, wyi), _mm256_mul_pd(l_j, wyj));
+        let sz = _mm256_add_pd(_mm256_mul_pd(l_i, wzi), _mm256_mul_pd(l_j, wzj));
+        let (cx, cy, cz) = cross(sx, sy, sz, nx, ny, nz);
+        let far = _mm256_add_pd(touch, _mm256_set1_pd(reach));
+        Geometry4 {
+            nx,
+            ny,
+            nz,
+            vrx: _mm256_add_pd(_mm256_sub_pd(vxi, vxj), cx),
+            vry: _mm256_add_pd(_mm256_sub_pd(vyi, vyj), cy),
+            vrz: _mm256_add_pd(_mm256_sub_pd(vzi, vzj), cz),
+            l_i,
+            l_j,
+            overlap,
+            r_eff,
+            m_eff,
+            a,
+            sam,
+            within: _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(dist2, _mm256_mul_pd(far, far)), valid(n)),
         }
-        (_mm256_and_pd(touching, interior), left)
-    } else {
-        // SAFETY: the caller has AVX2 and FMA.
-        (unsafe { K::touching(&p, &inside, within, hist, &q.hk) }, 0)
-    };
-    // SAFETY: the caller has AVX2 and FMA.
-    let normal = unsafe { K::normal(&p, &inside, live, hist, &q.hk) };
-    let f_d = _mm256_mul_pd(_mm256_mul_pd(p.eta_n, normal.scale), vn);
-    let f_total = _mm256_add_pd(normal.f_el, f_d);
-    let fn_total = if K::NO_TENSION { _mm256_max_pd(f_total, _mm256_min_pd(normal.f_el, zero)) } else { f_total };
-    let push = neg(fn_total);
-    let (mut fx, mut fy, mut fz) = (_mm256_mul_pd(push, nx), _mm256_mul_pd(push, ny), _mm256_mul_pd(push, nz));
-
-    // The tangential spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
-    let vtx = _mm256_sub_pd(vrx, _mm256_mul_pd(vn, nx));
-    let vty = _mm256_sub_pd(vry, _mm256_mul_pd(vn, ny));
-    let vtz = _mm256_sub_pd(vrz, _mm256_mul_pd(vn, nz));
-    let (kt, ct) = (normal.kt, normal.ct);
-    let [h0, h1, h2, h3] = q.hk.map(|k| K::stretch(&hist[k]));
-    let mut ex = _mm256_setr_pd(h0[0], h1[0], h2[0], h3[0]);
-    let mut ey = _mm256_setr_pd(h0[1], h1[1], h2[1], h3[1]);
-    let mut ez = _mm256_setr_pd(h0[2], h1[2], h2[2], h3[2]);
-    let len2 = dot(ex, ey, ez, ex, ey, ez);
-    let xn = dot(ex, ey, ez, nx, ny, nz);
-    let px = _mm256_sub_pd(ex, _mm256_mul_pd(xn, nx));
-    let py = _mm256_sub_pd(ey, _mm256_mul_pd(xn, ny));
-    let pz = _mm256_sub_pd(ez, _mm256_mul_pd(xn, nz));
-    let stored = _mm256_cmp_pd::<_CMP_GT_OQ>(len2, zero);
-    let turned = _mm256_and_pd(
-        _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_mul_pd(xn, xn), _mm256_mul_pd(_mm256_set1_pd(1e-12), len2)),
-        stored,
-    );
-    // Rescaled to the stored length where the normal turned enough to matter (none of it
-    // left: zero).
-    let (px, py, pz) = if _mm256_movemask_pd(_mm256_and_pd(turned, live)) != 0 {
-        let plen2 = dot(px, py, pz, px, py, pz);
-        let s = _mm256_sqrt_pd(_mm256_div_pd(len2, plen2));
-        let kept = _mm256_cmp_pd::<_CMP_GT_OQ>(plen2, zero);
-        (rescaled(px, s, kept, turned), rescaled(py, s, kept, turned), rescaled(pz, s, kept, turned))
-    } else {
-        (px, py, pz)
-    };
-    ex = _mm256_blendv_pd(ex, px, stored);
-    ey = _mm256_blendv_pd(ey, py, stored);
-    ez = _mm256_blendv_pd(ez, pz, stored);
-    let dtv = _mm256_set1_pd(dt);
-    ex = _mm256_add_pd(ex, _mm256_mul_pd(vtx, dtv));
-    ey = _mm256_add_pd(ey, _mm256_mul_pd(vty, dtv));
-    ez = _mm256_add_pd(ez, _mm256_mul_pd(vtz, dtv));
-    let nkt = neg(kt);
-    let (ctx, cty, ctz) = (_mm256_mul_pd(ct, vtx), _mm256_mul_pd(ct, vty), _mm256_mul_pd(ct, vtz));
-    let mut tx = _mm256_sub_pd(_mm256_mul_pd(nkt, ex), ctx);
-    let mut ty = _mm256_sub_pd(_mm256_mul_pd(nkt, ey), cty);
-    let mut tz = _mm256_sub_pd(_mm256_mul_pd(nkt, ez), ctz);
-    let cap = _mm256_mul_pd(p.friction, _mm256_andnot_pd(_mm256_set1_pd(-0.0), fn_total));
-    let f2 = dot(tx, ty, tz, tx, ty, tz);
-    let sliding = _mm256_cmp_pd::<_CMP_GT_OQ>(f2, _mm256_mul_pd(cap, cap));
-    if _mm256_movemask_pd(_mm256_and_pd(sliding, live)) != 0 {
-        let s = _mm256_div_pd(cap, _mm256_sqrt_pd(f2));
-        tx = _mm256_blendv_pd(tx, _mm256_mul_pd(tx, s), sliding);
-        ty = _mm256_blendv_pd(ty, _mm256_mul_pd(ty, s), sliding);
-        tz = _mm256_blendv_pd(tz, _mm256_mul_pd(tz, s), sliding);
-        let springy = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(kt, zero), sliding);
-        ex = _mm256_blendv_pd(ex, spring_back(tx, ctx, kt, springy), sliding);
-        ey = _mm256_blendv_pd(ey, spring_back(ty, cty, kt, springy), sliding);
-        ez = _mm256_blendv_pd(ez, spring_back(tz, ctz, kt, springy), sliding);
     }
-    fx = _mm256_add_pd(fx, tx);
-    fy = _mm256_add_pd(fy, ty);
-    fz = _mm256_add_pd(fz, tz);
-    let (ux, uy, uz) = cross(nx, ny, nz, tx, ty, tz);
+}
 
-    let (fx, fy, fz, ux, uy, uz) = (lanes(fx), lanes(fy), lanes(fz), lanes(ux), lanes(uy), lanes(uz));
-    let (ex, ey, ez, l_i, l_j) = (lanes(ex), lanes(ey), lanes(ez), lanes(l_i), lanes(l_j));
-    let (live, within) = (_mm256_movemask_pd(live), _mm256_movemask_pd(within));
-    for l in (0..q.n).filter(|l| left >> l & 1 == 0) {
-        near[l] = within >> l & 1 == 1;
-        let h = &mut hist[q.hk[l]];
-        if live >> l & 1 == 1 {
-            out[l] = PairOut {
-                force: Vec3::new(fx[l], fy[l], fz[l]),
-                torque_dir: Vec3::new(ux[l], uy[l], uz[l]),
-                rolling: Vec3::zeros(),
-                l_i: l_i[l],
-                l_j: l_j[l],
-            };
-            K::keep(h, [ex[l], ey[l], ez[l]], &normal, l);
+/// The law of four contacts of geometry `g` (lanes `0..n` in use, their histories at `hk`
+/// in `hist`): writes `out[..n]`, `near[..n]` and the histories of the lanes it takes.
+///
+/// # Safety
+/// AVX2 and FMA.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn contact4<K: LaneLaw>(
+    g: &Geometry4,
+    p: &Params,
+    hist: &mut [K::History],
+    hk: &[usize; 4],
+    n: usize,
+    dt: f64,
+    out: &mut [PairOut],
+    near: &mut [bool],
+) -> Lanes4 {
+    // SAFETY: register operations only, in the caller's AVX2 context, and the law's parts,
+    // which need no more.
+    unsafe {
+        let Geometry4 { nx, ny, nz, vrx, vry, vrz, l_i, l_j, overlap, r_eff, m_eff, a, sam, within } = *g;
+        let zero = _mm256_setzero_pd();
+        let half = _mm256_set1_pd(0.5);
+        // The law's cases, as `Law::evaluate` and the normal part's `eval` (Hertz's and the
+        // linear spring's are the same).
+        let vn = dot(vrx, vry, vrz, nx, ny, nz);
+        let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), vn);
+        let h = _mm256_mul_pd(_mm256_mul_pd(half, abs), _mm256_set1_pd(dt));
+        let inside = Inside { overlap, r_eff, m_eff, a, sam, h };
+        let (live, left) = if K::WINDOWED {
+            let none = _mm256_or_pd(
+                _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, neg(h)),
+                _mm256_and_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(h, zero), _mm256_cmp_pd::<_CMP_LE_OQ>(overlap, zero)),
+            );
+            let interior = _mm256_cmp_pd::<_CMP_GE_OQ>(overlap, _mm256_mul_pd(_mm256_set1_pd(8.0), h));
+            let touching = _mm256_andnot_pd(none, within);
+            let left = _mm256_movemask_pd(_mm256_andnot_pd(interior, touching)) as u32;
+            if left == (1 << n) - 1 {
+                return Lanes4 { left, live: 0 };
+            }
+            (_mm256_and_pd(touching, interior), left)
         } else {
-            out[l] = PairOut::default();
-            *h = Default::default();
+            (K::touching(p, &inside, within, hist, hk), 0)
+        };
+        let normal = K::normal(p, &inside, live, hist, hk);
+        let f_d = _mm256_mul_pd(_mm256_mul_pd(p.eta_n, normal.scale), vn);
+        let f_total = _mm256_add_pd(normal.f_el, f_d);
+        let fn_total = if K::NO_TENSION { _mm256_max_pd(f_total, _mm256_min_pd(normal.f_el, zero)) } else { f_total };
+        let push = neg(fn_total);
+        let (mut fx, mut fy, mut fz) = (_mm256_mul_pd(push, nx), _mm256_mul_pd(push, ny), _mm256_mul_pd(push, nz));
+
+        // The tangential spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
+        let vtx = _mm256_sub_pd(vrx, _mm256_mul_pd(vn, nx));
+        let vty = _mm256_sub_pd(vry, _mm256_mul_pd(vn, ny));
+        let vtz = _mm256_sub_pd(vrz, _mm256_mul_pd(vn, nz));
+        let (kt, ct) = (normal.kt, normal.ct);
+        let [h0, h1, h2, h3] = hk.map(|k| K::stretch(&hist[k]));
+        let mut ex = _mm256_setr_pd(h0[0], h1[0], h2[0], h3[0]);
+        let mut ey = _mm256_setr_pd(h0[1], h1[1], h2[1], h3[1]);
+        let mut ez = _mm256_setr_pd(h0[2], h1[2], h2[2], h3[2]);
+        let len2 = dot(ex, ey, ez, ex, ey, ez);
+        let xn = dot(ex, ey, ez, nx, ny, nz);
+        let px = _mm256_sub_pd(ex, _mm256_mul_pd(xn, nx));
+        let py = _mm256_sub_pd(ey, _mm256_mul_pd(xn, ny));
+        let pz = _mm256_sub_pd(ez, _mm256_mul_pd(xn, nz));
+        let stored = _mm256_cmp_pd::<_CMP_GT_OQ>(len2, zero);
+        let turned = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_mul_pd(xn, xn), _mm256_mul_pd(_mm256_set1_pd(1e-12), len2)),
+            stored,
+        );
+        // Rescaled to the stored length where the normal turned enough to matter (none of it
+        // left: zero).
+        let (px, py, pz) = if _mm256_movemask_pd(_mm256_and_pd(turned, live)) != 0 {
+            let plen2 = dot(px, py, pz, px, py, pz);
+            let s = _mm256_sqrt_pd(_mm256_div_pd(len2, plen2));
+            let kept = _mm256_cmp_pd::<_CMP_GT_OQ>(plen2, zero);
+            (rescaled(px, s, kept, turned), rescaled(py, s, kept, turned), rescaled(pz, s, kept, turned))
+        } else {
+            (px, py, pz)
+        };
+        ex = _mm256_blendv_pd(ex, px, stored);
+        ey = _mm256_blendv_pd(ey, py, stored);
+        ez = _mm256_blendv_pd(ez, pz, stored);
+        let dtv = _mm256_set1_pd(dt);
+        ex = _mm256_add_pd(ex, _mm256_mul_pd(vtx, dtv));
+        ey = _mm256_add_pd(ey, _mm256_mul_pd(vty, dtv));
+        ez = _mm256_add_pd(ez, _mm256_mul_pd(vtz, dtv));
+        let nkt = neg(kt);
+        let (ctx, cty, ctz) = (_mm256_mul_pd(ct, vtx), _mm256_mul_pd(ct, vty), _mm256_mul_pd(ct, vtz));
+        let mut tx = _mm256_sub_pd(_mm256_mul_pd(nkt, ex), ctx);
+        let mut ty = _mm256_sub_pd(_mm256_mul_pd(nkt, ey), cty);
+        let mut tz = _mm256_sub_pd(_mm256_mul_pd(nkt, ez), ctz);
+        let cap = _mm256_mul_pd(p.friction, _mm256_andnot_pd(_mm256_set1_pd(-0.0), fn_total));
+        let f2 = dot(tx, ty, tz, tx, ty, tz);
+        let sliding = _mm256_cmp_pd::<_CMP_GT_OQ>(f2, _mm256_mul_pd(cap, cap));
+        if _mm256_movemask_pd(_mm256_and_pd(sliding, live)) != 0 {
+            let s = _mm256_div_pd(cap, _mm256_sqrt_pd(f2));
+            tx = _mm256_blendv_pd(tx, _mm256_mul_pd(tx, s), sliding);
+            ty = _mm256_blendv_pd(ty, _mm256_mul_pd(ty, s), sliding);
+            tz = _mm256_blendv_pd(tz, _mm256_mul_pd(tz, s), sliding);
+            let springy = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(kt, zero), sliding);
+            ex = _mm256_blendv_pd(ex, spring_back(tx, ctx, kt, springy), sliding);
+            ey = _mm256_blendv_pd(ey, spring_back(ty, cty, kt, springy), sliding);
+            ez = _mm256_blendv_pd(ez, spring_back(tz, ctz, kt, springy), sliding);
         }
+        fx = _mm256_add_pd(fx, tx);
+        fy = _mm256_add_pd(fy, ty);
+        fz = _mm256_add_pd(fz, tz);
+        let (ux, uy, uz) = cross(nx, ny, nz, tx, ty, tz);
+
+        let (fx, fy, fz, ux, uy, uz) = (lanes(fx), lanes(fy), lanes(fz), lanes(ux), lanes(uy), lanes(uz));
+        let (ex, ey, ez, l_i, l_j) = (lanes(ex), lanes(ey), lanes(ez), lanes(l_i), lanes(l_j));
+        let (live, within) = (_mm256_movemask_pd(live) as u32, _mm256_movemask_pd(within));
+        for l in (0..n).filter(|l| left >> l & 1 == 0) {
+            near[l] = within >> l & 1 == 1;
+            let h = &mut hist[hk[l]];
+            if live >> l & 1 == 1 {
+                out[l] = PairOut {
+                    force: Vec3::new(fx[l], fy[l], fz[l]),
+                    torque_dir: Vec3::new(ux[l], uy[l], uz[l]),
+                    rolling: Vec3::zeros(),
+                    l_i: l_i[l],
+                    l_j: l_j[l],
+                };
+                K::keep(h, [ex[l], ey[l], ez[l]], &normal, l);
+            } else {
+                out[l] = PairOut::default();
+                *h = Default::default();
+            }
+        }
+        Lanes4 { left, live: live & !left & ((1 << n) - 1) }
     }
-    left
 }
 
 /// The pair constants the kernel uses, a lane per pair.
@@ -547,11 +702,16 @@ pub(super) struct Params {
 }
 
 impl Params {
-    /// The constants of each lane's pair of materials; one broadcast when all four lanes
-    /// are the same pair (a one-material bed).
+    /// The constants of each lane's pair of materials.
     #[inline(always)]
     fn of(table: &PairTable, bi: &[&Body; 4], bj: &[&Body; 4]) -> Self {
-        let p: [&PairParams; 4] = std::array::from_fn(|l| table.pair(bi[l].material, bj[l].material));
+        Self::of_each(std::array::from_fn(|l| table.pair(bi[l].material, bj[l].material)))
+    }
+
+    /// The constants `p` of each lane; one broadcast when all four lanes have the same (a
+    /// one-material bed).
+    #[inline(always)]
+    fn of_each(p: [&PairParams; 4]) -> Self {
         let same = p.iter().all(|&x| std::ptr::eq(x, p[0]));
         macro_rules! lane {
             ($f:ident) => {
@@ -659,6 +819,13 @@ mod tests {
     fn bits<H: std::fmt::Debug>(o: &PairOut, h: &H) -> (Vec<u64>, String) {
         let v = [o.force, o.torque_dir].into_iter().flat_map(|v| [v.x, v.y, v.z]);
         (v.chain([o.l_i, o.l_j]).map(f64::to_bits).collect(), format!("{h:?}"))
+    }
+
+    #[test]
+    fn the_windowed_laws_are_those_that_say_so() {
+        assert!(windowed::<HertzLaw>() == HertzLaw::WINDOWED && windowed::<LinearLaw>() == LinearLaw::WINDOWED);
+        assert!(windowed::<JkrLaw>() == JkrLaw::WINDOWED);
+        assert!(!windowed::<crate::contact::FrictionlessHertzLaw>());
     }
 
     #[test]

@@ -34,6 +34,8 @@ mod side;
 mod team;
 pub(crate) use team::after_fork;
 mod threads;
+#[cfg(target_arch = "x86_64")]
+mod wall_lanes;
 
 use crate::contact::ContactLaw;
 use crate::container::Shape;
