@@ -97,9 +97,10 @@ impl WallBatch {
     }
 
     /// Whether pass 2 takes the law's wall contacts here: JKR's, whose one-contact solve is
-    /// dear (dense bed: 8-18% faster). Hertz's and the linear law's are cheap one by one, and
+    /// dear (dense bed: 3-18% faster). Hertz's and the linear law's are cheap one by one, and
     /// the batch's bookkeeping cost about what the lanes saved (dense Hertz -5% to +10%,
-    /// mid-growth and falling beds 6-12% slower, in the same runs).
+    /// mid-growth and falling beds 6-12% slower, in the same runs; their kernels stay
+    /// tested here, bit for bit, for a choice made per block).
     #[inline(always)]
     pub(super) fn serves<L: ContactLaw>() -> bool {
         std::any::TypeId::of::<L>() == std::any::TypeId::of::<JkrLaw>()
