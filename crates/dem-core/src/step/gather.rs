@@ -129,7 +129,7 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                         #[cfg(target_arch = "x86_64")]
                         let noted = wall_lanes && near_wall(b, &inner) && {
                             if !batch.note::<L>(l, b, inp, &mut wall_history[l]) {
-                                wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
+                                wall_engaged[l] = engaged(&wall_history[l]);
                             }
                             true
                         };
@@ -140,7 +140,7 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                             let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
                             (f, t) = (f + fw, t + tw);
                             plate_force[l] = plate;
-                            wall_engaged[l] = wall_history[l].iter().any(|h| *h != L::History::default());
+                            wall_engaged[l] = engaged(&wall_history[l]);
                         } else if wall_engaged[l] {
                             wall_history[l] = Default::default();
                             wall_engaged[l] = false;
@@ -279,6 +279,21 @@ pub(crate) fn near_wall(b: &Body, inner: &Aabb) -> bool {
         | (x.z + r >= inner.hi.z)
 }
 
+/// Whether any of a particle's wall histories is not the default (its contacts hold state).
+#[inline(always)]
+pub(super) fn engaged<H: Default + PartialEq>(wh: &[H; 6]) -> bool {
+    wh.iter().any(|h| *h != H::default())
+}
+
+/// The unit normal of box face `face`, from the particle towards the wall.
+#[inline(always)]
+pub(super) fn face_normal(face: usize) -> Vec3 {
+    let (axis, side) = FACES[face];
+    let mut n = Vec3::zeros();
+    n[axis] = side;
+    n
+}
+
 /// Force, torque and force on the plate of a particle's contacts with the walls, for a
 /// particle [`near_wall`]. Out of line: such particles are few, and inlined into pass 2
 /// the law's registers pushed the loop's onto the stack (a dilute step ran 4% slower).
@@ -297,8 +312,7 @@ pub(super) fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::Hi
             *h = Default::default();
             continue;
         }
-        let mut normal = Vec3::zeros();
-        normal[axis] = side;
+        let normal = face_normal(face);
         let params = table.wall(b.material, face);
         if let Some((cf, ct, cr)) = flat_wall_contact::<L>(b, overlap, normal, walls.velocity(face), params, h, dt) {
             f += cf;

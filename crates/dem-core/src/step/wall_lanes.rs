@@ -7,6 +7,7 @@
 
 use super::body::Body;
 use super::forces::Inputs;
+use super::gather::{engaged, face_normal as normal};
 use super::law_lanes::{self, LaneLaw, WallQuad};
 use super::pairs::PairOut;
 use super::side::flat_wall_contact;
@@ -70,15 +71,6 @@ pub(super) struct BlockWalls<'a, H> {
     pub plate_force: &'a mut [f64],
     pub history: &'a mut [[H; 6]],
     pub engaged: &'a mut [bool],
-}
-
-/// The unit normal of face `face`, from the particle towards the wall.
-#[inline(always)]
-fn normal(face: usize) -> Vec3 {
-    let (axis, side) = FACES[face];
-    let mut n = Vec3::zeros();
-    n[axis] = side;
-    n
 }
 
 impl WallBatch {
@@ -185,7 +177,7 @@ impl WallBatch {
             w.force[l] += f;
             w.torque[l] += t;
             w.plate_force[l] = plate;
-            w.engaged[l] = w.history[l].iter().any(|h| *h != L::History::default());
+            w.engaged[l] = engaged(&w.history[l]);
         }
         self.particles = 0;
         self.contacts = [0; 6];
@@ -345,7 +337,7 @@ mod tests {
                 if batch.note::<K>(l, &bodies[l], &inp, &mut wh[l]) {
                     noted += 1;
                 } else {
-                    engaged[l] = wh[l].iter().any(|h| *h != K::History::default());
+                    engaged[l] = crate::step::gather::engaged(&wh[l]);
                 }
                 if batch.full() || l + 1 == n {
                     let w = BlockWalls {
