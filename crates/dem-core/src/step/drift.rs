@@ -7,7 +7,9 @@
 //! angular velocity is integrated, and not at all when contacts exert no torque.
 
 use super::body::Body;
+use super::inner::{Recorded, Swept};
 use super::kick;
+use super::lanes::Maxima;
 #[cfg(target_arch = "x86_64")]
 use super::lanes::{Lanes, kick_drift_pack4};
 use super::policy::BLOCK;
@@ -67,7 +69,10 @@ fn rotate(p: &mut Particles, h: f64, parallel: bool) {
 /// bed, where there are few contacts, these streaming passes are most of the step).
 /// `parallel`: the threads' runs of blocks (`ForcePlan::cuts`), None for one thread.
 /// Returns the largest displacements since the list's last build (for
-/// `NeighborList::exceeded`), or None if it was built for another number of particles.
+/// `NeighborList::exceeded`), or None if it was built for another number of particles; and
+/// for the inner list's plan, the largest contact speed and, given the inner list's
+/// recording `recorded`, the largest displacements since (the plan's own sweep over the
+/// bodies, done here while they are in registers: it was 8% of a step early in a growth).
 /// Arithmetic and results are those of the separate passes, bit for bit
 /// (tests/force_pass.rs). The contact velocities go straight into the bodies: the arrays
 /// `vel_pred` and `omega_pred` are the separate passes' (their stores were 12% of a dilute
@@ -77,20 +82,23 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
     p: &mut Particles,
     bodies: &mut Vec<Body>,
     reference: Option<(&[Vec3], &[f64])>,
+    recorded: Option<Recorded>,
     growth: (f64, &[f64]),
     h: f64,
     dt: f64,
     body: &B,
     parallel: Option<&[usize]>,
-) -> Option<Moved> {
+) -> (Option<Moved>, Swept) {
     bodies.resize(p.len(), Body::default());
     let p_len = p.len();
     let (ref_pos, ref_radius) = reference.unwrap_or((&[], &[]));
     let checked = ref_pos.len() == p.len();
+    let (inner_pos, inner_radius) = recorded.as_ref().map_or((&[][..], &[][..]), |r| (r.pos, r.radius));
+    let inner = inner_pos.len() == p.len();
     let (factor, target) = growth;
     assert!(!GROW || target.len() == p.len(), "one target radius per particle");
     let g = body.acceleration();
-    let run = |s: Stream, first: usize| -> Moved {
+    let run = |s: Stream, first: usize| -> Maxima {
         // Compiled for AVX2 too (`crate::isa`: a dilute step +5%), where the common forms
         // then run four particles at a time (`super::lanes`: +10% more), the rest and
         // the last few particles one at a time.
@@ -111,7 +119,12 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                 } else {
                     (&[][..], &[][..])
                 };
-                let mut worst = Moved::default();
+                let (inner_pos, inner_radius) = if inner {
+                    (&inner_pos[first..first + n], &inner_radius[first..first + n])
+                } else {
+                    (&[][..], &[][..])
+                };
+                let mut most = Maxima::default();
                 let mut start = 0;
                 #[cfg(target_arch = "x86_64")]
                 if ROTATE && checked && crate::isa::avx2() {
@@ -129,10 +142,19 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                         material,
                         ref_pos,
                         ref_radius,
+                        inner_pos,
+                        inner_radius,
                         growth: (factor, target, density),
                     };
+                    let g = B::ON.then_some(g);
                     // SAFETY: `avx2()` checked that this processor has AVX2.
-                    (start, worst) = unsafe { kick_drift_pack4::<GROW>(lanes, h, dt, B::ON.then_some(g)) };
+                    (start, most) = unsafe {
+                        if inner {
+                            kick_drift_pack4::<GROW, true>(lanes, h, dt, g)
+                        } else {
+                            kick_drift_pack4::<GROW, false>(lanes, h, dt, g)
+                        }
+                    };
                 }
                 for l in start..n {
                     let dv = kick::velocity::<B>(force[l], inv_mass[l], h, g);
@@ -157,11 +179,16 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                     }
                     let x = pos[l];
                     bodies[l] = Body::new(x, radius[l], vp, mass[l], wp, material[l]);
+                    let mut here = Maxima { speed2: vp.norm_squared(), ..Maxima::default() };
                     if checked {
-                        worst = worst.max(displacement(&x, &ref_pos[l], radius[l], ref_radius[l]));
+                        here.list = displacement(&x, &ref_pos[l], radius[l], ref_radius[l]);
                     }
+                    if inner {
+                        here.inner = displacement(&x, &inner_pos[l], radius[l], inner_radius[l]);
+                    }
+                    most = most.max(here);
                 }
-                worst
+                most
             },
         )
     };
@@ -180,16 +207,17 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
         material: &p.material,
         density: &p.density,
     };
-    let worst = if let Some(cuts) = parallel {
+    let most = if let Some(cuts) = parallel {
         // Split as the force pass splits its blocks, so each thread moves the particles it
         // then computes and kicks (`super::threads`).
         let mine = |(first, s): (usize, Stream<'_>), _| run(s, first);
         let blocks = 0..p_len.div_ceil(BLOCK);
-        for_blocks((0, all), blocks, &split_at_block, &mine, &Moved::max, cuts, true).unwrap_or_default()
+        for_blocks((0, all), blocks, &split_at_block, &mine, &Maxima::max, cuts, true).unwrap_or_default()
     } else {
         run(all, 0)
     };
-    checked.then_some(worst)
+    let moved = recorded.filter(|_| inner).map(|r| (most.inner, r.number));
+    (checked.then_some(most.list), Swept { speed2: most.speed2, moved })
 }
 
 /// Cuts a stream of particles from `first` before block `b`.

@@ -16,6 +16,7 @@
 //! one cache line and a half per particle instead of six arrays, and one bounds check.
 
 use super::body::Body;
+use super::inner::Swept;
 use super::plan::ForcePlan;
 use super::side::SideWall;
 use super::{gather, pairs};
@@ -64,13 +65,15 @@ pub(crate) struct Kick<'a, B> {
 }
 
 /// Runs the pass: contact forces, torques and plate forces of the current state, with the
-/// container's side wall `side`, and the second half kick when `kick` is given.
+/// container's side wall `side`, and the second half kick when `kick` is given; `swept`:
+/// what the kick-drift pass measured of the bodies, if it packed them.
 pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
     inp: &Inputs,
     side: &S,
     plan: &mut ForcePlan,
     out: Outputs<L::History>,
     kick: Option<Kick<B>>,
+    swept: Option<Swept>,
     parallel: bool,
 ) {
     let n = inp.bodies.len();
@@ -89,7 +92,8 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
         candidates,
         candidate_count,
     };
-    pairs::pass::<L>(inp, span, inner, cross_start, cuts, parallel);
+    let speed2 = pairs::pass::<L>(inp, span, inner, swept, cross_start, cuts, parallel);
+    let wall_reach = pairs::wall_reach::<L>(inp, speed2);
     let part = gather::Part {
         first: 0,
         force: out.force,
@@ -100,5 +104,5 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
         plate_force: out.plate_force,
         kick: None,
     };
-    gather::pass::<L, B, S>(inp, side, part, kick, cross_col_start, cross_col, cross, cuts, parallel);
+    gather::pass::<L, B, S>(inp, side, part, kick, wall_reach, cross_col_start, cross_col, cross, cuts, parallel);
 }

@@ -16,13 +16,16 @@ use crate::effects::BodyForce;
 use crate::math::{Aabb, Vec3};
 use crate::walls::{FACES, SideContacts, TOP};
 
-/// Runs pass 2 over every block, with the container's side wall `side` (a box: [`super::side::NoSide`]).
+/// Runs pass 2 over every block, with the container's side wall `side` (a box:
+/// [`super::side::NoSide`]); a particle farther than `wall_reach` from every box face
+/// (`super::pairs::wall_reach`) has no wall contact this step.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
     inp: &Inputs,
     side: &S,
     part: Part<L::History>,
     kick: Option<Kick<B>>,
+    wall_reach: f64,
     cross_col_start: &[u32],
     cross_col: &[u32],
     cross: &[CrossOut],
@@ -35,7 +38,7 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
     for (face, &(axis, side)) in FACES.iter().enumerate() {
         let bound = if side < 0.0 { &mut inner.lo[axis] } else { &mut inner.hi[axis] };
         *bound =
-            if inp.walls.active[face] { inp.walls.position(face) - side * inp.reach } else { side * f64::INFINITY };
+            if inp.walls.active[face] { inp.walls.position(face) - side * wall_reach } else { side * f64::INFINITY };
     }
     let (h, g) = kick.as_ref().map_or((0.0, Vec3::zeros()), |k| (k.h, k.body.acceleration()));
     let (inv_mass, inv_inertia) = kick.as_ref().map_or((&[][..], &[][..]), |k| (k.inv_mass, k.inv_inertia));

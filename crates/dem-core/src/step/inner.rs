@@ -55,6 +55,25 @@ pub(super) struct Plan {
     pub(super) mode: Mode,
     pub(super) reach: f64,
     pub(super) candidate_reach: f64,
+    /// The square of the largest contact speed the reach was set by.
+    pub(super) speed2: f64,
+}
+
+/// What the kick-drift pass measured of the bodies it packed
+/// (`super::drift::kick_drift_pack`), so that the plan need not sweep them again: the
+/// largest square of a contact speed and, when it was given a recording
+/// ([`Reference::recorded`]), the largest displacements since, with that recording's number.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Swept {
+    pub(super) speed2: f64,
+    pub(super) moved: Option<(Moved, u64)>,
+}
+
+/// The recording's positions and radii, and its number.
+pub(super) struct Recorded<'a> {
+    pub(super) pos: &'a [Vec3],
+    pub(super) radius: &'a [f64],
+    pub(super) number: u64,
 }
 
 /// The positions and radii at the last recording, and what its candidates cover.
@@ -64,6 +83,9 @@ pub(super) struct Reference {
     radius: Vec<f64>,
     /// Whether the recorded candidates are those of the current neighbour list.
     valid: bool,
+    /// Counts the recordings and invalidations: a [`Swept`] measured against another
+    /// recording than the current one is not used.
+    number: u64,
     /// The largest pass reach the candidates cover, and the margin beyond it.
     reach: f64,
     margin: f64,
@@ -75,36 +97,59 @@ impl Reference {
     /// Forgets the recording (a new neighbour list, or histories written from outside).
     pub(super) fn invalidate(&mut self) {
         self.valid = false;
+        self.number += 1;
+    }
+
+    /// The recording, while it holds for the current neighbour list and `n` bodies.
+    pub(super) fn recorded(&self, n: usize) -> Option<Recorded<'_>> {
+        (self.valid && self.pos.len() == n).then_some(Recorded {
+            pos: &self.pos,
+            radius: &self.radius,
+            number: self.number,
+        })
     }
 
     /// This pass's plan. `wanted`: whether the inner list pays (sparse blocks); `reach_of`
     /// the pass reach for the square of the largest body speed (read in the same sweep
-    /// over the bodies as the displacements); `law_reach` its bound, the law's reach.
-    /// Records the bodies as the new reference when the mode is [`Mode::Record`].
+    /// over the bodies as the displacements); `law_reach` its bound, the law's reach;
+    /// `swept`: what the kick-drift pass measured of these bodies (else they are swept
+    /// here, to the same numbers). Records the bodies as the new reference when the mode is
+    /// [`Mode::Record`].
     pub(super) fn plan(
         &mut self,
         bodies: &[Body],
         (skin, dt, law_reach): (f64, f64, f64),
         wanted: bool,
+        swept: Option<Swept>,
         reach_of: impl Fn(f64) -> f64,
     ) -> Plan {
-        let fastest = |bodies: &[Body]| bodies.iter().fold(0.0, |m: f64, b| m.max(b.vel.norm_squared()));
+        let fastest = |bodies: &[Body]| match swept {
+            Some(s) => s.speed2,
+            None => bodies.iter().fold(0.0, |m: f64, b| m.max(b.vel.norm_squared())),
+        };
         if !wanted {
-            self.valid = false;
-            return Plan { mode: Mode::Off, reach: reach_of(fastest(bodies)), candidate_reach: 0.0 };
+            self.invalidate();
+            let speed2 = fastest(bodies);
+            return Plan { mode: Mode::Off, reach: reach_of(speed2), candidate_reach: 0.0, speed2 };
         }
         // The approach of two surfaces per pass, at most: twice the fastest particle's
         // drift, and in the period just ended the worst measured (growth included).
         let (v2, mut motion) = if self.valid && self.pos.len() == bodies.len() {
-            let (mut v2, mut worst) = (0.0f64, Moved::default());
-            for ((b, p), &r) in bodies.iter().zip(&self.pos).zip(&self.radius) {
-                v2 = v2.max(b.vel.norm_squared());
-                worst = worst.max(displacement(&b.pos, p, b.radius, r));
-            }
+            let (v2, worst) = match swept {
+                Some(Swept { speed2, moved: Some((worst, number)) }) if number == self.number => (speed2, worst),
+                _ => {
+                    let (mut v2, mut worst) = (0.0f64, Moved::default());
+                    for ((b, p), &r) in bodies.iter().zip(&self.pos).zip(&self.radius) {
+                        v2 = v2.max(b.vel.norm_squared());
+                        worst = worst.max(displacement(&b.pos, p, b.radius, r));
+                    }
+                    (v2, worst)
+                }
+            };
             let reach = reach_of(v2);
             if reach <= self.reach && within(worst, self.margin) {
                 self.passes += 1;
-                return Plan { mode: Mode::Use, reach, candidate_reach: 0.0 };
+                return Plan { mode: Mode::Use, reach, candidate_reach: 0.0, speed2: v2 };
             }
             (v2, 2.0 * (worst.dist2.sqrt() + worst.growth) / self.passes.max(1) as f64)
         } else {
@@ -120,7 +165,7 @@ impl Reference {
         self.reach = law_reach.min(2.0 * reach).max(reach);
         self.passes = 0;
         self.record(bodies);
-        Plan { mode: Mode::Record, reach, candidate_reach: self.reach + self.margin }
+        Plan { mode: Mode::Record, reach, candidate_reach: self.reach + self.margin, speed2: v2 }
     }
 
     fn record(&mut self, bodies: &[Body]) {
@@ -129,6 +174,7 @@ impl Reference {
         self.radius.clear();
         self.radius.extend(bodies.iter().map(|b| b.radius));
         self.valid = true;
+        self.number += 1;
     }
 }
 

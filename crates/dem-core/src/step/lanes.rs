@@ -10,12 +10,32 @@
 //! operation per particle. The same operations in the same order: the same bits
 //! (`tests/isa.rs`).
 
-#[cfg(target_arch = "x86_64")]
-use std::arch::x86_64::*;
-
 use super::body::Body;
 use crate::math::Vec3;
 use crate::neighbor::Moved;
+
+/// Over the particles a kick-drift pass moved: the largest displacements since the
+/// neighbour list's build (`list`) and since the inner list's recording (`inner`), and the
+/// largest square of a contact speed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Maxima {
+    pub list: Moved,
+    pub inner: Moved,
+    pub speed2: f64,
+}
+
+impl Maxima {
+    /// Each one's largest; as [`Moved::max`], a NaN already held stays and a new one does
+    /// not displace it (the speed as `f64::max` does).
+    #[inline(always)]
+    pub(crate) fn max(self, o: Maxima) -> Maxima {
+        let speed2 = if o.speed2 > self.speed2 { o.speed2 } else { self.speed2 };
+        Maxima { list: self.list.max(o.list), inner: self.inner.max(o.inner), speed2 }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
 
 /// What one call moves: the arrays of a run of particles, cut to one length.
 pub(crate) struct Lanes<'a> {
@@ -32,6 +52,9 @@ pub(crate) struct Lanes<'a> {
     pub material: &'a [u16],
     pub ref_pos: &'a [Vec3],
     pub ref_radius: &'a [f64],
+    /// The inner list's recording (empty without).
+    pub inner_pos: &'a [Vec3],
+    pub inner_radius: &'a [f64],
     /// With growth: the factor, each particle's target radius and density (else empty).
     pub growth: (f64, &'a [f64], &'a [f64]),
 }
@@ -39,17 +62,23 @@ pub(crate) struct Lanes<'a> {
 /// Runs the pass over the first multiple of four particles of `s`, with half step `h`, step
 /// `dt` and body acceleration `g` (None: no body force, so none is added), and when `GROW`
 /// sets each radius to its target times the factor after the kick (as `Sphere::new`, with
-/// mass and inverses); returns how many it moved and their largest displacements. The
-/// caller moves the rest one at a time.
+/// mass and inverses); returns how many it moved and their maxima (the displacements from
+/// the inner list's recording only with `INNER`). The caller moves the rest one at a time.
 ///
 /// # Safety
 /// The processor must have AVX2 (`crate::isa::avx2`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn kick_drift_pack4<const GROW: bool>(s: Lanes, h: f64, dt: f64, g: Option<Vec3>) -> (usize, Moved) {
+pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
+    s: Lanes,
+    h: f64,
+    dt: f64,
+    g: Option<Vec3>,
+) -> (usize, Maxima) {
     let n = s.pos.len();
     let (factor, target, density) = s.growth;
     assert!(!GROW || (target.len() == n && density.len() == n), "a target and a density per particle");
+    assert!(!INNER || (s.inner_pos.len() == n && s.inner_radius.len() == n), "a recorded place per particle");
     assert!(
         [s.vel.len(), s.omega.len(), s.bodies.len(), s.force.len(), s.torque.len(), s.ref_pos.len()]
             .iter()
@@ -67,10 +96,12 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool>(s: Lanes, h: f64, dt: f6
     let (x, v, w) = (s.pos.as_mut_ptr() as *mut f64, s.vel.as_mut_ptr() as *mut f64, s.omega.as_mut_ptr() as *mut f64);
     let (f, t, xr) =
         (s.force.as_ptr() as *const f64, s.torque.as_ptr() as *const f64, s.ref_pos.as_ptr() as *const f64);
+    let xi = s.inner_pos.as_ptr() as *const f64;
     let bodies = s.bodies.as_mut_ptr() as *mut f64;
     let (hv, dtv, zero) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_setzero_pd());
     let gp = g.map(|g| pattern(g));
     let (mut worst_d, mut worst_g) = (zero, zero);
+    let (mut inner_d, mut inner_g, mut speed2) = (zero, zero, zero);
     for q in 0..quads {
         let (k, p) = (12 * q, 4 * q);
         unsafe {
@@ -119,29 +150,59 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool>(s: Lanes, h: f64, dt: f6
                 _mm256_store_pd(b.add(8), wq[j]);
                 *(b.add(11) as *mut u16) = *s.material.get_unchecked(p + j);
             }
-            // |x - x_ref|^2 as (dx^2 + dy^2) + dz^2, per particle: the three squared
-            // registers transposed to one register per component.
-            let mut d2 = [zero; 3];
-            for c in 0..3 {
-                let o = k + 4 * c;
-                let d = _mm256_sub_pd(xs[c], _mm256_loadu_pd(xr.add(o)));
-                d2[c] = _mm256_mul_pd(d, d);
-            }
-            let [dx, dy, dz] = components(d2);
-            let dist2 = _mm256_add_pd(_mm256_add_pd(dx, dy), dz);
-            let growth = _mm256_max_pd(_mm256_sub_pd(r, _mm256_loadu_pd(s.ref_radius.as_ptr().add(p))), zero);
             // Moved::max: b > a ? b : a, so a NaN already held stays.
+            let (dist2, growth) = displacement4(xs, xr.add(k), r, s.ref_radius.as_ptr().add(p));
             worst_d = _mm256_max_pd(dist2, worst_d);
             worst_g = _mm256_max_pd(growth, worst_g);
+            if INNER {
+                let (dist2, growth) = displacement4(xs, xi.add(k), r, s.inner_radius.as_ptr().add(p));
+                inner_d = _mm256_max_pd(dist2, inner_d);
+                inner_g = _mm256_max_pd(growth, inner_g);
+            }
+            speed2 = _mm256_max_pd(norm_squared4(vps), speed2);
         }
     }
-    let (mut dl, mut gl) = ([0.0; 4], [0.0; 4]);
-    unsafe {
-        _mm256_storeu_pd(dl.as_mut_ptr(), worst_d);
-        _mm256_storeu_pd(gl.as_mut_ptr(), worst_g);
-    }
-    let worst = (0..4).fold(Moved::default(), |acc, j| acc.max(Moved { dist2: dl[j], growth: gl[j] }));
-    (4 * quads, worst)
+    let lanes = |a: __m256d| {
+        let mut l = [0.0; 4];
+        // SAFETY: four doubles into an array of four.
+        unsafe { _mm256_storeu_pd(l.as_mut_ptr(), a) };
+        l
+    };
+    let (dl, gl, il, jl, sl) = (lanes(worst_d), lanes(worst_g), lanes(inner_d), lanes(inner_g), lanes(speed2));
+    let most = (0..4).fold(Maxima::default(), |acc, j| {
+        acc.max(Maxima {
+            list: Moved { dist2: dl[j], growth: gl[j] },
+            inner: Moved { dist2: il[j], growth: jl[j] },
+            speed2: sl[j],
+        })
+    });
+    (4 * quads, most)
+}
+
+/// Four particles' squared norms of a triple-pattern vector, (x^2 + y^2) + z^2 as
+/// `Vec3::norm_squared`: the three squared registers transposed to one per component.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn norm_squared4(v: [__m256d; 3]) -> __m256d {
+    let [x, y, z] = components(v.map(|c| _mm256_mul_pd(c, c)));
+    _mm256_add_pd(_mm256_add_pd(x, y), z)
+}
+
+/// `crate::neighbor::displacement` of four particles at `xs` (triple pattern) and radii `r`
+/// from the reference places at `x_ref` (twelve doubles) and radii at `r_ref` (four).
+///
+/// # Safety
+/// `x_ref` must be readable for twelve doubles and `r_ref` for four.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn displacement4(xs: [__m256d; 3], x_ref: *const f64, r: __m256d, r_ref: *const f64) -> (__m256d, __m256d) {
+    // SAFETY: the caller's guarantee.
+    let (d, r_ref) = unsafe {
+        (std::array::from_fn(|c| _mm256_sub_pd(xs[c], _mm256_loadu_pd(x_ref.add(4 * c)))), _mm256_loadu_pd(r_ref))
+    };
+    (norm_squared4(d), _mm256_max_pd(_mm256_sub_pd(r, r_ref), _mm256_setzero_pd()))
 }
 
 /// The second half kick of pass 2 (`super::gather`) over the first multiple of four
@@ -376,13 +437,15 @@ pub(super) mod tests {
         let n = 37;
         let mut vec3 = |scale: f64| (0..n).map(|_| Vec3::new(next(), next(), next()) * scale).collect::<Vec<_>>();
         let (pos0, vel0, omega0) = (vec3(1e-3), vec3(1e-2), vec3(10.0));
-        let (force, torque, ref_pos) = (vec3(1e-6), vec3(1e-11), vec3(1e-3));
+        let (force, torque, ref_pos, inner_pos) = (vec3(1e-6), vec3(1e-11), vec3(1e-3), vec3(1e-3));
         let mut scalar = |scale: f64| (0..n).map(|_| scale * (1.5 + next())).collect::<Vec<_>>();
         let (radius, mass, inv_mass, inv_inertia) = (scalar(1e-5), scalar(1e-11), scalar(1e11), scalar(1e20));
         let (ref_radius, target, density) = (scalar(1e-5), scalar(1.2e-5), scalar(2500.0));
+        let inner_radius = scalar(1e-5);
         let material: Vec<u16> = (0..n as u16).collect();
         let (h, dt, g) = (0.5e-8, 1e-8, Vec3::new(0.1, -0.2, -9.81));
-        for (gravity, grow) in [(Some(g), false), (None, false), (Some(g), true), (None, true)] {
+        let cases = [(Some(g), false), (None, false), (Some(g), true), (None, true)];
+        for ((gravity, grow), inner) in cases.into_iter().flat_map(|c| [(c, false), (c, true)]) {
             let (mut pos, mut vel, mut omega) = (pos0.clone(), vel0.clone(), omega0.clone());
             let (mut r, mut m, mut im, mut ii) = (radius.clone(), mass.clone(), inv_mass.clone(), inv_inertia.clone());
             let mut bodies = vec![Body::default(); n];
@@ -400,18 +463,21 @@ pub(super) mod tests {
                 material: &material,
                 ref_pos: &ref_pos,
                 ref_radius: &ref_radius,
+                inner_pos: if inner { &inner_pos } else { &[] },
+                inner_radius: if inner { &inner_radius } else { &[] },
                 growth: if grow { (0.7, &target, &density) } else { (1.0, &[], &[]) },
             };
             // SAFETY: AVX2 and FMA checked above.
-            let (done, worst) = unsafe {
-                if grow {
-                    kick_drift_pack4::<true>(lanes, h, dt, gravity)
-                } else {
-                    kick_drift_pack4::<false>(lanes, h, dt, gravity)
+            let (done, most) = unsafe {
+                match (grow, inner) {
+                    (true, true) => kick_drift_pack4::<true, true>(lanes, h, dt, gravity),
+                    (true, false) => kick_drift_pack4::<true, false>(lanes, h, dt, gravity),
+                    (false, true) => kick_drift_pack4::<false, true>(lanes, h, dt, gravity),
+                    (false, false) => kick_drift_pack4::<false, false>(lanes, h, dt, gravity),
                 }
             };
             assert_eq!(done, 36);
-            let mut expected = Moved::default();
+            let mut expected = Maxima::default();
             for l in 0..done {
                 let dv = scalar_dv(force[l], inv_mass[l], h, gravity);
                 let v = vel0[l] + dv;
@@ -432,9 +498,19 @@ pub(super) mod tests {
                 };
                 let body = Body::new(x, radius, v + dv, mass, w + dw, material[l]);
                 assert_eq!(bits(&bodies[l]), bits(&body), "body {l}");
-                expected = expected.max(crate::neighbor::displacement(&x, &ref_pos[l], radius, ref_radius[l]));
+                let displacement = crate::neighbor::displacement;
+                expected = expected.max(Maxima {
+                    list: displacement(&x, &ref_pos[l], radius, ref_radius[l]),
+                    inner: if inner {
+                        displacement(&x, &inner_pos[l], radius, inner_radius[l])
+                    } else {
+                        Moved::default()
+                    },
+                    speed2: (v + dv).norm_squared(),
+                });
             }
-            assert_eq!(worst, expected);
+            assert!(expected.inner.dist2 > 0.0 || !inner, "the inner displacements measured");
+            assert_eq!(most, expected);
             assert_eq!((pos[36], vel[36], omega[36]), (pos0[36], vel0[36], omega0[36]), "the last is the caller's");
             // The second half kick, same particles.
             let (mut vel, mut omega) = (vel0.clone(), omega0.clone());

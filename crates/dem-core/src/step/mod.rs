@@ -193,25 +193,34 @@ impl<L: ContactLaw> Stepper<L> {
             if self.neighbors.needs_rebuild(&w.particles.pos, &w.particles.radius, par) {
                 self.rebuild_neighbors(w.particles, w.walls);
             }
-            self.force_pass(w, Some((h, body)), true);
+            self.force_pass(w, Some((h, body)), true, None);
             return;
         }
         // Sizes fixed or grown by one factor: the kick-drift pass also sets the radii,
         // packs the force pass's bodies and checks the displacements.
         let n = w.particles.len();
         let reference = self.neighbors.reference(n);
-        let cuts = if self.policy(&w).team() { Some(self.plan.cuts(&self.neighbors, n)) } else { None };
+        let team = self.policy(&w).team();
+        if team {
+            self.plan.cuts(&self.neighbors, n);
+        }
+        let cuts = team.then_some(&self.plan.cuts[..]);
+        let recorded = self.plan.inner.recorded(n);
         let (p, bodies) = (&mut *w.particles, &mut self.bodies);
-        let worst = match (L::ROTATES, uniform) {
-            (true, Some(g)) => kick_drift_pack::<B, true, true>(p, bodies, reference, g, h, dt, body, cuts),
-            (false, Some(g)) => kick_drift_pack::<B, false, true>(p, bodies, reference, g, h, dt, body, cuts),
-            (true, None) => kick_drift_pack::<B, true, false>(p, bodies, reference, (1.0, &[]), h, dt, body, cuts),
-            (false, None) => kick_drift_pack::<B, false, false>(p, bodies, reference, (1.0, &[]), h, dt, body, cuts),
+        let (worst, swept) = match (L::ROTATES, uniform) {
+            (true, Some(g)) => kick_drift_pack::<B, true, true>(p, bodies, reference, recorded, g, h, dt, body, cuts),
+            (false, Some(g)) => kick_drift_pack::<B, false, true>(p, bodies, reference, recorded, g, h, dt, body, cuts),
+            (true, None) => {
+                kick_drift_pack::<B, true, false>(p, bodies, reference, recorded, (1.0, &[]), h, dt, body, cuts)
+            }
+            (false, None) => {
+                kick_drift_pack::<B, false, false>(p, bodies, reference, recorded, (1.0, &[]), h, dt, body, cuts)
+            }
         };
         if worst.is_none_or(|m| self.neighbors.exceeded(m)) {
             self.rebuild_neighbors(w.particles, w.walls);
         }
-        self.force_pass(w, Some((h, body)), false);
+        self.force_pass(w, Some((h, body)), false, Some(swept));
     }
 
     fn rebuild_neighbors(&mut self, p: &Particles, walls: &BoxWalls) {
@@ -226,12 +235,13 @@ impl<L: ContactLaw> Stepper<L> {
 
     /// Contact forces and torques of the current state into `particles.force/torque`, no kick.
     pub(crate) fn compute_forces(&mut self, w: World) {
-        self.force_pass::<NoGravity>(w, None, true);
+        self.force_pass::<NoGravity>(w, None, true, None);
     }
 
     /// The force pass, and with `kick` = (h, body force) the second half kick fused into it;
-    /// `pack`: the bodies are packed first (else they are already).
-    fn force_pass<B: BodyForce>(&mut self, w: World, kick: Option<(f64, &B)>, pack: bool) {
+    /// `pack`: the bodies are packed first (else they are already); `swept`: what the
+    /// kick-drift pass measured of them for the inner list.
+    fn force_pass<B: BodyForce>(&mut self, w: World, kick: Option<(f64, &B)>, pack: bool, swept: Option<inner::Swept>) {
         let policy = self.policy(&w);
         if pack {
             body::pack(w.particles, &mut self.bodies, policy.stealing());
@@ -265,12 +275,12 @@ impl<L: ContactLaw> Stepper<L> {
         // The one match on the container's kind: each kind's pass is compiled apart.
         let parallel = policy.forces();
         match w.shape {
-            None => forces::compute::<L, B, _>(&inp, &side::NoSide, &mut self.plan, out, kick, parallel),
-            Some(Shape::Cylinder(c)) => forces::compute::<L, B, _>(&inp, c, &mut self.plan, out, kick, parallel),
+            None => forces::compute::<L, B, _>(&inp, &side::NoSide, &mut self.plan, out, kick, swept, parallel),
+            Some(Shape::Cylinder(c)) => forces::compute::<L, B, _>(&inp, c, &mut self.plan, out, kick, swept, parallel),
             Some(Shape::Mesh(m)) => {
                 let grid = self.mesh_grid.as_ref().expect("a mesh's grid is built with the stepper");
                 let side = side::MeshSide { wall: m, grid };
-                forces::compute::<L, B, _>(&inp, &side, &mut self.plan, out, kick, parallel)
+                forces::compute::<L, B, _>(&inp, &side, &mut self.plan, out, kick, swept, parallel)
             }
         }
     }
@@ -342,18 +352,74 @@ mod tests {
         })
     }
 
+    /// 60 particles by three walls of a closed box (the floor, the side x = hi, the side
+    /// y = lo), each at its own gap from it, from touching by 2e-4 r to apart by 3e-2 r (the
+    /// law's reach is 1e-2 r), moving towards it at 0.01-1 m/s: 40 steps of 1e-8 s under
+    /// gravity, with the faces' contacts looked for out to the law's reach (`wide`) or only
+    /// out to the speeds' bound (`super::pairs::wall_reach`).
+    fn by_the_walls(wide: bool) -> (Particles, Vec<[<HertzLaw as crate::contact::ContactLaw>::History; 6]>, usize) {
+        super::pairs::WIDE_WALL_REACH.store(wide, Ordering::Relaxed);
+        let (r, side) = (1e-5, 40.0 * 1e-5);
+        let mut u = super::lanes::tests::uniform(0x5851_f42d_4c95_7f2d);
+        let (mut pos, mut vel, mut gaps) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..60 {
+            let gap = r * if k % 7 == 0 { -2e-4 * u() } else { 10f64.powf(-5.0 + 3.5 * u()) };
+            let speed = 10f64.powf(-2.0 + 2.0 * u());
+            let (a, b) = ((2 + 3 * (k / 3 % 10)) as f64 * r, (5 + 3 * (k / 30)) as f64 * r);
+            let (x, v) = match k % 3 {
+                0 => (Vec3::new(a, b, r + gap), Vec3::new(0.0, 0.0, -speed)),
+                1 => (Vec3::new(side - r - gap, a, b + 3.0 * r), Vec3::new(speed, 0.0, 0.0)),
+                _ => (Vec3::new(a + 3.0 * r, r + gap, b + 3.0 * r), Vec3::new(0.0, -speed, 0.0)),
+            };
+            pos.push(x);
+            vel.push(v + Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 0.1 * speed);
+            gaps.push(gap);
+        }
+        let n = pos.len();
+        let mut p = Particles::new(pos, vec![r; n], vec![0; n], &[Material::paper()]).unwrap();
+        p.vel = vel;
+        p.sync_predicted();
+        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
+            (0.3, 0.3)
+        })
+        .unwrap();
+        let walls = BoxWalls::closed(Aabb::from_size(side, side, side));
+        let settings = Settings { dt: 1e-8, skin: 0.3 * r, max_radius: 0.0 };
+        let mut sim = Simulation::<HertzLaw>::new(p, walls, t, settings).unwrap();
+        for _ in 0..40 {
+            sim.step(&Gravity::earth(), &mut NoGrowth);
+        }
+        super::pairs::WIDE_WALL_REACH.store(false, Ordering::Relaxed);
+        // Those the speeds' bound (2 (1 m/s) dt at most) leaves out where the law's reach does not.
+        let between = gaps.iter().filter(|&&g| g > 2.5e-8 && g < 1e-7).count();
+        (sim.particles.clone(), sim.state().wall_history, between)
+    }
+
+    #[test]
+    fn wall_contacts_looked_for_only_as_far_as_the_speeds_reach_give_the_same_bits() {
+        let (wide, wide_history, between) = by_the_walls(true);
+        let (tight, tight_history, _) = by_the_walls(false);
+        assert!(between >= 5, "particles within the law's reach but beyond the speeds' ({between})");
+        assert!(wide_history.iter().filter(|h| h.iter().any(|h| *h != Default::default())).count() >= 10, "contacts");
+        assert!(wide.pos == tight.pos && wide.vel == tight.vel && wide.omega == tight.omega);
+        assert!(wide.force == tight.force && wide.torque == tight.torque);
+        assert!(wide_history == tight_history, "wall histories");
+    }
+
     #[test]
     fn the_dense_and_sparse_ways_of_pass_1_give_the_same_bits() {
         for grow in [false, true] {
             let dense = run(1, 1, grow);
             let sparse = run(2, 1, grow);
             let no_inner = run(3, 1, grow);
+            let own_sweep = run(4, 1, grow);
             let chosen = run(0, 2, grow);
             super::pairs::FORCED_WAY.store(0, Ordering::Relaxed);
             assert!(dense.1.iter().any(|&b| b != 0), "contacts with tangential history");
             for (name, other) in [
                 ("sparse", &sparse),
                 ("sparse without the inner list", &no_inner),
+                ("sparse, the inner list planned from its own sweep", &own_sweep),
                 ("each block's choice, two threads", &chosen),
             ] {
                 let name = format!("{name}, growing: {grow}");

@@ -16,15 +16,17 @@ use crate::neighbor::NeighborList;
 
 /// Runs pass 1 over every block: forces and torques of the pairs (`span` holds the
 /// particles' force and torque arrays, the pairs' histories, the cross slots and the inner
-/// list's candidates; `inner` the inner list's reference).
+/// list's candidates; `inner` the inner list's reference, `swept` what the kick-drift pass
+/// measured for it). Returns the square of the largest contact speed.
 pub(super) fn pass<L: ContactLaw>(
     inp: &Inputs,
     span: Span<L::History>,
     inner: &mut inner::Reference,
+    swept: Option<inner::Swept>,
     cross_start: &[u32],
     cuts: &[usize],
     parallel: bool,
-) {
+) -> f64 {
     let forced = forced_way();
     let nl = inp.nl;
     let blocks = 0..inp.bodies.len().div_ceil(BLOCK);
@@ -37,8 +39,9 @@ pub(super) fn pass<L: ContactLaw>(
             if is_sparse(near, pairs as u32) { pairs } else { 0 }
         })
         .sum();
-    let wanted = forced == 2 || forced == 0 && 2 * sparse_pairs >= nl.len().max(1);
-    let pass = inner.plan(inp.bodies, (nl.skin(), inp.dt, inp.reach), wanted, |v2| pair_reach::<L>(inp, v2));
+    let wanted = matches!(forced, 2 | 4) || forced == 0 && 2 * sparse_pairs >= nl.len().max(1);
+    let swept = swept.filter(|_| forced != 4);
+    let pass = inner.plan(inp.bodies, (nl.skin(), inp.dt, inp.reach), wanted, swept, |v2| pair_reach::<L>(inp, v2));
     for_blocks(
         span,
         blocks,
@@ -48,6 +51,7 @@ pub(super) fn pass<L: ContactLaw>(
         cuts,
         parallel,
     );
+    pass.speed2
 }
 
 /// The listed pairs of block `b` of a bed of `n` particles.
@@ -64,13 +68,36 @@ fn block_pair_count(nl: &NeighborList, b: usize, n: usize) -> usize {
 /// (a growth between collisions, a bed near rest) this culls the pairs that have just
 /// parted, a third of the listed pairs in the middle of a GP1 growth.
 fn pair_reach<L: ContactLaw>(inp: &Inputs, v2: f64) -> f64 {
+    window_reach::<L>(inp, v2.sqrt())
+}
+
+/// The separation from a box face beyond which a particle's contact with it is not
+/// evaluated this step (`v2`: as for [`pair_reach`]): as there, the law's reach, and for a
+/// law that acts only through its edge window no more than that window can be. A wall
+/// contact's window is 0.5 |v_n| dt, with |v_n| <= |v| + |v_wall| (the rotation adds
+/// nothing along an axis normal), and the bound below is four times that. In the middle of
+/// a GP1 growth a few hundred particles lie on the floor within the law's reach and two
+/// dozen touch it: the others' six faces had cost 15% of a step.
+pub(super) fn wall_reach<L: ContactLaw>(inp: &Inputs, v2: f64) -> f64 {
+    #[cfg(test)]
+    if WIDE_WALL_REACH.load(std::sync::atomic::Ordering::Relaxed) {
+        return inp.reach;
+    }
+    let walls = inp.walls;
+    let wall_speed = (0..6).filter(|&f| walls.active[f]).fold(0.0, |m: f64, f| m.max(walls.velocity(f).norm()));
+    window_reach::<L>(inp, v2.sqrt() + wall_speed)
+}
+
+/// The law's reach, and for a law that is not adhesive at most 2 `speed` dt.
+#[inline]
+fn window_reach<L: ContactLaw>(inp: &Inputs, speed: f64) -> f64 {
     if L::ADHESIVE {
         return inp.reach;
     }
     // A NaN speed leaves the law's reach (`f64::max` drops NaN; `min` keeps the finite side).
-    // The floor keeps a pair that touches by a rounding error listed in a bed at rest, as
-    // the law's reach did.
-    inp.reach.min(2.0 * v2.sqrt() * inp.dt).max(1e-6 * inp.reach)
+    // The floor keeps a contact that touches by a rounding error evaluated in a bed at rest,
+    // as the law's reach did.
+    inp.reach.min(2.0 * speed * inp.dt).max(1e-6 * inp.reach)
 }
 
 /// A run of whole blocks of pass 1's outputs.
@@ -138,7 +165,7 @@ fn block_pairs<L: ContactLaw>(inp: &Inputs, pass: Plan, span: Span<L::History>) 
     // out first. Both ways give the same bits (the other pairs add nothing either way).
     let sparse = match forced_way() {
         1 => false,
-        2 | 3 => true,
+        2..=4 => true,
         _ => is_sparse(span.near[0], pairs as u32),
     };
     // Each way compiled apart: inlined into one function, the sparse way's code made the
@@ -442,10 +469,16 @@ fn evaluate_near<L: ContactLaw>(
 }
 
 /// For tests: 0 lets each block choose its way, 1 makes every block take the dense way, 2
-/// the sparse one with the inner list, 3 the sparse one without (safe beside other tests:
-/// every way gives the same bits).
+/// the sparse one with the inner list, 3 the sparse one without, 4 the sparse one with the
+/// inner list planned from its own sweep over the bodies rather than the kick-drift pass's
+/// (safe beside other tests: every way gives the same bits).
 #[cfg(test)]
 pub(super) static FORCED_WAY: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// For tests: the box faces' contacts evaluated out to the law's reach, as before
+/// [`wall_reach`] (safe beside other tests: both give the same bits).
+#[cfg(test)]
+pub(super) static WIDE_WALL_REACH: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Pairs sorted out at a time in a sparse block.
 const CHUNK: usize = 256;
