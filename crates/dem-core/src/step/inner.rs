@@ -134,7 +134,7 @@ impl Reference {
         }
         // The approach of two surfaces per pass, at most: twice the fastest particle's
         // drift, and in the period just ended the worst measured (growth included).
-        let (v2, mut motion) = if self.valid && self.pos.len() == bodies.len() {
+        let (v2, mut motion) = if self.recorded(bodies.len()).is_some() {
             let (v2, worst) = match swept {
                 Some(Swept { speed2, moved: Some((worst, number)) }) if number == self.number => (speed2, worst),
                 _ => {
