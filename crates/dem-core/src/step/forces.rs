@@ -80,14 +80,25 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
     if parallel {
         plan.cuts(inp.nl, n);
     }
-    let ForcePlan { cross_start, cross_col_start, cross_col, cross, cuts, near, candidates, candidate_count, inner } =
-        plan;
+    let ForcePlan {
+        cross_start,
+        cross_col_start,
+        cross_col,
+        cross,
+        cross_live,
+        cuts,
+        near,
+        candidates,
+        candidate_count,
+        inner,
+    } = plan;
     let span = pairs::Span {
         first_block: 0,
         force: &mut *out.force,
         torque: &mut *out.torque,
         history: out.history,
         cross,
+        live: cross_live,
         near,
         candidates,
         candidate_count,
@@ -104,5 +115,18 @@ pub(crate) fn compute<L: ContactLaw, B: BodyForce, S: SideWall>(
         plate_force: out.plate_force,
         kick: None,
     };
-    gather::pass::<L, B, S>(inp, side, part, kick, wall_reach, cross_col_start, cross_col, cross, cuts, parallel);
+    gather::pass::<L, B, S>(
+        inp,
+        side,
+        part,
+        kick,
+        wall_reach,
+        cross_col_start,
+        cross_col,
+        cross,
+        cross_live,
+        near,
+        cuts,
+        parallel,
+    );
 }

@@ -16,9 +16,16 @@ use crate::effects::BodyForce;
 use crate::math::{Aabb, Vec3};
 use crate::walls::{FACES, SideContacts, TOP};
 
+/// Quiet fours are looked for in a block with at most one pair within reach per `LOOK`
+/// particles in pass 1: in a denser block few fours are quiet, and the looking cost the
+/// dense bed 6-10%.
+const LOOK: usize = 4;
+
 /// Runs pass 2 over every block, with the container's side wall `side` (a box:
 /// [`super::side::NoSide`]); a particle farther than `wall_reach` from every box face
-/// (`super::pairs::wall_reach`) has no wall contact this step.
+/// (`super::pairs::wall_reach`) has no wall contact this step. `cross_live` says which
+/// cross slots may hold a non-zero share, `near` how many pairs each block had within reach
+/// in pass 1.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
     inp: &Inputs,
@@ -29,6 +36,8 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
     cross_col_start: &[u32],
     cross_col: &[u32],
     cross: &[CrossOut],
+    cross_live: &[bool],
+    near: &[u32],
     cuts: &[usize],
     parallel: bool,
 ) {
@@ -95,19 +104,19 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                     let end = (begin + BLOCK).min(n);
                     // Particles up to here need no gather and no wall (a quiet four, below).
                     let mut quiet_until = begin;
-                    // Looked for only where cross shares are few (a dense block has about one
-                    // a particle, and no quiet four worth the check).
-                    let look = lanes && 4 * (col_start[end] - col_start[begin]) as usize <= end - begin;
+                    let look = lanes && LOOK * near[(a + begin) / BLOCK] as usize <= end - begin;
                     for l in begin..end {
-                        // Four particles at a time: no cross shares (the slots' starts are
-                        // ascending, so the fourth's end equals the first's start), none
-                        // engaged with or near a wall. Their forces stay as pass 1 left them,
-                        // for the kick after the block; most particles of a loose bed.
+                        // Four particles at a time: no cross share that may be non-zero (the
+                        // four's slots are the run from the first's start to the fourth's end),
+                        // none engaged with or near a wall. Their forces stay as pass 1 left
+                        // them, for the kick after the block; most particles of a loose bed.
                         #[cfg(target_arch = "x86_64")]
                         if look
                             && (l - begin) % 4 == 0
                             && l + 4 <= end
-                            && col_start[l] == col_start[l + 4]
+                            && !cross_col[col_start[l] as usize..col_start[l + 4] as usize]
+                                .iter()
+                                .any(|&c| cross_live[c as usize])
                             && !wall_engaged[l..l + 4].iter().any(|&e| e)
                             // SAFETY: `lanes` holds only where `avx2()` found AVX2.
                             && unsafe { super::lanes::none_near_wall4(&bodies[l..l + 4], &inner) }
@@ -120,7 +129,12 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                             continue;
                         }
                         let (mut f, mut t) = (force[l], torque[l]);
+                        // A zero share is left out: adding it would change nothing, since a
+                        // sum begun at +0 is never -0.
                         for &c in &cross_col[col_start[l] as usize..col_start[l + 1] as usize] {
+                            if !cross_live[c as usize] {
+                                continue;
+                            }
                             let o = &cross[c as usize];
                             f += o.force;
                             if L::ROTATES {

@@ -107,6 +107,8 @@ pub(super) struct Span<'a, H> {
     pub(super) torque: &'a mut [Vec3],
     pub(super) history: &'a mut [H],
     pub(super) cross: &'a mut [CrossOut],
+    /// Per cross slot: whether its share may be non-zero (`super::plan::ForcePlan::cross_live`).
+    pub(super) live: &'a mut [bool],
     /// Per block of the span: its pairs within reach in the last pass.
     pub(super) near: &'a mut [u32],
     /// The inner list's candidates of the span's pairs, and per block their count.
@@ -125,6 +127,7 @@ impl<H> Span<'_, H> {
         let (t0, t1) = self.torque.split_at_mut(first);
         let (h0, h1) = self.history.split_at_mut(pair);
         let (c0, c1) = self.cross.split_at_mut(slot);
+        let (l0, l1) = self.live.split_at_mut(slot);
         let (n0, n1) = self.near.split_at_mut(mid - a);
         let (k0, k1) = self.candidates.split_at_mut(pair);
         let (m0, m1) = self.candidate_count.split_at_mut(mid - a);
@@ -135,6 +138,7 @@ impl<H> Span<'_, H> {
                 torque: t0,
                 history: h0,
                 cross: c0,
+                live: l0,
                 near: n0,
                 candidates: k0,
                 candidate_count: m0,
@@ -145,6 +149,7 @@ impl<H> Span<'_, H> {
                 torque: t1,
                 history: h1,
                 cross: c1,
+                live: l1,
                 near: n1,
                 candidates: k1,
                 candidate_count: m1,
@@ -252,8 +257,8 @@ fn rows<'a, 's, L: ContactLaw>(inp: &Inputs<'a>, span: Span<'s, L::History>) -> 
 /// costs its distances only). Returns how many were within reach.
 #[inline(always)]
 fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
-    let (Rows { a, end, is, js }, Span { force, torque, history: hist, cross, .. }) = (rows, span);
-    let mut cross = cross.iter_mut();
+    let (Rows { a, end, is, js }, Span { force, torque, history: hist, cross, live, .. }) = (rows, span);
+    let mut cross = cross.iter_mut().zip(live.iter_mut());
     let mut pre = [Pre::default(); BATCH];
     let mut within = 0;
     for ((is, js), hist) in is.chunks(BATCH).zip(js.chunks(BATCH)).zip(hist.chunks_mut(BATCH)) {
@@ -264,9 +269,9 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
             for (h, &j) in hist.iter_mut().zip(js) {
                 *h = Default::default();
                 if (j as usize) >= end
-                    && let Some(c) = cross.next()
+                    && let Some((c, live)) = cross.next()
                 {
-                    *c = CrossOut::default();
+                    (*c, *live) = (CrossOut::default(), false);
                 }
             }
             continue;
@@ -275,7 +280,7 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
         let hk: [usize; BATCH] = std::array::from_fn(|l| l);
         evaluate_batch::<L>(inp, reach, wide, is, js, hist, &hk, &mut pre, &mut out, &mut near);
         within += near[..is.len()].iter().filter(|&&n| n).count() as u32;
-        for ((o, &i), &j) in out.iter().zip(is).zip(js) {
+        for (((o, &i), &j), &near) in out.iter().zip(is).zip(js).zip(&near) {
             let li = i as usize - a;
             force[li] += o.force;
             if L::ROTATES {
@@ -287,11 +292,13 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
                 if L::ROTATES {
                     torque[lj] += o.torque_j::<L>();
                 }
-            } else if let Some(c) = cross.next() {
+            } else if let Some((c, live)) = cross.next() {
                 c.force = -o.force;
                 if L::ROTATES {
                     c.torque = o.torque_j::<L>();
                 }
+                // Out of reach, the pair's share is zero.
+                *live = near;
             }
         }
     }
@@ -312,8 +319,8 @@ const SPARSE: u32 = 3;
 /// noted on the way. Returns how many were within reach.
 #[inline(always)]
 fn sparse_pairs<L: ContactLaw>(inp: &Inputs, pass: Plan, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
-    let Span { force, torque, history: hist, cross, candidates, candidate_count, .. } = span;
-    let mut out = Out { a: rows.a, force, torque, cross };
+    let Span { force, torque, history: hist, cross, live, candidates, candidate_count, .. } = span;
+    let mut out = Out { a: rows.a, force, torque, cross, live };
     let count = &mut candidate_count[0];
     if pass.mode == inner::Mode::Use && *count != inner::NONE {
         return sort_candidates::<L>(inp, pass.reach, wide, rows, &mut out, hist, &candidates[..*count as usize]);
@@ -353,7 +360,7 @@ fn sort_candidates<L: ContactLaw>(
             if !within {
                 hist[k] = Default::default();
                 if c.slot != LOCAL {
-                    out.cross[c.slot as usize] = CrossOut::default();
+                    out.clear(c.slot as usize);
                 }
             }
         }
@@ -395,7 +402,7 @@ fn sort_all<L: ContactLaw, const RECORD: bool>(
             if !within {
                 hist[k] = Default::default();
                 if crossing {
-                    out.cross[slot] = CrossOut::default();
+                    out.clear(slot);
                 }
             }
             if RECORD {
@@ -417,6 +424,15 @@ struct Out<'a> {
     force: &'a mut [Vec3],
     torque: &'a mut [Vec3],
     cross: &'a mut [CrossOut],
+    live: &'a mut [bool],
+}
+
+impl Out<'_> {
+    /// Clears cross slot `slot`: its pair is out of reach.
+    #[inline(always)]
+    fn clear(&mut self, slot: usize) {
+        (self.cross[slot], self.live[slot]) = (CrossOut::default(), false);
+    }
 }
 
 /// The pairs `near_k` of a block's rows (`is`, `js`), all within reach, with their cross
@@ -463,6 +479,7 @@ fn evaluate_near<L: ContactLaw>(
                 if L::ROTATES {
                     c.torque = o.torque_j::<L>();
                 }
+                out.live[slots[l] as usize] = true;
             }
         }
     }

@@ -23,6 +23,9 @@ pub(crate) struct ForcePlan {
     pub(super) cross_col_start: Vec<u32>,
     pub(super) cross_col: Vec<u32>,
     pub(super) cross: Vec<CrossOut>,
+    /// Per cross slot: whether its share may be non-zero (false: it is zero, and pass 2
+    /// need not read it). Pass 1 sets it with every share it writes.
+    pub(super) cross_live: Vec<bool>,
     /// Per block: how many of its pairs were within reach in the last pass (which of its
     /// two ways pass 1 takes next, `super::pairs`); u32::MAX after a rebuild.
     pub(super) near: Vec<u32>,
@@ -94,6 +97,8 @@ impl ForcePlan {
             }
         }
         self.cross.resize(slots as usize, CrossOut::default());
+        self.cross_live.clear();
+        self.cross_live.resize(slots as usize, true);
         self.near.clear();
         self.near.resize(blocks, u32::MAX);
         self.candidates.resize(nl.len(), Candidate::default());
