@@ -112,7 +112,7 @@ pub(super) trait LaneLaw: ContactLaw {
     /// AVX2 and FMA.
     unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal;
     /// The tangential spring's stored stretch.
-    fn stretch(h: &Self::History) -> [f64; 3];
+    fn stretch(h: &Self::History) -> &[f64; 3];
     /// A live contact's history: its new stretch, and lane `l` of the normal part's state.
     fn keep(h: &mut Self::History, xi: [f64; 3], n: &Normal, l: usize);
 }
@@ -174,8 +174,8 @@ impl LaneLaw for HertzLaw {
     }
 
     #[inline(always)]
-    fn stretch(h: &Self::History) -> [f64; 3] {
-        h.1.xi
+    fn stretch(h: &Self::History) -> &[f64; 3] {
+        &h.1.xi
     }
 
     #[inline(always)]
@@ -218,8 +218,8 @@ impl LaneLaw for LinearLaw {
     }
 
     #[inline(always)]
-    fn stretch(h: &Self::History) -> [f64; 3] {
-        h.1.xi
+    fn stretch(h: &Self::History) -> &[f64; 3] {
+        &h.1.xi
     }
 
     #[inline(always)]
@@ -321,13 +321,34 @@ impl LaneLaw for JkrLaw {
     }
 
     #[inline(always)]
-    fn stretch(h: &Self::History) -> [f64; 3] {
-        h.1.xi
+    fn stretch(h: &Self::History) -> &[f64; 3] {
+        &h.1.xi
     }
 
     #[inline(always)]
     fn keep(h: &mut Self::History, xi: [f64; 3], n: &Normal, l: usize) {
         *h = (JkrHistory { engaged: true, sqrt_a: n.state[0][l] }, TangentialHistory { xi });
+    }
+}
+
+/// The stored stretches of the four lanes' contacts, as x, y and z lanes: two doubles of each
+/// loaded at once and transposed. (Built from four arrays copied through the stack, each
+/// load waited on the two stores it straddled: the dense and `mid20` steps ran 11-15%
+/// slower.)
+#[inline(always)]
+fn stretch4<K: LaneLaw>(hist: &[K::History], hk: &[usize; 4]) -> (__m256d, __m256d, __m256d) {
+    let s = hk.map(|k| K::stretch(&hist[k]));
+    // SAFETY: each load reads two of an array's three doubles; register operations
+    // otherwise, in the caller's AVX2 context.
+    unsafe {
+        let xy = |l: usize| _mm_loadu_pd(s[l].as_ptr());
+        let even = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy(0)), xy(2));
+        let odd = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy(1)), xy(3));
+        (
+            _mm256_unpacklo_pd(even, odd),
+            _mm256_unpackhi_pd(even, odd),
+            _mm256_setr_pd(s[0][2], s[1][2], s[2][2], s[3][2]),
+        )
     }
 }
 
@@ -608,10 +629,7 @@ unsafe fn contact4<K: LaneLaw>(
         let vty = _mm256_sub_pd(vry, _mm256_mul_pd(vn, ny));
         let vtz = _mm256_sub_pd(vrz, _mm256_mul_pd(vn, nz));
         let (kt, ct) = (normal.kt, normal.ct);
-        let [h0, h1, h2, h3] = hk.map(|k| K::stretch(&hist[k]));
-        let mut ex = _mm256_setr_pd(h0[0], h1[0], h2[0], h3[0]);
-        let mut ey = _mm256_setr_pd(h0[1], h1[1], h2[1], h3[1]);
-        let mut ez = _mm256_setr_pd(h0[2], h1[2], h2[2], h3[2]);
+        let (mut ex, mut ey, mut ez) = stretch4::<K>(hist, hk);
         let len2 = dot(ex, ey, ez, ex, ey, ez);
         let xn = dot(ex, ey, ez, nx, ny, nz);
         let px = _mm256_sub_pd(ex, _mm256_mul_pd(xn, nx));
