@@ -276,11 +276,11 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
             }
             continue;
         }
-        let (mut out, mut near) = ([PairOut::default(); BATCH], [false; BATCH]);
+        let (mut out, mut reached) = ([PairOut::default(); BATCH], [false; BATCH]);
         let hk: [usize; BATCH] = std::array::from_fn(|l| l);
-        evaluate_batch::<L>(inp, reach, wide, is, js, hist, &hk, &mut pre, &mut out, &mut near);
-        within += near[..is.len()].iter().filter(|&&n| n).count() as u32;
-        for (((o, &i), &j), &near) in out.iter().zip(is).zip(js).zip(&near) {
+        evaluate_batch::<L>(inp, reach, wide, is, js, hist, &hk, &mut pre, &mut out, &mut reached);
+        within += reached[..is.len()].iter().filter(|&&n| n).count() as u32;
+        for (((o, &i), &j), &in_reach) in out.iter().zip(is).zip(js).zip(&reached) {
             let li = i as usize - a;
             force[li] += o.force;
             if L::ROTATES {
@@ -298,7 +298,7 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
                     c.torque = o.torque_j::<L>();
                 }
                 // Out of reach, the pair's share is zero.
-                *live = near;
+                *live = in_reach;
             }
         }
     }
