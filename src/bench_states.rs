@@ -13,8 +13,12 @@ use dem_core::simulation::{Settings, Simulation};
 use dem_core::walls::BoxWalls;
 use std::path::PathBuf;
 
-/// Path of an anchor state (`dense_gp1`, `dilute_ff`, `gp1_init`), if the shared data is here.
+/// Path of an anchor state (`dense_gp1`, `dilute_ff`, `gp1_init`), if the shared data is here;
+/// a name ending in `.data` is a data file's path (e.g. a state `examples/growth_window` wrote).
 pub fn anchor_path(name: &str) -> Option<PathBuf> {
+    if name.ends_with(".data") {
+        return Some(PathBuf::from(name)).filter(|p| p.exists());
+    }
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     [root.join("../shared/anchors/data"), root.join("shared/anchors/data")]
         .into_iter()

@@ -306,11 +306,14 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
 }
 
 /// A block whose pairs within reach are fewer than one in `SPARSE` takes them out first
-/// (`sparse_pairs`): in the middle of a growth one in five is, and a batch of eight pairs as
-/// they come held one or more four times in five, each costing the batch's geometry and a
-/// branch on reach. In a dense bed most are, and the sorting would cost more than it saves
-/// (measured: `mid20` 13% faster sorted, the dense bed 12% slower).
-const SPARSE: u32 = 3;
+/// (`sparse_pairs`): in the middle of a growth one in five to two in five are, and a batch
+/// of eight pairs as they come held one or more nearly always, each costing the batch's
+/// geometry and law. In a dense bed most are, and the sorting would cost more than it saves
+/// (measured: `mid20` 13% faster sorted, the dense bed 12% slower). One in two, not one in
+/// three: in a real growth, not a state frozen at rest, the pass's reach (set by the fastest
+/// particle) holds as many pairs about to touch as touching ones, and at 20 ms of the
+/// paper-settings GP1 38% of the pairs were within it (its step 1.23x faster at one in two).
+const SPARSE: u32 = 2;
 
 /// Pass 1 for one block whose pairs are mostly out of reach: those within it are found first,
 /// in pair order, the others' histories and cross shares cleared; then only they are
