@@ -3,10 +3,10 @@
 //! `cargo run --release --example dense_steps -- [steps] [law] [state]` prints
 //! particle-steps/s; law: hertz (default), jkr, linear, frictionless, hertz_cdt, hertz_epsd2
 //! (rolling resistance, mu_r 0.1 between particles and against the walls); state: dense_gp1
-//! (default), dilute_ff, mid10/20/30 or a data file's path; DEM_THREADS (default 1) sets the threads, DEM_NO_SORT keeps the
-//! file's particle order, DEM_SUB_BOX=f keeps the particles of the lower fraction f of the
-//! box along x and y (fewer particles of the same state: whether a step's cost is its
-//! caches'). Used by `benches/compare/peers.sh` and as a profiler target.
+//! (default), dilute_ff, mid10/20/30 or a data file's path; DEM_THREADS (default 1) sets the
+//! threads, DEM_NO_SORT keeps the file's particle order, DEM_SUB_BOX=f keeps the particles of
+//! the lower fraction f of the box along x and y (fewer particles of the same state: whether a
+//! step's cost is its caches'). Used by `benches/compare/peers.sh` and as a profiler target.
 
 use dem_core::contact::{Cdt, ContactLaw, Epsd2, FrictionlessHertzLaw, HertzLaw, JkrLaw, LinearLaw, Rolled};
 use dem_core::effects::{Gravity, NoGrowth};

@@ -11,6 +11,7 @@
 //! rest leaves out.
 
 use dem_core::analysis::AnalysisOptions;
+use dem_core::analysis::sphere_box::sphere_volume;
 use dem_core::case::{read_checkpoint, resume_checkpoint};
 use dem_core::io::initial_state::{InitialState, write_lammps_data};
 use dem_core::protocol::{Observer, SimView, Stage};
@@ -33,13 +34,7 @@ impl Observer for Clock {
                 positions: p.pos.clone(),
                 radii: p.radius.clone(),
                 velocities: Some(p.vel.clone()),
-                densities: Some(
-                    p.mass
-                        .iter()
-                        .zip(&p.radius)
-                        .map(|(m, r)| m / (4.0 / 3.0 * std::f64::consts::PI * r.powi(3)))
-                        .collect(),
-                ),
+                densities: Some(p.mass.iter().zip(&p.radius).map(|(m, &r)| m / sphere_volume(r)).collect()),
                 types: None,
                 bounds: Some(b),
             };
@@ -69,7 +64,10 @@ fn main() {
     let wanted = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
     let threads = std::env::var("DEM_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(1);
     let path = std::path::Path::new(path);
-    let mut cp = read_checkpoint(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut cp = read_checkpoint(path).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2)
+    });
     let scratch = std::env::temp_dir().join(format!("dem-growth-window-{}", std::process::id()));
     std::fs::create_dir_all(&scratch).expect("scratch folder");
     cp.result = scratch.join("window.h5");
@@ -77,8 +75,14 @@ fn main() {
     let mut clock = Clock { wanted, last: None, rows: Vec::new(), builds: 0, particles: 0, write_state };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     // Stopped by the clock once it has its samples: the run reports itself interrupted.
-    let _ = pool.install(|| resume_checkpoint(cp, path, &mut clock, &AnalysisOptions::default()));
+    let ended = pool.install(|| resume_checkpoint(cp, path, &mut clock, &AnalysisOptions::default()));
     let _ = std::fs::remove_dir_all(&scratch);
+    if let Err(e) = ended
+        && clock.rows.is_empty()
+    {
+        eprintln!("{}: the run stopped before its second sample: {e}", path.display());
+        std::process::exit(1);
+    }
     println!("{} particles, {threads} thread(s)", clock.particles);
     println!("{:>12} {:>14} {:>9} {:>7}", "sim_time_s", "particle-st/s", "contacts", "builds");
     for (t, rate, contacts, builds) in &clock.rows {

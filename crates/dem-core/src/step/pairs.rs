@@ -312,7 +312,7 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
 /// (measured: `mid20` 13% faster sorted, the dense bed 12% slower). One in two, not one in
 /// three: in a real growth, not a state frozen at rest, the pass's reach (set by the fastest
 /// particle) holds as many pairs about to touch as touching ones, and at 20 ms of the
-/// paper-settings GP1 38% of the pairs were within it (its step 1.23x faster at one in two).
+/// paper-settings GP1 38% of the pairs were within it (its step 1.22x faster at one in two).
 const SPARSE: u32 = 2;
 
 /// Pass 1 for one block whose pairs are mostly out of reach: those within it are found first,
