@@ -178,7 +178,7 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                         inv_inertia[l] = sphere.inv_inertia;
                     }
                     let x = pos[l];
-                    bodies[l] = Body::new(x, radius[l], vp, mass[l], wp, material[l]);
+                    bodies[l] = Body::new(x, radius[l], vp, mass[l], wp, material[l], dt);
                     let mut here = Maxima { speed2: vp.norm_squared(), ..Maxima::default() };
                     if checked {
                         here.list = displacement(&x, &ref_pos[l], radius[l], ref_radius[l]);

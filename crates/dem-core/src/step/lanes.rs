@@ -139,16 +139,16 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
             } else {
                 (_mm256_loadu_pd(s.radius.as_ptr().add(p)), _mm256_loadu_pd(s.mass.as_ptr().add(p)))
             };
+            let vp2 = norm_squared4(vps);
             let xq = quads_of(xs, r);
             let vq = quads_of(vps, m);
-            let wq = quads_of(wps, zero);
+            let wq = quads_of(wps, material_travel(s.material.as_ptr().add(p), vp2, dtv));
             for j in 0..4 {
-                // A body is 12 doubles: [pos radius] [vel mass] [omega material+padding].
+                // A body is 12 doubles: [pos radius] [vel mass] [omega material+travel].
                 let b = bodies.add(12 * (p + j));
                 _mm256_store_pd(b, xq[j]);
                 _mm256_store_pd(b.add(4), vq[j]);
                 _mm256_store_pd(b.add(8), wq[j]);
-                *(b.add(11) as *mut u16) = *s.material.get_unchecked(p + j);
             }
             // Moved::max: b > a ? b : a, so a NaN already held stays.
             let (dist2, growth) = displacement4(xs, xr.add(k), r, s.ref_radius.as_ptr().add(p));
@@ -159,7 +159,7 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
                 inner_d = _mm256_max_pd(dist2, inner_d);
                 inner_g = _mm256_max_pd(growth, inner_g);
             }
-            speed2 = _mm256_max_pd(norm_squared4(vps), speed2);
+            speed2 = _mm256_max_pd(vp2, speed2);
         }
     }
     let lanes = |a: __m256d| {
@@ -177,6 +177,23 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
         })
     });
     (4 * quads, most)
+}
+
+/// The last double of four bodies' third row: the material (bytes 0-1) and the travel
+/// (bytes 4-7, an f32; 2-3 zero) of each, from four materials at `material` and the
+/// squares of the speeds `speed2`, as `super::body::travel` one at a time.
+///
+/// # Safety
+/// `material` must point to four u16.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn material_travel(material: *const u16, speed2: __m256d, dt: __m256d) -> __m256d {
+    let travel = _mm256_cvtpd_ps(_mm256_mul_pd(_mm256_sqrt_pd(speed2), dt));
+    let travel = _mm256_slli_epi64::<32>(_mm256_cvtepu32_epi64(_mm_castps_si128(travel)));
+    // SAFETY: four u16 are the eight bytes loaded.
+    let material = _mm256_cvtepu16_epi64(unsafe { _mm_loadl_epi64(material as *const __m128i) });
+    _mm256_castsi256_pd(_mm256_or_si256(travel, material))
 }
 
 /// Four particles' squared norms of a triple-pattern vector, (x^2 + y^2) + z^2 as
@@ -397,11 +414,13 @@ pub(super) mod tests {
         }
     }
 
-    /// A body's fields as bits: 11 doubles (pos, radius, vel, mass, omega) and the material.
-    fn bits(b: &Body) -> ([u64; 11], u16) {
+    /// A body's fields as bits: 11 doubles (pos, radius, vel, mass, omega), the material
+    /// and the travel.
+    fn bits(b: &Body) -> ([u64; 11], u16, u32) {
         let p = b as *const Body as *const f64;
         // SAFETY: Body is repr(C): eleven f64 fields, then the u16 at byte 88.
-        unsafe { (std::array::from_fn(|i| (*p.add(i)).to_bits()), *(p.add(11) as *const u16)) }
+        let fields = unsafe { (std::array::from_fn(|i| (*p.add(i)).to_bits()), *(p.add(11) as *const u16)) };
+        (fields.0, fields.1, b.travel.to_bits())
     }
 
     /// Whether these tests can run here; says why not when they cannot.
@@ -496,7 +515,8 @@ pub(super) mod tests {
                 } else {
                     (radius[l], mass[l])
                 };
-                let body = Body::new(x, radius, v + dv, mass, w + dw, material[l]);
+                let body = Body::new(x, radius, v + dv, mass, w + dw, material[l], dt);
+                assert!(body.travel > 0.0, "body {l} moves");
                 assert_eq!(bits(&bodies[l]), bits(&body), "body {l}");
                 let displacement = crate::neighbor::displacement;
                 expected = expected.max(Maxima {
@@ -544,7 +564,7 @@ pub(super) mod tests {
             .map(|_| {
                 let x = Vec3::new(next(), next(), next()) * 1.1 - Vec3::repeat(0.05);
                 let x = if next() < 0.7 { Vec3::repeat(0.5) + (x - Vec3::repeat(0.5)) * 0.6 } else { x };
-                Body::new(x, 0.12 * next(), Vec3::zeros(), 1.0, Vec3::zeros(), 0)
+                Body::new(x, 0.12 * next(), Vec3::zeros(), 1.0, Vec3::zeros(), 0, 1.0)
             })
             .collect();
         let (mut quiet, mut busy) = (0, 0);

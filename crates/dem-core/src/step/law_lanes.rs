@@ -17,7 +17,7 @@ use std::arch::x86_64::*;
 
 use super::body::Body;
 use super::forces::Inputs;
-use super::pairs::{BATCH, PairOut};
+use super::pairs::{BATCH, PairOut, Reach};
 use crate::contact::normal::{JkrHistory, StiffnessCache};
 use crate::contact::{ContactLaw, HertzLaw, Jkr, JkrLaw, LinearLaw, TangentialHistory};
 use crate::material::{PairParams, PairTable};
@@ -61,7 +61,7 @@ pub(super) fn windowed<L: ContactLaw>() -> bool {
 #[inline(always)]
 pub(super) unsafe fn groups<K: LaneLaw>(
     inp: &Inputs,
-    reach: f64,
+    reach: Reach,
     is: &[u32],
     js: &[u32],
     hk: &[usize; BATCH],
@@ -396,7 +396,7 @@ pub(super) struct Quad {
 pub(super) unsafe fn law4<K: LaneLaw>(
     bodies: &[Body],
     q: &Quad,
-    reach: f64,
+    reach: Reach,
     table: &PairTable,
     hist: &mut [K::History],
     dt: f64,
@@ -405,7 +405,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
 ) -> u32 {
     let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
     // SAFETY: the caller has AVX2 and FMA.
-    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach) };
+    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach, !K::ADHESIVE) };
     let p = Params::of(table, &bi, &bj);
     // SAFETY: as above.
     unsafe { contact4::<K>(&g, &p, hist, &q.hk, q.n, dt, out, near) }.left
@@ -511,20 +511,21 @@ struct Geometry4 {
 }
 
 /// The geometry of four pairs of bodies, as `batch_geometry` computes it; lanes `n..`
-/// are out of reach.
+/// are out of reach. `travels`: whether the pairs' reach is bounded by their travels
+/// ([`Reach::of`] for a law that is not adhesive).
 ///
 /// # Safety
 /// AVX2 and FMA.
 #[inline(always)]
-unsafe fn pair_geometry(bi: &[&Body; 4], bj: &[&Body; 4], n: usize, reach: f64) -> Geometry4 {
+unsafe fn pair_geometry(bi: &[&Body; 4], bj: &[&Body; 4], n: usize, reach: Reach, travels: bool) -> Geometry4 {
     // SAFETY: each row is 4 doubles of a 32-byte aligned `Body` (repr(C): pos, radius,
-    // vel, mass, omega, material and padding); the last lane of the third row is not used.
+    // vel, mass, omega, material and travel).
     let [xi, yi, zi, ri] = unsafe { rows(bi, 0) };
     let [vxi, vyi, vzi, mi] = unsafe { rows(bi, 4) };
-    let [wxi, wyi, wzi, _] = unsafe { rows(bi, 8) };
+    let [wxi, wyi, wzi, ei] = unsafe { rows(bi, 8) };
     let [xj, yj, zj, rj] = unsafe { rows(bj, 0) };
     let [vxj, vyj, vzj, mj] = unsafe { rows(bj, 4) };
-    let [wxj, wyj, wzj, _] = unsafe { rows(bj, 8) };
+    let [wxj, wyj, wzj, ej] = unsafe { rows(bj, 8) };
     // SAFETY: register operations only, in the caller's AVX2 context.
     unsafe {
         let (dx, dy, dz) = (_mm256_sub_pd(xj, xi), _mm256_sub_pd(yj, yi), _mm256_sub_pd(zj, zi));
@@ -553,7 +554,15 @@ unsafe fn pair_geometry(bi: &[&Body; 4], bj: &[&Body; 4], n: usize, reach: f64) 
         let sy = _mm256_add_pd(_mm256_mul_pd(l_i, wyi), _mm256_mul_pd(l_j, wyj));
         let sz = _mm256_add_pd(_mm256_mul_pd(l_i, wzi), _mm256_mul_pd(l_j, wzj));
         let (cx, cy, cz) = cross(sx, sy, sz, nx, ny, nz);
-        let far = _mm256_add_pd(touch, _mm256_set1_pd(reach));
+        let cap = _mm256_set1_pd(reach.cap);
+        // `Reach::of`: min keeps the cap where the sum is NaN, as `f64::min` does.
+        let reach = if travels {
+            let sum = _mm256_add_pd(travel(ei), travel(ej));
+            _mm256_max_pd(_mm256_min_pd(sum, cap), _mm256_set1_pd(reach.floor))
+        } else {
+            cap
+        };
+        let far = _mm256_add_pd(touch, reach);
         Geometry4 {
             nx,
             ny,
@@ -776,6 +785,17 @@ unsafe fn rows(b: &[&Body; 4], offset: usize) -> [__m256d; 4] {
     }
 }
 
+/// Four bodies' travels (`Body::travel`, as f64) from their third rows' last lanes.
+#[inline(always)]
+fn travel(last: __m256d) -> __m256d {
+    // SAFETY: register operations only, in the caller's AVX2 context. The travel is the
+    // high half of each lane.
+    unsafe {
+        let high = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(last), _mm256_setr_epi32(1, 3, 5, 7, 1, 3, 5, 7));
+        _mm256_cvtps_pd(_mm_castsi128_ps(_mm256_castsi256_si128(high)))
+    }
+}
+
 /// The spring's stretch back from the capped force `t` (and the dashpot's share `c`):
 /// -(t + c) / kt where `springy`, else zero.
 #[inline(always)]
@@ -869,7 +889,8 @@ mod tests {
     /// so the linear law's stiffness comes from its cache): each lane's force, torque arms
     /// and history are the pair-by-pair code's bit for bit, and the kernel leaves to the
     /// caller exactly the pairs in their edge window, untouched.
-    fn same_bits<K: LaneLaw>(surface_energy: f64, reach: f64, history: impl Fn([f64; 3], usize) -> K::History) {
+    fn same_bits<K: LaneLaw>(surface_energy: f64, cap: f64, history: impl Fn([f64; 3], usize) -> K::History) {
+        let reach = Reach { cap, floor: 1e-6 * cap };
         let hard = Material { surface_energy, ..Material::paper() };
         let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..hard };
         let table =
@@ -896,8 +917,10 @@ mod tests {
                 1 | 2 => 1e-3 * r * (0.1 + w()),
                 3 if k % 27 == 3 => 1e-9 * r,
                 3 => 1e-4 * r,
-                4 => -0.5 * reach,
-                5 => -2.0 * reach,
+                // Apart within the travels' bound, and within the cap beyond it.
+                4 if k % 18 == 13 => -0.5 * (vi.norm() + vj.norm()) * dt,
+                4 => -0.5 * cap,
+                5 => -2.0 * cap,
                 6 => ri + rj,
                 7 if k % 45 == 7 => 1e-13,
                 _ => 3e-4 * r,
@@ -906,8 +929,8 @@ mod tests {
             let pj = pi + dir * (ri + rj - overlap);
             let (mi, mj) = (1e-11 * (1.0 + w()), 1e-11 * (1.0 + w()));
             let (ma, mb) = ((k % 5 == 0) as u16, (k % 7 == 0) as u16);
-            bodies.push(Body::new(pi, ri, vi, mi, wi, ma));
-            bodies.push(Body::new(pj, rj, vj, mj, wj, mb));
+            bodies.push(Body::new(pi, ri, vi, mi, wi, ma, dt));
+            bodies.push(Body::new(pj, rj, vj, mj, wj, mb, dt));
             let t = unit();
             let tangent = t - t.dot(&dir) * dir;
             let xi = match k % 4 {
@@ -918,7 +941,7 @@ mod tests {
             };
             hist.push(history(xi.into(), k));
         }
-        let (mut taken, mut declined) = (0, 0);
+        let (mut taken, mut declined, mut culled) = (0, 0, 0);
         let mut k0 = 0;
         while k0 < n_pairs {
             let m = 1 + (k0 / 4) % 4;
@@ -950,6 +973,7 @@ mod tests {
                 let name = K::name();
                 for l in 0..m {
                     let edge = K::WINDOWED && in_window(&pre[l]);
+                    culled += (!pre[l].near && pre[l].g.overlap > -cap) as usize;
                     let done = left >> l & 1 == 0;
                     assert_eq!(done, !edge, "{name}, pair {}: left to the caller iff in its edge window", k0 + l);
                     let k = k0 + l;
@@ -980,6 +1004,9 @@ mod tests {
             }
             k0 += m;
         }
-        assert!(taken > 500 && (declined > 0) == K::WINDOWED, "{}: {taken} pairs in lanes, {declined} left", K::name());
+        let name = K::name();
+        assert!(taken > 500 && (declined > 0) == K::WINDOWED, "{name}: {taken} pairs in lanes, {declined} left");
+        // Within the cap, beyond the travels' bound: only a law that is not adhesive culls.
+        assert_eq!(culled > 0, !K::ADHESIVE, "{name}: {culled} pairs culled by their travels");
     }
 }

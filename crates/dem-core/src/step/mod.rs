@@ -244,7 +244,7 @@ impl<L: ContactLaw> Stepper<L> {
     fn force_pass<B: BodyForce>(&mut self, w: World, kick: Option<(f64, &B)>, pack: bool, swept: Option<inner::Swept>) {
         let policy = self.policy(&w);
         if pack {
-            body::pack(w.particles, &mut self.bodies, policy.stealing());
+            body::pack(w.particles, &mut self.bodies, w.dt, policy.stealing());
         }
         let inp = forces::Inputs {
             bodies: &self.bodies,
@@ -393,6 +393,65 @@ mod tests {
         // Those the speeds' bound (2 (1 m/s) dt at most) leaves out where the law's reach does not.
         let between = gaps.iter().filter(|&&g| g > 2.5e-8 && g < 1e-7).count();
         (sim.particles.clone(), sim.state().wall_history, between)
+    }
+
+    /// 60 pairs of particles of radius r, far from each other, each pair head on at its own
+    /// gap (from touching by 2e-4 r to apart by 3e-2 r; the law's reach is 1e-2 r) and its
+    /// own closing speed (1e-4 to 1 m/s), and a lone particle at 1 m/s that sets the pass's
+    /// cap: 40 steps of 1e-8 s under gravity, with the pairs evaluated out to the law's
+    /// reach (`wide`) or only out to their own travels' bound (`super::pairs::Reach`).
+    /// Returns the particles, the pairs' histories and how many pairs lie within the cap
+    /// but beyond their travels.
+    fn pairs_at_their_gaps(wide: bool) -> (Particles, Vec<<HertzLaw as crate::contact::ContactLaw>::History>, usize) {
+        super::pairs::WIDE_PAIR_REACH.store(wide, Ordering::Relaxed);
+        let (r, dt) = (1e-5, 1e-8);
+        let mut u = super::lanes::tests::uniform(0x9e37_79b9_7f4a_7c15);
+        let (mut pos, mut vel, mut between) = (Vec::new(), Vec::new(), 0);
+        for k in 0..61usize {
+            let centre =
+                Vec3::new((k % 4) as f64, (k / 4 % 4) as f64, (k / 16) as f64) * 6.0 * r + Vec3::repeat(4.0 * r);
+            if k == 60 {
+                pos.push(centre);
+                vel.push(Vec3::new(0.0, 1.0, 0.0));
+                continue;
+            }
+            let gap = r * if k % 7 == 0 { -2e-4 * u() } else { 10f64.powf(-5.0 + 3.5 * u()) };
+            let speed = 10f64.powf(-4.0 + 4.0 * u());
+            let dir = Vec3::new(1.0, 0.3 * (u() - 0.5), 0.3 * (u() - 0.5)).normalize();
+            pos.push(centre - (r + 0.5 * gap) * dir);
+            pos.push(centre + (r + 0.5 * gap) * dir);
+            let jitter = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 0.1 * speed;
+            vel.push(0.5 * speed * dir + jitter);
+            vel.push(-0.5 * speed * dir);
+            between += (gap > 1.2 * speed * dt && gap < 2.0 * dt) as usize;
+        }
+        let n = pos.len();
+        let mut p = Particles::new(pos, vec![r; n], vec![0; n], &[Material::paper()]).unwrap();
+        p.vel = vel;
+        p.sync_predicted();
+        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
+            (0.3, 0.3)
+        })
+        .unwrap();
+        let walls = BoxWalls::closed(Aabb::from_size(30.0 * r, 30.0 * r, 30.0 * r));
+        let settings = Settings { dt, skin: 0.3 * r, max_radius: 0.0 };
+        let mut sim = Simulation::<HertzLaw>::new(p, walls, t, settings).unwrap();
+        for _ in 0..40 {
+            sim.step(&Gravity::earth(), &mut NoGrowth);
+        }
+        super::pairs::WIDE_PAIR_REACH.store(false, Ordering::Relaxed);
+        (sim.particles.clone(), sim.state().history, between)
+    }
+
+    #[test]
+    fn pairs_looked_for_only_as_far_as_their_travels_give_the_same_bits() {
+        let (wide, wide_history, between) = pairs_at_their_gaps(true);
+        let (tight, tight_history, _) = pairs_at_their_gaps(false);
+        assert!(between >= 5, "pairs within the cap but beyond their travels ({between})");
+        assert!(wide_history.iter().filter(|h| **h != Default::default()).count() >= 10, "contacts");
+        assert!(wide.pos == tight.pos && wide.vel == tight.vel && wide.omega == tight.omega);
+        assert!(wide.force == tight.force && wide.torque == tight.torque);
+        assert!(wide_history == tight_history, "pair histories");
     }
 
     #[test]

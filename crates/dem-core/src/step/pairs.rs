@@ -71,6 +71,40 @@ fn pair_reach<L: ContactLaw>(inp: &Inputs, v2: f64) -> f64 {
     window_reach::<L>(inp, v2.sqrt())
 }
 
+/// The separation beyond touch within which a listed pair is evaluated this step: at most
+/// the pass's reach `cap` ([`pair_reach`]), and for a law that is not adhesive at most the
+/// two bodies' travels together (`Body::travel`), with the same floor. A pair's window
+/// is 0.5 |v_n| dt <= 0.5 (|v_i| + |v_j|) dt, half that sum. In a growing bed the fastest
+/// particle sets the cap, and at 20 ms of the paper-settings GP1 as many pairs lay apart
+/// within it as touched; the travels of the slower pairs cull those.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Reach {
+    pub(super) cap: f64,
+    pub(super) floor: f64,
+}
+
+impl Reach {
+    /// The pass's reach for the cap `cap`.
+    #[inline(always)]
+    pub(super) fn new(inp: &Inputs, cap: f64) -> Self {
+        #[cfg(test)]
+        if WIDE_PAIR_REACH.load(std::sync::atomic::Ordering::Relaxed) {
+            return Reach { cap: inp.reach, floor: inp.reach };
+        }
+        Reach { cap, floor: FLOOR * inp.reach }
+    }
+
+    /// The reach of the pair (`bi`, `bj`) under the law `L`.
+    #[inline(always)]
+    pub(super) fn of<L: ContactLaw>(self, bi: &Body, bj: &Body) -> f64 {
+        if L::ADHESIVE { self.cap } else { self.cap.min(f64::from(bi.travel) + f64::from(bj.travel)).max(self.floor) }
+    }
+}
+
+/// The smallest reach, as a share of the law's: it keeps a contact that touches by a
+/// rounding error evaluated in a bed at rest, as the law's reach did.
+const FLOOR: f64 = 1e-6;
+
 /// The separation from a box face beyond which a particle's contact with it is not
 /// evaluated this step (`v2`: as for [`pair_reach`]): as there, the law's reach, and for a
 /// law that acts only through its edge window no more than that window can be. A wall
@@ -95,9 +129,7 @@ fn window_reach<L: ContactLaw>(inp: &Inputs, speed: f64) -> f64 {
         return inp.reach;
     }
     // A NaN speed leaves the law's reach (`f64::max` drops NaN; `min` keeps the finite side).
-    // The floor keeps a contact that touches by a rounding error evaluated in a bed at rest,
-    // as the law's reach did.
-    inp.reach.min(2.0 * speed * inp.dt).max(1e-6 * inp.reach)
+    inp.reach.min(2.0 * speed * inp.dt).max(FLOOR * inp.reach)
 }
 
 /// A run of whole blocks of pass 1's outputs.
@@ -195,7 +227,7 @@ fn dense_block_body<L: ContactLaw>(inp: &Inputs, pass: Plan, mut span: Span<L::H
         span.candidate_count[0] = inner::NONE;
     }
     let (rows, span) = rows::<L>(inp, span);
-    near[0] = dense_pairs::<L>(inp, pass.reach, lanes::<L>(), rows, span);
+    near[0] = dense_pairs::<L>(inp, Reach::new(inp, pass.reach), lanes::<L>(), rows, span);
 }
 
 #[inline(always)]
@@ -256,7 +288,7 @@ fn rows<'a, 's, L: ContactLaw>(inp: &Inputs<'a>, span: Span<'s, L::History>) -> 
 /// Pass 1 for one block pair by pair, a batch of eight at a time (a batch all out of reach
 /// costs its distances only). Returns how many were within reach.
 #[inline(always)]
-fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
+fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: Reach, wide: bool, rows: Rows, span: Span<L::History>) -> u32 {
     let (Rows { a, end, is, js }, Span { force, torque, history: hist, cross, live, .. }) = (rows, span);
     let mut cross = cross.iter_mut().zip(live.iter_mut());
     let mut pre = [Pre::default(); BATCH];
@@ -265,7 +297,8 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: f64, wide: bool, rows: Rows, 
         // A batch of pairs all out of reach (most of them in a dilute state) costs its
         // distances only: no geometry, no law; its histories and cross shares are cleared.
         // (Short-circuited: in a dense state the first pair is near, and one check is all.)
-        if !is.iter().zip(js).any(|(&i, &j)| near(&inp.bodies[i as usize], &inp.bodies[j as usize], reach)) {
+        if !is.iter().zip(js).any(|(&i, &j)| within_reach::<L>(&inp.bodies[i as usize], &inp.bodies[j as usize], reach))
+        {
             for (h, &j) in hist.iter_mut().zip(js) {
                 *h = Default::default();
                 if (j as usize) >= end
@@ -326,7 +359,8 @@ fn sparse_pairs<L: ContactLaw>(inp: &Inputs, pass: Plan, wide: bool, rows: Rows,
     let mut out = Out { a: rows.a, force, torque, cross, live };
     let count = &mut candidate_count[0];
     if pass.mode == inner::Mode::Use && *count != inner::NONE {
-        return sort_candidates::<L>(inp, pass.reach, wide, rows, &mut out, hist, &candidates[..*count as usize]);
+        let reach = Reach::new(inp, pass.reach);
+        return sort_candidates::<L>(inp, reach, wide, rows, &mut out, hist, &candidates[..*count as usize]);
     }
     let mut total = 0;
     if pass.mode == inner::Mode::Record {
@@ -342,7 +376,7 @@ fn sparse_pairs<L: ContactLaw>(inp: &Inputs, pass: Plan, wide: bool, rows: Rows,
 #[inline(always)]
 fn sort_candidates<L: ContactLaw>(
     inp: &Inputs,
-    reach: f64,
+    reach: Reach,
     wide: bool,
     rows: Rows,
     out: &mut Out,
@@ -357,7 +391,7 @@ fn sort_candidates<L: ContactLaw>(
         let mut m = 0;
         for c in chunk {
             let k = c.k as usize;
-            let within = near(&bodies[is[k] as usize], &bodies[js[k] as usize], reach);
+            let within = within_reach::<L>(&bodies[is[k] as usize], &bodies[js[k] as usize], reach);
             (near_k[m], near_slot[m]) = (c.k, c.slot);
             m += within as usize;
             if !within {
@@ -387,7 +421,7 @@ fn sort_all<L: ContactLaw, const RECORD: bool>(
     candidates: &mut [Candidate],
     total: &mut u32,
 ) -> usize {
-    let (reach, bodies, (is, js)) = (pass.reach, inp.bodies, (rows.is, rows.js));
+    let (reach, bodies, (is, js)) = (Reach::new(inp, pass.reach), inp.bodies, (rows.is, rows.js));
     let (mut near_k, mut near_slot) = ([0u32; CHUNK], [0u32; CHUNK]);
     let mut pre = [Pre::default(); BATCH];
     // The next cross slot: cross pairs take them in pair order.
@@ -398,7 +432,7 @@ fn sort_all<L: ContactLaw, const RECORD: bool>(
         for k in c0..c1 {
             let (bi, bj) = (&bodies[is[k] as usize], &bodies[js[k] as usize]);
             let crossing = js[k] as usize >= rows.end;
-            let within = near(bi, bj, reach);
+            let within = within_reach::<L>(bi, bj, reach);
             let s = if crossing { slot as u32 } else { LOCAL };
             (near_k[m], near_slot[m]) = (k as u32, s);
             m += within as usize;
@@ -445,7 +479,7 @@ impl Out<'_> {
 #[inline(always)]
 fn evaluate_near<L: ContactLaw>(
     inp: &Inputs,
-    reach: f64,
+    reach: Reach,
     wide: bool,
     is: &[u32],
     js: &[u32],
@@ -500,6 +534,11 @@ pub(super) static FORCED_WAY: std::sync::atomic::AtomicU8 = std::sync::atomic::A
 #[cfg(test)]
 pub(super) static WIDE_WALL_REACH: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
+/// For tests: the pairs evaluated out to the law's reach, as before [`pair_reach`] and
+/// [`Reach`] (safe beside other tests: both give the same bits).
+#[cfg(test)]
+pub(super) static WIDE_PAIR_REACH: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// Pairs sorted out at a time in a sparse block.
 const CHUNK: usize = 256;
 
@@ -543,7 +582,7 @@ pub(super) struct Pre {
     l_i: f64,
     l_j: f64,
     materials: (u16, u16),
-    /// Within the law's reach.
+    /// Within its reach this step.
     pub(super) near: bool,
 }
 
@@ -554,11 +593,17 @@ impl Default for Pre {
     }
 }
 
-/// Whether the pair (i, j) is within the law's reach.
+/// Whether the pair (i, j) is within `reach` beyond touch.
 #[inline(always)]
 fn near(bi: &Body, bj: &Body, reach: f64) -> bool {
     let far = bi.radius + bj.radius + reach;
     (bj.pos - bi.pos).norm_squared() < far * far
+}
+
+/// Whether the pair (i, j) is within its reach this step.
+#[inline(always)]
+fn within_reach<L: ContactLaw>(bi: &Body, bj: &Body, reach: Reach) -> bool {
+    near(bi, bj, reach.of::<L>(bi, bj))
 }
 
 /// Geometry of a batch of pairs (is[k], js[k]), at most [`BATCH`]; branch-free. The square
@@ -571,7 +616,7 @@ pub(super) fn batch_geometry<L: ContactLaw>(
     bodies: &[Body],
     is: &[u32],
     js: &[u32],
-    reach: f64,
+    reach: Reach,
     pre: &mut [Pre; BATCH],
 ) {
     let k = is.len().min(BATCH);
@@ -622,7 +667,7 @@ pub(super) fn batch_geometry<L: ContactLaw>(
             contact_radius: radius[l],
             sqrt_radius_mass: radius_mass[l],
         };
-        let far = touch[l] + reach;
+        let far = touch[l] + reach.of::<L>(bi, bj);
         pre[l] = Pre { g, l_i, l_j, materials: (bi.material, bj.material), near: dist2[l] < far * far };
     }
 }
@@ -635,7 +680,7 @@ pub(super) fn batch_geometry<L: ContactLaw>(
 #[inline(always)]
 fn evaluate_batch<L: ContactLaw>(
     inp: &Inputs,
-    reach: f64,
+    reach: Reach,
     wide: bool,
     is: &[u32],
     js: &[u32],
@@ -761,16 +806,19 @@ mod tests {
             let pos = Vec3::new((f * 0.37).sin(), (f * 0.71).cos(), 0.1 * f) * 1e-5;
             let pos = if k == 5 { Vec3::new(0.0, 1e-5, 0.0) } else { pos };
             let (vel, omega) = (Vec3::new(f, -2.0 * f, 0.5) * 1e-3, Vec3::new(0.3, f, -f) * 10.0);
-            Body::new(pos, 1e-5 * (1.0 + 0.1 * (f * 1.3).sin()), vel, 1e-11 * (1.0 + 0.05 * f), omega, 0)
+            Body::new(pos, 1e-5 * (1.0 + 0.1 * (f * 1.3).sin()), vel, 1e-11 * (1.0 + 0.05 * f), omega, 0, 1e-8)
         };
         let bodies: Vec<Body> = (0..12).map(body).collect();
         let pairs: Vec<(u32, u32)> = (0..12u32).flat_map(|i| (i..12).map(move |j| (i, j))).collect();
         let (is, js): (Vec<u32>, Vec<u32>) = pairs.into_iter().unzip();
         let mut pre = [Pre::default(); BATCH];
         for (ic, jc) in is.chunks(BATCH).zip(js.chunks(BATCH)).chain([(&is[..3], &js[..3])]) {
-            batch_geometry::<crate::contact::HertzLaw>(&bodies, ic, jc, 1e-7, &mut pre);
+            let reach = Reach { cap: 1e-7, floor: 1e-13 };
+            batch_geometry::<crate::contact::HertzLaw>(&bodies, ic, jc, reach, &mut pre);
             for (p, (&i, &j)) in pre.iter().zip(ic.iter().zip(jc)) {
-                let want = geometry(&bodies[i as usize], &bodies[j as usize], 1e-7);
+                let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
+                let travels = f64::from(bi.travel) + f64::from(bj.travel);
+                let want = geometry(bi, bj, travels.clamp(1e-13, 1e-7));
                 assert_eq!(bits(p), bits(&want), "pair ({i}, {j})");
             }
         }

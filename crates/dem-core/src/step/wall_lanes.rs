@@ -309,7 +309,7 @@ mod tests {
             }
             let vel = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 2e-2;
             let omega = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 50.0;
-            bodies.push(Body::new(pos, radius, vel, 1e-11 * (1.0 + u()), omega, (k % 5 == 0) as u16));
+            bodies.push(Body::new(pos, radius, vel, 1e-11 * (1.0 + u()), omega, (k % 5 == 0) as u16, 1e-8));
             let wh: [K::History; 6] = std::array::from_fn(|f| {
                 let xi = match (k + f) % 3 {
                     0 => [0.0; 3],
