@@ -76,7 +76,8 @@ fn pair_reach<L: ContactLaw>(inp: &Inputs, v2: f64) -> f64 {
 /// two bodies' travels together (`Body::travel`), with the same floor. A pair's window
 /// is 0.5 |v_n| dt <= 0.5 (|v_i| + |v_j|) dt, half that sum. In a growing bed the fastest
 /// particle sets the cap, and at 20 ms of the paper-settings GP1 as many pairs lay apart
-/// within it as touched; the travels of the slower pairs cull those.
+/// within it as touched; the travels of the slower pairs cull those (that state's step
+/// 1.17x faster, a dense bed's 2-5% slower: the travels' sums cost in every lane).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Reach {
     pub(super) cap: f64,
@@ -343,9 +344,10 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: Reach, wide: bool, rows: Rows
 /// of eight pairs as they come held one or more nearly always, each costing the batch's
 /// geometry and law. In a dense bed most are, and the sorting would cost more than it saves
 /// (measured: `mid20` 13% faster sorted, the dense bed 12% slower). One in two, not one in
-/// three: in a real growth, not a state frozen at rest, the pass's reach (set by the fastest
-/// particle) holds as many pairs about to touch as touching ones, and at 20 ms of the
-/// paper-settings GP1 38% of the pairs were within it (its step 1.22x faster at one in two).
+/// three: in a real growth, not a state frozen at rest, the pass's cap (set by the fastest
+/// particle) held as many pairs about to touch as touching ones, and at 20 ms of the
+/// paper-settings GP1 38% of the pairs were within it (its step 1.22x faster at one in two,
+/// measured before each pair's reach was bounded by its travels, [`Reach`]).
 const SPARSE: u32 = 2;
 
 /// Pass 1 for one block whose pairs are mostly out of reach: those within it are found first,
