@@ -1,9 +1,7 @@
 //! Checkpoints: a run stopped, saved and continued ends bit-identical to one that was
 //! never stopped (the simulation's state, and whole case runs through the CLI path).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::contact::{ContactLaw, Epsd2, HertzLaw, JkrLaw, Rolled};
 use dem_core::effects::{Gravity, NoGrowth};
 use dem_core::material::{DampingMapping, Material};

@@ -1,9 +1,7 @@
 //! Invariants of the integrator with no dissipation: free fall follows the parabola, and
 //! an elastic, frictionless gas in a closed box keeps its energy.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::contact::{Frictionless, Hertz, Law, NoDamping};
 use dem_core::effects::{Gravity, NoGravity, NoGrowth};
 use dem_core::material::DampingMapping;

@@ -3,9 +3,7 @@
 //! inside, and small FF and GP1 runs in a cylinder and a mesh die that come to rest with a
 //! plausible porosity and every particle inside.
 
-mod common;
-
-use common::{R, paper_material};
+use crate::common::{R, paper_material};
 use dem_core::analysis::{AnalysisOptions, analyze};
 use dem_core::case::{Readers, Resolved, load_case_file, run_resolved};
 use dem_core::contact::{ContactLaw, HertzLaw};

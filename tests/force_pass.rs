@@ -4,9 +4,7 @@
 //! to the wrong particle shows. Both sides start from empty contact history (the forces a
 //! simulation evaluates when it is built).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::contact::{Cdt, ContactGeometry, ContactLaw, Epsd2, HertzLaw, JkrLaw, LinearLaw, Rolled, Spin};
 use dem_core::material::{DampingMapping, Material, WallMaterial, effective_mass, effective_radius};
 use dem_core::neighbor::brute_force_pairs;

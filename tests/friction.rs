@@ -2,9 +2,7 @@
 //! friction decelerates it at mu g until it rolls, at 5/7 of its launch speed; the
 //! tangential force never exceeds mu times the normal force.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::contact::{ContactLaw, HertzLaw, LinearLaw};
 use dem_core::effects::{Gravity, NoGrowth};
 use dem_core::material::{DampingMapping, effective_modulus};

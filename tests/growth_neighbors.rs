@@ -1,9 +1,7 @@
 //! Growing particles never lose a contact to the neighbour list: at every step every pair
 //! that touches (brute force) is listed, while radii grow from 1% to full size.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::contact::HertzLaw;
 use dem_core::effects::{ExponentialGrowth, Gravity, Growth};
 use dem_core::material::DampingMapping;

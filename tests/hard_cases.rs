@@ -9,8 +9,6 @@
 //! of the smallest final diameter), and the kinetic energy below the case's bound (a
 //! multiple of the potential-energy scale of the bed).
 
-mod common;
-
 use dem_core::case::{LoadedCase, Readers, Resolved, RunOutcome, load_case_str, run_resolved};
 use dem_core::protocol::{Observer, SimView, Stage};
 use dem_core::{DemError, Result, Vec3};
@@ -483,7 +481,7 @@ fn at_rest_without_gravity_nothing_moves_case() {
 
 #[test]
 fn at_rest_without_gravity_nothing_moves_every_law() {
-    use common::*;
+    use crate::common::*;
     use dem_core::contact::{ContactLaw, HertzLaw, JkrLaw, LinearLaw};
     use dem_core::effects::{NoGravity, NoGrowth};
     use dem_core::material::DampingMapping;
@@ -513,7 +511,7 @@ fn at_rest_without_gravity_nothing_moves_every_law() {
 // ---------------------------------------------------------------- energy balance
 
 mod energy {
-    use super::common::*;
+    use crate::common::*;
     use dem_core::contact::{Cdt, ContactLaw, Epsd2, Frictionless, Hertz, HertzLaw, Law, NoDamping, Rolled};
     use dem_core::effects::{Gravity, NoGrowth};
     use dem_core::material::{DampingMapping, Material};

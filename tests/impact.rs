@@ -2,9 +2,7 @@
 //! particle and particle on wall, against closed forms: elastic Hertz (energy, maximum
 //! overlap, duration) and the restitution of the damped laws.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::contact::{ContactLaw, Frictionless, Hertz, HertzLaw, Law, LinearLaw, NoDamping};
 use dem_core::effects::{NoGravity, NoGrowth};
 use dem_core::material::{DampingMapping, Material, effective_modulus};

@@ -1,9 +1,7 @@
 //! JKR adhesion through the whole engine (neighbour list, kernel, gather): a slow,
 //! displacement-controlled approach and pull-off of two of the paper's particles.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::Vec3;
 use dem_core::contact::{Jkr, JkrLaw};
 use dem_core::material::{DampingMapping, Material, PairParams};

@@ -12,9 +12,7 @@
 //! mu_r R / (R - delta/2), a relative 1e-7 here). Above it, it rolls down at
 //! a = g (sin(theta) - mu_r cos(theta)) / 1.4.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dem_core::contact::{Cdt, ContactGeometry, ContactLaw, Epsd2, HertzLaw, Rolled, Spin};
 use dem_core::effects::{Gravity, NoGrowth};
 use dem_core::material::{DampingMapping, Material, WallMaterial, effective_modulus};
