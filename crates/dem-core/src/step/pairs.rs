@@ -388,6 +388,7 @@ fn sort_candidates<L: ContactLaw>(
     let (bodies, (is, js)) = (inp.bodies, (rows.is, rows.js));
     let (mut near_k, mut near_slot) = ([0u32; CHUNK], [0u32; CHUNK]);
     let mut pre = [Pre::default(); BATCH];
+    let mut apart = Apart::default();
     let mut total = 0;
     for chunk in candidates.chunks(CHUNK) {
         let mut m = 0;
@@ -396,13 +397,9 @@ fn sort_candidates<L: ContactLaw>(
             let within = within_reach::<L>(&bodies[is[k] as usize], &bodies[js[k] as usize], reach);
             (near_k[m], near_slot[m]) = (c.k, c.slot);
             m += within as usize;
-            if !within {
-                hist[k] = Default::default();
-                if c.slot != LOCAL {
-                    out.clear(c.slot as usize);
-                }
-            }
+            apart.note(c.k, c.slot, within);
         }
+        apart.clear(hist, out);
         total += m as u32;
         evaluate_near::<L>(inp, reach, wide, is, js, &near_k[..m], &near_slot[..m], hist, out, &mut pre);
     }
@@ -426,6 +423,7 @@ fn sort_all<L: ContactLaw, const RECORD: bool>(
     let (reach, bodies, (is, js)) = (Reach::new(inp, pass.reach), inp.bodies, (rows.is, rows.js));
     let (mut near_k, mut near_slot) = ([0u32; CHUNK], [0u32; CHUNK]);
     let mut pre = [Pre::default(); BATCH];
+    let mut apart = Apart::default();
     // The next cross slot: cross pairs take them in pair order.
     let (mut slot, mut listed) = (0usize, 0usize);
     for c0 in (0..is.len()).step_by(CHUNK) {
@@ -438,22 +436,57 @@ fn sort_all<L: ContactLaw, const RECORD: bool>(
             let s = if crossing { slot as u32 } else { LOCAL };
             (near_k[m], near_slot[m]) = (k as u32, s);
             m += within as usize;
-            if !within {
-                hist[k] = Default::default();
-                if crossing {
-                    out.clear(slot);
-                }
-            }
+            apart.note(k as u32, s, within);
             if RECORD {
                 candidates[listed] = Candidate { k: k as u32, slot: s };
                 listed += near(bi, bj, pass.candidate_reach) as usize;
             }
             slot += crossing as usize;
         }
+        apart.clear(hist, out);
         *total += m as u32;
         evaluate_near::<L>(inp, reach, wide, is, js, &near_k[..m], &near_slot[..m], hist, out, &mut pre);
     }
     listed
+}
+
+/// The pairs of a chunk found out of reach, noted without a branch and cleared (histories
+/// and cross slots) after the chunk: a branch on each pair's verdict was taken one time in
+/// two to three in the middle of a growth, and mispredicted about as often.
+struct Apart {
+    pairs: [u32; CHUNK],
+    pair_count: usize,
+    slots: [u32; CHUNK],
+    slot_count: usize,
+}
+
+impl Default for Apart {
+    fn default() -> Self {
+        Apart { pairs: [0; CHUNK], pair_count: 0, slots: [0; CHUNK], slot_count: 0 }
+    }
+}
+
+impl Apart {
+    /// Notes pair `k` (its cross slot `slot`, or [`LOCAL`]) if it is not `within` reach.
+    #[inline(always)]
+    fn note(&mut self, k: u32, slot: u32, within: bool) {
+        self.pairs[self.pair_count] = k;
+        self.pair_count += !within as usize;
+        self.slots[self.slot_count] = slot;
+        self.slot_count += (!within && slot != LOCAL) as usize;
+    }
+
+    /// Clears the histories and cross slots of the pairs noted, and forgets them.
+    #[inline(always)]
+    fn clear<H: Default>(&mut self, hist: &mut [H], out: &mut Out) {
+        for &k in &self.pairs[..self.pair_count] {
+            hist[k as usize] = H::default();
+        }
+        for &s in &self.slots[..self.slot_count] {
+            out.clear(s as usize);
+        }
+        (self.pair_count, self.slot_count) = (0, 0);
+    }
 }
 
 /// Where a sparse block's pairs add their forces: its particles (the first is `a`) and its
