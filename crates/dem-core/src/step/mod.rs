@@ -375,6 +375,16 @@ mod tests {
             vel.push(v + Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 0.1 * speed);
             gaps.push(gap);
         }
+        let sim = forty_steps(pos, vel, r, side);
+        super::pairs::WIDE_WALL_REACH.store(false, Ordering::Relaxed);
+        // Those the speeds' bound (2 (1 m/s) dt at most) leaves out where the law's reach does not.
+        let between = gaps.iter().filter(|&&g| g > 2.5e-8 && g < 1e-7).count();
+        (sim.particles.clone(), sim.state().wall_history, between)
+    }
+
+    /// 40 steps of 1e-8 s under gravity of particles of radius `r` at `pos` moving at `vel`,
+    /// Hertz-Mindlin, in a closed cubic box of side `side`.
+    fn forty_steps(pos: Vec<Vec3>, vel: Vec<Vec3>, r: f64, side: f64) -> Simulation<HertzLaw> {
         let n = pos.len();
         let mut p = Particles::new(pos, vec![r; n], vec![0; n], &[Material::paper()]).unwrap();
         p.vel = vel;
@@ -389,10 +399,7 @@ mod tests {
         for _ in 0..40 {
             sim.step(&Gravity::earth(), &mut NoGrowth);
         }
-        super::pairs::WIDE_WALL_REACH.store(false, Ordering::Relaxed);
-        // Those the speeds' bound (2 (1 m/s) dt at most) leaves out where the law's reach does not.
-        let between = gaps.iter().filter(|&&g| g > 2.5e-8 && g < 1e-7).count();
-        (sim.particles.clone(), sim.state().wall_history, between)
+        sim
     }
 
     /// 60 pairs of particles of radius r, far from each other, each pair head on at its own
@@ -425,20 +432,7 @@ mod tests {
             vel.push(-0.5 * speed * dir);
             between += (gap > 1.2 * speed * dt && gap < 2.0 * dt) as usize;
         }
-        let n = pos.len();
-        let mut p = Particles::new(pos, vec![r; n], vec![0; n], &[Material::paper()]).unwrap();
-        p.vel = vel;
-        p.sync_predicted();
-        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
-            (0.3, 0.3)
-        })
-        .unwrap();
-        let walls = BoxWalls::closed(Aabb::from_size(30.0 * r, 30.0 * r, 30.0 * r));
-        let settings = Settings { dt, skin: 0.3 * r, max_radius: 0.0 };
-        let mut sim = Simulation::<HertzLaw>::new(p, walls, t, settings).unwrap();
-        for _ in 0..40 {
-            sim.step(&Gravity::earth(), &mut NoGrowth);
-        }
+        let sim = forty_steps(pos, vel, r, 30.0 * r);
         super::pairs::WIDE_PAIR_REACH.store(false, Ordering::Relaxed);
         (sim.particles.clone(), sim.state().history, between)
     }
