@@ -13,21 +13,21 @@ cargo fmt --all --check
 cargo clippy --release --workspace --all-targets -q -- -D warnings
 # Rust: engine core, CLI, physics and protocol tests, in release: the physics tests integrate
 # millions of steps, and the release artifacts (with the bundled HDF5) serve the CLI and the
-# Python wheel below, so nothing is built twice.
+# Python wheel below. This run also builds the CLI the Python tests compare with
+# (target/release/dem): a separate `cargo build -p dem-cli` would resolve the dependencies'
+# features without the tests' dev-dependencies and build dem-core and the CLI once more.
 cargo test --release --workspace --exclude dem-py
 # Python (dask for the sweeps, meshio (with h5py for XDMF), ase and vtk as independent readers
 # of the exports):
 # the module `dem` built (release, PEP 517 via maturin) into .venv, then its tests.
-# Cargo's target dir is shared with the release CLI build below, so the bundled HDF5 is built
-# once; reruns only re-link the extension (seconds). maturin is installed into .venv and the
+# Cargo's target dir is shared with the tests' release build above, so the bundled HDF5 is
+# built once; reruns only re-link the extension (seconds). maturin is installed into .venv and the
 # wheel built without build isolation, so reruns need no download.
 target="${CARGO_TARGET_DIR:-$PWD/target}"
 case "$target" in /*) ;; *) target="$PWD/$target" ;; esac
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check "maturin>=1.16,<2" pytest scipy \
     "dask[distributed]" meshio h5py ase vtk
-# The CLI, for the tests that compare its results with Python's.
-CARGO_TARGET_DIR="$target" cargo build --release -q -p dem-cli
 PATH="$PWD/.venv/bin:$PATH" CARGO_TARGET_DIR="$target" \
     .venv/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation "./crates/dem-py[plot]"
 DEM_CLI="$target/release/dem" .venv/bin/python -m pytest -q -W error python/tests

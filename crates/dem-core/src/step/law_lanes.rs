@@ -405,7 +405,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
 ) -> u32 {
     let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
     // SAFETY: the caller has AVX2 and FMA.
-    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach, !K::ADHESIVE) };
+    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach, Reach::by_travels::<K>()) };
     let p = Params::of(table, &bi, &bj);
     // SAFETY: as above.
     unsafe { contact4::<K>(&g, &p, hist, &q.hk, q.n, dt, out, near) }.left
@@ -512,7 +512,7 @@ struct Geometry4 {
 
 /// The geometry of four pairs of bodies, as `batch_geometry` computes it; lanes `n..`
 /// are out of reach. `travels`: whether the pairs' reach is bounded by their travels
-/// ([`Reach::of`] for a law that is not adhesive).
+/// ([`Reach::by_travels`]).
 ///
 /// # Safety
 /// AVX2 and FMA.

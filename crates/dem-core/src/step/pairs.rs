@@ -95,10 +95,22 @@ impl Reach {
         Reach { cap, floor: FLOOR * inp.reach }
     }
 
+    /// Whether the pairs of law `L` reach no farther than their travels: the rule for the
+    /// scalar pairs ([`Reach::of`]) and the lanes (`super::law_lanes`) alike. A law that
+    /// acts only through its edge window is; an adhesive one keeps the cap.
+    #[inline(always)]
+    pub(super) const fn by_travels<L: ContactLaw>() -> bool {
+        !L::ADHESIVE
+    }
+
     /// The reach of the pair (`bi`, `bj`) under the law `L`.
     #[inline(always)]
     pub(super) fn of<L: ContactLaw>(self, bi: &Body, bj: &Body) -> f64 {
-        if L::ADHESIVE { self.cap } else { self.cap.min(f64::from(bi.travel) + f64::from(bj.travel)).max(self.floor) }
+        if Self::by_travels::<L>() {
+            self.cap.min(f64::from(bi.travel) + f64::from(bj.travel)).max(self.floor)
+        } else {
+            self.cap
+        }
     }
 }
 
