@@ -21,8 +21,8 @@ cargo test --release --workspace --exclude dem-py
 # of the exports):
 # the module `dem` built (release, PEP 517 via maturin) into .venv, then its tests.
 # Cargo's target dir is shared with the tests' release build above, so the bundled HDF5 is
-# built once; reruns only re-link the extension (seconds). maturin is installed into .venv and the
-# wheel built without build isolation, so reruns need no download.
+# built once; reruns only re-link the extension (seconds). maturin is installed into .venv
+# and the wheel built without build isolation, so reruns need no download.
 target="${CARGO_TARGET_DIR:-$PWD/target}"
 case "$target" in /*) ;; *) target="$PWD/$target" ;; esac
 [ -x .venv/bin/python ] || python3 -m venv .venv
