@@ -14,15 +14,16 @@ cargo clippy --release --workspace --all-targets -q -- -D warnings
 # Rust: engine core, CLI, physics and protocol tests, in release: the physics tests integrate
 # millions of steps, and the release artifacts (with the bundled HDF5) serve the CLI and the
 # Python wheel below. This run also builds the CLI the Python tests compare with
-# (target/release/dem): a separate `cargo build -p dem-cli` would resolve the dependencies'
-# features without the tests' dev-dependencies and build dem-core and the CLI once more.
+# (target/release/dem).
 cargo test --release --workspace --exclude dem-py
 # Python (dask for the sweeps, meshio (with h5py for XDMF), ase and vtk as independent readers
 # of the exports):
 # the module `dem` built (release, PEP 517 via maturin) into .venv, then its tests.
-# Cargo's target dir is shared with the tests' release build above, so the bundled HDF5 is
-# built once; reruns only re-link the extension (seconds). maturin is installed into .venv
-# and the wheel built without build isolation, so reruns need no download.
+# Cargo's target dir is shared with the tests' release build above, and crates/feature-union
+# gives both builds the same dependency features: the wheel compiles only pyo3, numpy and the
+# module on top of the tests' dem-core; reruns only re-link the extension (seconds). maturin
+# is installed into .venv and the wheel built without build isolation, so reruns need no
+# download.
 target="${CARGO_TARGET_DIR:-$PWD/target}"
 case "$target" in /*) ;; *) target="$PWD/$target" ;; esac
 [ -x .venv/bin/python ] || python3 -m venv .venv
