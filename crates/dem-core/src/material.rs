@@ -178,12 +178,20 @@ pub struct PairParams {
     pub sqrt_2e_star: f64,
     /// sqrt(8 G*), of Mindlin's dashpot (derived: [`PairParams::with_roots`]).
     pub sqrt_8g_star: f64,
+    /// sqrt(2 pi w / E*), JKR's c in its contact radius's quartic (derived:
+    /// [`PairParams::with_roots`]).
+    pub jkr_c: f64,
 }
 
 impl PairParams {
-    /// Sets the derived square roots from E* and G*, so that no contact takes them.
+    /// Sets the derived square roots from E*, G* and w, so that no contact takes them.
     pub fn with_roots(self) -> Self {
-        PairParams { sqrt_2e_star: (2.0 * self.e_star).sqrt(), sqrt_8g_star: (8.0 * self.g_star).sqrt(), ..self }
+        PairParams {
+            sqrt_2e_star: (2.0 * self.e_star).sqrt(),
+            sqrt_8g_star: (8.0 * self.g_star).sqrt(),
+            jkr_c: (2.0 * std::f64::consts::PI * self.work_of_adhesion / self.e_star).sqrt(),
+            ..self
+        }
     }
 }
 
@@ -312,6 +320,7 @@ impl PairTable {
                 ct_ratio: opts.ct_ratio,
                 sqrt_2e_star: 0.0,
                 sqrt_8g_star: 0.0,
+                jkr_c: 0.0,
             }
             .with_roots()
         };

@@ -482,6 +482,7 @@ impl Resolved {
                     ct_ratio: 1.0,
                     sqrt_2e_star: 0.0,
                     sqrt_8g_star: 0.0,
+                    jkr_c: 0.0,
                 }
                 .with_roots();
                 let k = crate::contact::LinearSpring::stiffness(&p, r_eff, m_eff);

@@ -71,22 +71,34 @@ pub(super) unsafe fn groups<K: LaneLaw>(
     done: &mut [bool; BATCH],
 ) {
     let n = is.len();
-    for g in 0..n.div_ceil(4) {
+    let quad = |g: usize| {
         let (g0, m) = (4 * g, (n - 4 * g).min(4));
         // Lanes beyond the batch repeat its first pair (computed, not written).
         let pick = |l: usize| if l < m { g0 + l } else { g0 };
-        let q = Quad {
+        Quad {
             is: std::array::from_fn(|l| is[pick(l)]),
             js: std::array::from_fn(|l| js[pick(l)]),
             hk: std::array::from_fn(|l| hk[pick(l)]),
             n: m,
-        };
-        let (out, near) = (&mut out[g0..g0 + m], &mut near[g0..g0 + m]);
-        // SAFETY: the caller has AVX2 and FMA.
-        let left = unsafe { law4::<K>(inp.bodies, &q, reach, inp.table, hist, inp.dt, out, near) };
-        for l in 0..m {
-            done[g0 + l] = left >> l & 1 == 0;
         }
+    };
+    // Two quads side by side where the law's core is short enough for both to overlap in
+    // the processor (JKR's, with its Newton loop, measured 5% slower so).
+    let left = if n > 4 && K::WINDOWED {
+        // SAFETY: the caller has AVX2 and FMA.
+        unsafe { law8::<K>(inp.bodies, &[quad(0), quad(1)], reach, inp.table, hist, inp.dt, out, near) }
+    } else {
+        let mut left = 0;
+        for g in 0..n.div_ceil(4) {
+            let (g0, m) = (4 * g, (n - 4 * g).min(4));
+            let (out, near) = (&mut out[g0..g0 + m], &mut near[g0..g0 + m]);
+            // SAFETY: as above.
+            left |= unsafe { law4::<K>(inp.bodies, &quad(g), reach, inp.table, hist, inp.dt, out, near) } << g0;
+        }
+        left
+    };
+    for (l, d) in done[..n].iter_mut().enumerate() {
+        *d = left >> l & 1 == 0;
     }
 }
 
@@ -261,9 +273,7 @@ impl LaneLaw for JkrLaw {
         unsafe {
             // The contact radius: Newton on x^4 - c R x - R delta from the last radius or the
             // upper bound, as `Jkr::solve_sqrt_radius`, every lane stopping where it would.
-            let c =
-                _mm256_sqrt_pd(_mm256_div_pd(_mm256_mul_pd(_mm256_set1_pd(2.0 * PI), p.work_of_adhesion), p.e_star));
-            let cr = _mm256_mul_pd(c, g.r_eff);
+            let cr = _mm256_mul_pd(p.jkr_c, g.r_eff);
             let rd = _mm256_mul_pd(g.r_eff, g.overlap);
             let zero = _mm256_setzero_pd();
             let four = _mm256_set1_pd(4.0);
@@ -409,6 +419,40 @@ pub(super) unsafe fn law4<K: LaneLaw>(
     let p = Params::of(table, &bi, &bj);
     // SAFETY: as above.
     unsafe { contact4::<K>(&g, &p, hist, &q.hk, q.n, dt, out, near) }.left
+}
+
+/// [`law4`] for two quads, the second's lanes in `out[4..]`, `near[4..]` and bits 4.. of
+/// what it returns. Both geometries come first: each is a chain of roots and divisions
+/// (distance, its inverse, the contact radius, the dashpot's root), and side by side the
+/// second runs while the first waits.
+///
+/// # Safety
+/// The processor must have AVX2 and FMA (`crate::isa::avx2`).
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn law8<K: LaneLaw>(
+    bodies: &[Body],
+    q: &[Quad; 2],
+    reach: Reach,
+    table: &PairTable,
+    hist: &mut [K::History],
+    dt: f64,
+    out: &mut [PairOut],
+    near: &mut [bool],
+) -> u32 {
+    let travels = Reach::by_travels::<K>();
+    let geometry = |q: &Quad| {
+        let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
+        // SAFETY: the caller has AVX2 and FMA.
+        (unsafe { pair_geometry(&bi, &bj, q.n, reach, travels) }, Params::of(table, &bi, &bj))
+    };
+    let ((g0, p0), (g1, p1)) = (geometry(&q[0]), geometry(&q[1]));
+    let (out0, out1) = out.split_at_mut(4);
+    let (near0, near1) = near.split_at_mut(4);
+    // SAFETY: as above.
+    let left0 = unsafe { contact4::<K>(&g0, &p0, hist, &q[0].hk, q[0].n, dt, out0, near0) }.left;
+    let left1 = unsafe { contact4::<K>(&g1, &p1, hist, &q[1].hk, q[1].n, dt, out1, near1) }.left;
+    left0 | left1 << 4
 }
 
 /// Four contacts of particles with one flat wall (a box face), each the wall as a body of
@@ -689,20 +733,17 @@ unsafe fn contact4<K: LaneLaw>(
         fz = _mm256_add_pd(fz, tz);
         let (ux, uy, uz) = cross(nx, ny, nz, tx, ty, tz);
 
-        let (fx, fy, fz, ux, uy, uz) = (lanes(fx), lanes(fy), lanes(fz), lanes(ux), lanes(uy), lanes(uz));
+        let (force, torque_dir) = (Vec3s::of(fx, fy, fz), Vec3s::of(ux, uy, uz));
         let (ex, ey, ez, l_i, l_j) = (lanes(ex), lanes(ey), lanes(ez), lanes(l_i), lanes(l_j));
         let (live, within) = (_mm256_movemask_pd(live) as u32, _mm256_movemask_pd(within));
         for l in (0..n).filter(|l| left >> l & 1 == 0) {
             near[l] = within >> l & 1 == 1;
             let h = &mut hist[hk[l]];
             if live >> l & 1 == 1 {
-                out[l] = PairOut {
-                    force: Vec3::new(fx[l], fy[l], fz[l]),
-                    torque_dir: Vec3::new(ux[l], uy[l], uz[l]),
-                    rolling: Vec3::zeros(),
-                    l_i: l_i[l],
-                    l_j: l_j[l],
-                };
+                let o = &mut out[l];
+                force.write(l, &mut o.force);
+                torque_dir.write(l, &mut o.torque_dir);
+                (o.rolling, o.l_i, o.l_j) = (Vec3::zeros(), l_i[l], l_j[l]);
                 K::keep(h, [ex[l], ey[l], ez[l]], &normal, l);
             } else {
                 out[l] = PairOut::default();
@@ -726,6 +767,7 @@ pub(super) struct Params {
     friction: __m256d,
     sqrt_2e_star: __m256d,
     sqrt_8g_star: __m256d,
+    jkr_c: __m256d,
 }
 
 impl Params {
@@ -760,6 +802,7 @@ impl Params {
             friction: lane!(friction),
             sqrt_2e_star: lane!(sqrt_2e_star),
             sqrt_8g_star: lane!(sqrt_8g_star),
+            jkr_c: lane!(jkr_c),
         }
     }
 }
@@ -816,6 +859,45 @@ fn rescaled(p: __m256d, s: __m256d, kept: __m256d, turned: __m256d) -> __m256d {
 fn neg(v: __m256d) -> __m256d {
     // SAFETY: register operations only, in the caller's AVX2 context.
     unsafe { _mm256_xor_pd(v, _mm256_set1_pd(-0.0)) }
+}
+
+/// Four lanes' vectors, each as its (x, y) half and its z, for stores as wide as the
+/// loads that read them back: the pair pass sums a force as an (x, y) load and a z load,
+/// and a load spanning two narrower stores is not forwarded from them (measured: the
+/// first add of each pair's force waited for its stores to retire).
+struct Vec3s {
+    xy: [__m128d; 4],
+    z: [f64; 4],
+}
+
+impl Vec3s {
+    #[inline(always)]
+    fn of(x: __m256d, y: __m256d, z: __m256d) -> Self {
+        // SAFETY: register operations only, in the caller's AVX2 context.
+        unsafe {
+            let (even, odd) = (_mm256_unpacklo_pd(x, y), _mm256_unpackhi_pd(x, y));
+            Vec3s {
+                xy: [
+                    _mm256_castpd256_pd128(even),
+                    _mm256_castpd256_pd128(odd),
+                    _mm256_extractf128_pd::<1>(even),
+                    _mm256_extractf128_pd::<1>(odd),
+                ],
+                z: lanes(z),
+            }
+        }
+    }
+
+    /// Lane `l` into `v`.
+    #[inline(always)]
+    fn write(&self, l: usize, v: &mut Vec3) {
+        let p = v.as_mut_ptr();
+        // SAFETY: a `Vec3` is three contiguous doubles.
+        unsafe {
+            _mm_storeu_pd(p, self.xy[l]);
+            *p.add(2) = self.z[l];
+        }
+    }
 }
 
 /// Four lanes as an array.

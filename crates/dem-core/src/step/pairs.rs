@@ -305,7 +305,7 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: Reach, wide: bool, rows: Rows
     let (Rows { a, end, is, js }, Span { force, torque, history: hist, cross, live, .. }) = (rows, span);
     let mut cross = cross.iter_mut().zip(live.iter_mut());
     let mut pre = [Pre::default(); BATCH];
-    let mut within = 0;
+    let (mut within, mut row) = (0, RowSum::default());
     for ((is, js), hist) in is.chunks(BATCH).zip(js.chunks(BATCH)).zip(hist.chunks_mut(BATCH)) {
         // A batch of pairs all out of reach (most of them in a dilute state) costs its
         // distances only: no geometry, no law; its histories and cross shares are cleared.
@@ -327,11 +327,7 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: Reach, wide: bool, rows: Rows
         evaluate_batch::<L>(inp, reach, wide, is, js, hist, &hk, &mut pre, &mut out, &mut reached);
         within += reached[..is.len()].iter().filter(|&&n| n).count() as u32;
         for (((o, &i), &j), &in_reach) in out.iter().zip(is).zip(js).zip(&reached) {
-            let li = i as usize - a;
-            force[li] += o.force;
-            if L::ROTATES {
-                torque[li] += o.torque_i::<L>();
-            }
+            row.add::<L>(i as usize - a, o, force, torque);
             if (j as usize) < end {
                 let lj = j as usize - a;
                 force[lj] -= o.force;
@@ -348,7 +344,58 @@ fn dense_pairs<L: ContactLaw>(inp: &Inputs, reach: Reach, wide: bool, rows: Rows
             }
         }
     }
+    row.flush::<L>(force, torque);
     within
+}
+
+/// The sums of the particle whose row of pairs is being added, held in registers while the
+/// row lasts: through memory, each of its pairs' adds waited on the store of the one before
+/// (the hottest instructions of the dense pass). The same adds in the same order, so the
+/// same bits: a particle's share as a second one is added only outside its own row
+/// (`i != j`), before its sums are read in or after they are written back.
+struct RowSum {
+    /// The particle (within its block), `usize::MAX` before the first.
+    li: usize,
+    force: Vec3,
+    torque: Vec3,
+}
+
+impl Default for RowSum {
+    fn default() -> Self {
+        RowSum { li: usize::MAX, force: Vec3::zeros(), torque: Vec3::zeros() }
+    }
+}
+
+impl RowSum {
+    /// Adds pair output `o` to particle `li`'s sums, writing back the last particle's first
+    /// if it is another.
+    #[inline(always)]
+    fn add<L: ContactLaw>(&mut self, li: usize, o: &PairOut, force: &mut [Vec3], torque: &mut [Vec3]) {
+        if li != self.li {
+            self.flush::<L>(force, torque);
+            self.li = li;
+            self.force = force[li];
+            if L::ROTATES {
+                self.torque = torque[li];
+            }
+        }
+        self.force += o.force;
+        if L::ROTATES {
+            self.torque += o.torque_i::<L>();
+        }
+    }
+
+    /// Writes the sums back.
+    #[inline(always)]
+    fn flush<L: ContactLaw>(&mut self, force: &mut [Vec3], torque: &mut [Vec3]) {
+        if self.li != usize::MAX {
+            force[self.li] = self.force;
+            if L::ROTATES {
+                torque[self.li] = self.torque;
+            }
+        }
+        self.li = usize::MAX;
+    }
 }
 
 /// A block whose pairs within reach are fewer than one in `SPARSE` takes them out first

@@ -37,7 +37,7 @@ pub struct JkrHistory {
 impl Jkr {
     #[inline(always)]
     fn c(p: &PairParams) -> f64 {
-        (2.0 * PI * p.work_of_adhesion / p.e_star).sqrt()
+        p.jkr_c
     }
 
     /// Overlap at which the neck breaks (negative), m.
