@@ -1,6 +1,8 @@
 //! A sphere launched sliding, without spin, on a frictional floor under gravity: Coulomb
 //! friction decelerates it at mu g until it rolls, at 5/7 of its launch speed; the
-//! tangential force never exceeds mu times the normal force.
+//! tangential force never exceeds mu times the normal force. On a frictionless floor (the
+//! paper's walls) it slides on at its launch speed without spin, its contact's tangential
+//! spring never stretched.
 
 use crate::common::*;
 use dem_core::contact::{ContactLaw, HertzLaw, LinearLaw};
@@ -60,4 +62,40 @@ fn hertz_mindlin_slides_at_mu_g_then_rolls_at_five_sevenths() {
 #[test]
 fn linear_law_slides_at_mu_g_then_rolls_at_five_sevenths() {
     slide_then_roll::<LinearLaw>();
+}
+
+/// A frictionless floor exerts no tangential force at all: the sphere keeps its launch speed
+/// and no spin, exactly, and the contact's tangential spring stays unstretched (it would
+/// hold -ct v_t / kt if the law capped a stretched spring to zero).
+fn slides_on_without_friction<L: ContactLaw>(stretch: fn(&L::History) -> [f64; 3]) {
+    let mat = paper_material(0.95);
+    let m = mat.density * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let es = effective_modulus(mat.youngs_modulus, mat.poisson_ratio, mat.youngs_modulus, mat.poisson_ratio);
+    let d_eq = (3.0 * m * G / (4.0 * es * R.sqrt())).powf(2.0 / 3.0);
+    let b = Aabb::new(Vec3::new(-1e-3, -50.0 * R, 0.0), Vec3::new(1e-3, 50.0 * R, 10.0 * R));
+    let mut s = sim::<L>(vec![Vec3::new(0.0, 0.0, R - d_eq)], vec![R], b, mat, wall(0.0), DampingMapping::Paper, 1e-8);
+    s.particles.vel[0] = Vec3::new(V0, 0.0, 0.0);
+    s.refresh();
+    let g = Gravity::earth();
+    let mut touching = 0;
+    for k in 0..20_000 {
+        s.step(&g, &mut NoGrowth);
+        let f = s.particles.force[0];
+        assert!(f.x == 0.0 && f.y == 0.0, "step {k}: tangential force {f:?}");
+        touching += (f.z > 0.0) as usize;
+    }
+    assert!(touching > 2_000, "the sphere on the floor ({touching} steps in contact)");
+    assert_eq!(s.particles.vel[0].x, V0);
+    assert_eq!(s.particles.omega[0], Vec3::zeros());
+    assert!(s.state().wall_history[0].iter().all(|h| stretch(h) == [0.0; 3]), "a stretched spring");
+}
+
+#[test]
+fn hertz_mindlin_on_a_frictionless_floor_slides_on() {
+    slides_on_without_friction::<HertzLaw>(|h| h.1.xi);
+}
+
+#[test]
+fn linear_law_on_a_frictionless_floor_slides_on() {
+    slides_on_without_friction::<LinearLaw>(|h| h.1.xi);
 }

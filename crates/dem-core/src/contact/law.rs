@@ -134,10 +134,16 @@ where
             b.1 = Default::default();
             R::clear(h);
         } else if T::ON {
-            let v_t = g.v_rel - vn * g.normal;
-            let ft = T::force(p, &ne, fn_total, g.m_eff, &g.normal, &v_t, &mut b.1, dt);
-            force += ft;
-            torque_dir = g.normal.cross(&ft);
+            if p.friction > 0.0 {
+                let v_t = g.v_rel - vn * g.normal;
+                let ft = T::force(p, &ne, fn_total, g.m_eff, &g.normal, &v_t, &mut b.1, dt);
+                force += ft;
+                torque_dir = g.normal.cross(&ft);
+            } else {
+                // Frictionless (the paper's walls): the Coulomb cap holds the tangential force
+                // at zero, so the spring is never stretched and costs nothing.
+                b.1 = Default::default();
+            }
             if R::ON {
                 let kt = T::stiffness(p, &ne);
                 let load = N::rolling_load(p, &ne, fn_total, g.r_eff);

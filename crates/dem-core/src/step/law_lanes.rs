@@ -441,18 +441,33 @@ pub(super) unsafe fn law8<K: LaneLaw>(
     near: &mut [bool],
 ) -> u32 {
     let travels = Reach::by_travels::<K>();
-    let geometry = |q: &Quad| {
-        let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
-        // SAFETY: the caller has AVX2 and FMA.
-        (unsafe { pair_geometry(&bi, &bj, q.n, reach, travels) }, Params::of(table, &bi, &bj))
+    // SAFETY (both): the caller has AVX2 and FMA.
+    let ((g0, p0), (g1, p1)) = unsafe {
+        (quad_geometry(bodies, &q[0], reach, table, travels), quad_geometry(bodies, &q[1], reach, table, travels))
     };
-    let ((g0, p0), (g1, p1)) = (geometry(&q[0]), geometry(&q[1]));
     let (out0, out1) = out.split_at_mut(4);
     let (near0, near1) = near.split_at_mut(4);
     // SAFETY: as above.
     let left0 = unsafe { contact4::<K>(&g0, &p0, hist, &q[0].hk, q[0].n, dt, out0, near0) }.left;
     let left1 = unsafe { contact4::<K>(&g1, &p1, hist, &q[1].hk, q[1].n, dt, out1, near1) }.left;
     left0 | left1 << 4
+}
+
+/// The geometry and constants of the four pairs of `q`.
+///
+/// # Safety
+/// AVX2 and FMA.
+#[inline(always)]
+unsafe fn quad_geometry(
+    bodies: &[Body],
+    q: &Quad,
+    reach: Reach,
+    table: &PairTable,
+    travels: bool,
+) -> (Geometry4, Params) {
+    let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
+    // SAFETY: the caller has AVX2 and FMA.
+    (unsafe { pair_geometry(&bi, &bj, q.n, reach, travels) }, Params::of(table, &bi, &bj))
 }
 
 /// Four contacts of particles with one flat wall (a box face), each the wall as a body of
@@ -677,61 +692,70 @@ unsafe fn contact4<K: LaneLaw>(
         let push = neg(fn_total);
         let (mut fx, mut fy, mut fz) = (_mm256_mul_pd(push, nx), _mm256_mul_pd(push, ny), _mm256_mul_pd(push, nz));
 
-        // The tangential spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
-        let vtx = _mm256_sub_pd(vrx, _mm256_mul_pd(vn, nx));
-        let vty = _mm256_sub_pd(vry, _mm256_mul_pd(vn, ny));
-        let vtz = _mm256_sub_pd(vrz, _mm256_mul_pd(vn, nz));
-        let (kt, ct) = (normal.kt, normal.ct);
-        let (mut ex, mut ey, mut ez) = stretch4::<K>(hist, hk);
-        let len2 = dot(ex, ey, ez, ex, ey, ez);
-        let xn = dot(ex, ey, ez, nx, ny, nz);
-        let px = _mm256_sub_pd(ex, _mm256_mul_pd(xn, nx));
-        let py = _mm256_sub_pd(ey, _mm256_mul_pd(xn, ny));
-        let pz = _mm256_sub_pd(ez, _mm256_mul_pd(xn, nz));
-        let stored = _mm256_cmp_pd::<_CMP_GT_OQ>(len2, zero);
-        let turned = _mm256_and_pd(
-            _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_mul_pd(xn, xn), _mm256_mul_pd(_mm256_set1_pd(1e-12), len2)),
-            stored,
-        );
-        // Rescaled to the stored length where the normal turned enough to matter (none of it
-        // left: zero).
-        let (px, py, pz) = if _mm256_movemask_pd(_mm256_and_pd(turned, live)) != 0 {
-            let plen2 = dot(px, py, pz, px, py, pz);
-            let s = _mm256_sqrt_pd(_mm256_div_pd(len2, plen2));
-            let kept = _mm256_cmp_pd::<_CMP_GT_OQ>(plen2, zero);
-            (rescaled(px, s, kept, turned), rescaled(py, s, kept, turned), rescaled(pz, s, kept, turned))
+        // Lanes with friction; a frictionless one (the paper's walls) gets no tangential
+        // force and an unstretched spring, as `Law::evaluate` has it.
+        let sticky = _mm256_cmp_pd::<_CMP_GT_OQ>(p.friction, zero);
+        let (ex, ey, ez, ux, uy, uz) = if _mm256_movemask_pd(_mm256_and_pd(sticky, live)) == 0 {
+            (zero, zero, zero, zero, zero, zero)
         } else {
-            (px, py, pz)
+            // The tangential spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
+            let vtx = _mm256_sub_pd(vrx, _mm256_mul_pd(vn, nx));
+            let vty = _mm256_sub_pd(vry, _mm256_mul_pd(vn, ny));
+            let vtz = _mm256_sub_pd(vrz, _mm256_mul_pd(vn, nz));
+            let (kt, ct) = (normal.kt, normal.ct);
+            let (mut ex, mut ey, mut ez) = stretch4::<K>(hist, hk);
+            let len2 = dot(ex, ey, ez, ex, ey, ez);
+            let xn = dot(ex, ey, ez, nx, ny, nz);
+            let px = _mm256_sub_pd(ex, _mm256_mul_pd(xn, nx));
+            let py = _mm256_sub_pd(ey, _mm256_mul_pd(xn, ny));
+            let pz = _mm256_sub_pd(ez, _mm256_mul_pd(xn, nz));
+            let stored = _mm256_cmp_pd::<_CMP_GT_OQ>(len2, zero);
+            let turned = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_mul_pd(xn, xn), _mm256_mul_pd(_mm256_set1_pd(1e-12), len2)),
+                stored,
+            );
+            // Rescaled to the stored length where the normal turned enough to matter (none of it
+            // left: zero).
+            let (px, py, pz) = if _mm256_movemask_pd(_mm256_and_pd(turned, live)) != 0 {
+                let plen2 = dot(px, py, pz, px, py, pz);
+                let s = _mm256_sqrt_pd(_mm256_div_pd(len2, plen2));
+                let kept = _mm256_cmp_pd::<_CMP_GT_OQ>(plen2, zero);
+                (rescaled(px, s, kept, turned), rescaled(py, s, kept, turned), rescaled(pz, s, kept, turned))
+            } else {
+                (px, py, pz)
+            };
+            ex = _mm256_blendv_pd(ex, px, stored);
+            ey = _mm256_blendv_pd(ey, py, stored);
+            ez = _mm256_blendv_pd(ez, pz, stored);
+            let dtv = _mm256_set1_pd(dt);
+            ex = _mm256_add_pd(ex, _mm256_mul_pd(vtx, dtv));
+            ey = _mm256_add_pd(ey, _mm256_mul_pd(vty, dtv));
+            ez = _mm256_add_pd(ez, _mm256_mul_pd(vtz, dtv));
+            let nkt = neg(kt);
+            let (ctx, cty, ctz) = (_mm256_mul_pd(ct, vtx), _mm256_mul_pd(ct, vty), _mm256_mul_pd(ct, vtz));
+            let mut tx = _mm256_sub_pd(_mm256_mul_pd(nkt, ex), ctx);
+            let mut ty = _mm256_sub_pd(_mm256_mul_pd(nkt, ey), cty);
+            let mut tz = _mm256_sub_pd(_mm256_mul_pd(nkt, ez), ctz);
+            let cap = _mm256_mul_pd(p.friction, _mm256_andnot_pd(_mm256_set1_pd(-0.0), fn_total));
+            let f2 = dot(tx, ty, tz, tx, ty, tz);
+            let sliding = _mm256_cmp_pd::<_CMP_GT_OQ>(f2, _mm256_mul_pd(cap, cap));
+            if _mm256_movemask_pd(_mm256_and_pd(sliding, live)) != 0 {
+                let s = _mm256_div_pd(cap, _mm256_sqrt_pd(f2));
+                tx = _mm256_blendv_pd(tx, _mm256_mul_pd(tx, s), sliding);
+                ty = _mm256_blendv_pd(ty, _mm256_mul_pd(ty, s), sliding);
+                tz = _mm256_blendv_pd(tz, _mm256_mul_pd(tz, s), sliding);
+                let springy = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(kt, zero), sliding);
+                ex = _mm256_blendv_pd(ex, spring_back(tx, ctx, kt, springy), sliding);
+                ey = _mm256_blendv_pd(ey, spring_back(ty, cty, kt, springy), sliding);
+                ez = _mm256_blendv_pd(ez, spring_back(tz, ctz, kt, springy), sliding);
+            }
+            fx = _mm256_blendv_pd(fx, _mm256_add_pd(fx, tx), sticky);
+            fy = _mm256_blendv_pd(fy, _mm256_add_pd(fy, ty), sticky);
+            fz = _mm256_blendv_pd(fz, _mm256_add_pd(fz, tz), sticky);
+            let (ux, uy, uz) = cross(nx, ny, nz, tx, ty, tz);
+            let keep = |v| _mm256_and_pd(v, sticky);
+            (keep(ex), keep(ey), keep(ez), keep(ux), keep(uy), keep(uz))
         };
-        ex = _mm256_blendv_pd(ex, px, stored);
-        ey = _mm256_blendv_pd(ey, py, stored);
-        ez = _mm256_blendv_pd(ez, pz, stored);
-        let dtv = _mm256_set1_pd(dt);
-        ex = _mm256_add_pd(ex, _mm256_mul_pd(vtx, dtv));
-        ey = _mm256_add_pd(ey, _mm256_mul_pd(vty, dtv));
-        ez = _mm256_add_pd(ez, _mm256_mul_pd(vtz, dtv));
-        let nkt = neg(kt);
-        let (ctx, cty, ctz) = (_mm256_mul_pd(ct, vtx), _mm256_mul_pd(ct, vty), _mm256_mul_pd(ct, vtz));
-        let mut tx = _mm256_sub_pd(_mm256_mul_pd(nkt, ex), ctx);
-        let mut ty = _mm256_sub_pd(_mm256_mul_pd(nkt, ey), cty);
-        let mut tz = _mm256_sub_pd(_mm256_mul_pd(nkt, ez), ctz);
-        let cap = _mm256_mul_pd(p.friction, _mm256_andnot_pd(_mm256_set1_pd(-0.0), fn_total));
-        let f2 = dot(tx, ty, tz, tx, ty, tz);
-        let sliding = _mm256_cmp_pd::<_CMP_GT_OQ>(f2, _mm256_mul_pd(cap, cap));
-        if _mm256_movemask_pd(_mm256_and_pd(sliding, live)) != 0 {
-            let s = _mm256_div_pd(cap, _mm256_sqrt_pd(f2));
-            tx = _mm256_blendv_pd(tx, _mm256_mul_pd(tx, s), sliding);
-            ty = _mm256_blendv_pd(ty, _mm256_mul_pd(ty, s), sliding);
-            tz = _mm256_blendv_pd(tz, _mm256_mul_pd(tz, s), sliding);
-            let springy = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(kt, zero), sliding);
-            ex = _mm256_blendv_pd(ex, spring_back(tx, ctx, kt, springy), sliding);
-            ey = _mm256_blendv_pd(ey, spring_back(ty, cty, kt, springy), sliding);
-            ez = _mm256_blendv_pd(ez, spring_back(tz, ctz, kt, springy), sliding);
-        }
-        fx = _mm256_add_pd(fx, tx);
-        fy = _mm256_add_pd(fy, ty);
-        fz = _mm256_add_pd(fz, tz);
-        let (ux, uy, uz) = cross(nx, ny, nz, tx, ty, tz);
 
         let (force, torque_dir) = (Vec3s::of(fx, fy, fz), Vec3s::of(ux, uy, uz));
         let (ex, ey, ez, l_i, l_j) = (lanes(ex), lanes(ey), lanes(ez), lanes(l_i), lanes(l_j));
@@ -975,9 +999,14 @@ mod tests {
         let reach = Reach { cap, floor: 1e-6 * cap };
         let hard = Material { surface_energy, ..Material::paper() };
         let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..hard };
+        // Frictionless pairs too (no tangential force, an unstretched spring), in quads
+        // beside pairs with friction.
+        let slick = Material { friction: 0.0, ..hard };
         let table =
-            PairTable::new(&[hard, soft], &[WallMaterial::default(); 6], MixingOptions::default(), |_| (0.3, 0.3))
-                .unwrap();
+            PairTable::new(&[hard, soft, slick], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
+                (0.3, 0.3)
+            })
+            .unwrap();
         let (dt, r) = (1e-8, 1e-5);
         let mut u = uniform(0x9e37_79b9_7f4a_7c15);
         let mut unit = || {
@@ -1010,7 +1039,7 @@ mod tests {
             let pi = Vec3::new(w(), w(), w()) * 1e-3;
             let pj = pi + dir * (ri + rj - overlap);
             let (mi, mj) = (1e-11 * (1.0 + w()), 1e-11 * (1.0 + w()));
-            let (ma, mb) = ((k % 5 == 0) as u16, (k % 7 == 0) as u16);
+            let (ma, mb) = if k % 11 == 0 { (2, 2) } else { ((k % 5 == 0) as u16, (k % 7 == 0) as u16) };
             bodies.push(Body::new(pi, ri, vi, mi, wi, ma, dt));
             bodies.push(Body::new(pj, rj, vj, mj, wj, mb, dt));
             let t = unit();

@@ -383,16 +383,15 @@ mod tests {
     }
 
     /// 40 steps of 1e-8 s under gravity of particles of radius `r` at `pos` moving at `vel`,
-    /// Hertz-Mindlin, in a closed cubic box of side `side`.
+    /// Hertz-Mindlin, in a closed cubic box of side `side` whose walls have friction (so
+    /// that their contacts keep a history).
     fn forty_steps(pos: Vec<Vec3>, vel: Vec<Vec3>, r: f64, side: f64) -> Simulation<HertzLaw> {
         let n = pos.len();
         let mut p = Particles::new(pos, vec![r; n], vec![0; n], &[Material::paper()]).unwrap();
         p.vel = vel;
         p.sync_predicted();
-        let t = PairTable::new(&[Material::paper()], &[WallMaterial::default(); 6], MixingOptions::default(), |_| {
-            (0.3, 0.3)
-        })
-        .unwrap();
+        let wall = WallMaterial { friction: 0.3, ..WallMaterial::default() };
+        let t = PairTable::new(&[Material::paper()], &[wall; 6], MixingOptions::default(), |_| (0.3, 0.3)).unwrap();
         let walls = BoxWalls::closed(Aabb::from_size(side, side, side));
         let settings = Settings { dt: 1e-8, skin: 0.3 * r, max_radius: 0.0 };
         let mut sim = Simulation::<HertzLaw>::new(p, walls, t, settings).unwrap();

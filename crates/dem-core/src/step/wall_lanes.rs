@@ -280,7 +280,10 @@ mod tests {
         let hard = Material { surface_energy, ..Material::paper() };
         let soft = Material { youngs_modulus: 1e8, friction: 0.5, ..hard };
         let wall = WallMaterial { friction: 0.3, work_of_adhesion: 2.0 * surface_energy, ..WallMaterial::default() };
-        let table = PairTable::new(&[hard, soft], &[wall; 6], MixingOptions::default(), |_| (0.3, 0.3)).unwrap();
+        // Two faces frictionless (no tangential force, an unstretched spring), as the paper's.
+        let slick = WallMaterial { friction: 0.0, ..wall };
+        let faces = [wall, slick, wall, wall, slick, wall];
+        let table = PairTable::new(&[hard, soft], &faces, MixingOptions::default(), |_| (0.3, 0.3)).unwrap();
         let (r, dt, reach) = (1e-5, 1e-8, 2e-8);
         let side = 20.0 * r;
         let mut walls = BoxWalls::closed(Aabb::new(Vec3::zeros(), Vec3::new(side, side, side)));
