@@ -19,7 +19,10 @@ use super::body::Body;
 use super::forces::Inputs;
 use super::pairs::{BATCH, PairOut, Reach};
 use crate::contact::normal::{JkrHistory, StiffnessCache};
-use crate::contact::{ContactLaw, HertzLaw, Jkr, JkrLaw, LinearLaw, TangentialHistory};
+use crate::contact::{
+    ContactLaw, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, Jkr, JkrLaw, LinearLaw,
+    TangentialHistory,
+};
 use crate::material::{PairParams, PairTable};
 use crate::math::Vec3;
 use std::any::TypeId;
@@ -40,16 +43,20 @@ pub(super) fn as_law<L: ContactLaw, K: ContactLaw>(h: &mut [L::History]) -> Opti
 /// Whether `L` has a lane kernel.
 #[inline(always)]
 pub(super) fn has_lanes<L: ContactLaw>() -> bool {
-    let id = TypeId::of::<L>();
-    id == TypeId::of::<HertzLaw>() || id == TypeId::of::<LinearLaw>() || id == TypeId::of::<JkrLaw>()
+    windowed::<L>() || is::<L, JkrLaw>() || is::<L, FrictionlessJkrLaw>()
 }
 
 /// Whether `L` has a lane kernel whose contacts start at the edge of their window
 /// ([`LaneLaw::WINDOWED`]).
 #[inline(always)]
 pub(super) fn windowed<L: ContactLaw>() -> bool {
-    let id = TypeId::of::<L>();
-    id == TypeId::of::<HertzLaw>() || id == TypeId::of::<LinearLaw>()
+    is::<L, HertzLaw>() || is::<L, LinearLaw>() || is::<L, FrictionlessHertzLaw>() || is::<L, FrictionlessLinearLaw>()
+}
+
+/// Whether `L` is `K`.
+#[inline(always)]
+fn is<L: ContactLaw, K: ContactLaw>() -> bool {
+    TypeId::of::<L>() == TypeId::of::<K>()
 }
 
 /// Runs the groups of four of a batch of pairs (at most [`BATCH`]) through `K`'s kernel,
@@ -111,23 +118,77 @@ pub(super) trait LaneLaw: ContactLaw {
     /// exists from overlap -h on, and its window mean is taken pair by pair); else the
     /// part says itself which lanes touch ([`LaneLaw::touching`]).
     const WINDOWED: bool;
-    /// For a law that is not windowed: which of the lanes `within` reach are in contact.
+    /// Whether the law has a tangential spring (else: no tangential force, no torque).
+    const FRICTION: bool = true;
+    /// The normal part's history.
+    type NormalHistory;
+    /// A contact's normal-part history.
+    fn normal_history(h: &Self::History) -> &Self::NormalHistory;
+    /// For a law that is not windowed: which of the lanes `within` reach are in contact
+    /// (`nh`: each lane's normal-part history).
     ///
     /// # Safety
     /// AVX2 and FMA.
-    unsafe fn touching(_: &Params, _: &Inside, within: __m256d, _: &[Self::History], _: &[usize; 4]) -> __m256d {
+    unsafe fn touching(_: &Params, _: &Inside, within: __m256d, _: &[&Self::NormalHistory; 4]) -> __m256d {
         within
     }
     /// The normal part inside the contact, for the lanes of `g` (`live`: those in use).
     ///
     /// # Safety
     /// AVX2 and FMA.
-    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal;
-    /// The tangential spring's stored stretch.
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, nh: &[&Self::NormalHistory; 4]) -> Normal;
+    /// The tangential spring's stored stretch (zero without one).
     fn stretch(h: &Self::History) -> &[f64; 3];
     /// A live contact's history: its new stretch, and lane `l` of the normal part's state.
     fn keep(h: &mut Self::History, xi: [f64; 3], n: &Normal, l: usize);
 }
+
+/// The stretch of a law without a tangential spring.
+const NO_STRETCH: [f64; 3] = [0.0; 3];
+
+/// The lane kernel of a frictionless composition (`$free`), the normal part of `$law`'s.
+macro_rules! frictionless {
+    ($free:ty, $law:ty, |$h:ident, $n:ident, $l:ident| $keep:expr) => {
+        impl LaneLaw for $free {
+            const NO_TENSION: bool = <$law as LaneLaw>::NO_TENSION;
+            const WINDOWED: bool = <$law as LaneLaw>::WINDOWED;
+            const FRICTION: bool = false;
+            type NormalHistory = <$law as LaneLaw>::NormalHistory;
+
+            #[inline(always)]
+            fn normal_history(h: &Self::History) -> &Self::NormalHistory {
+                &h.0
+            }
+
+            #[inline(always)]
+            unsafe fn touching(p: &Params, g: &Inside, within: __m256d, nh: &[&Self::NormalHistory; 4]) -> __m256d {
+                // SAFETY: the caller's AVX2 context.
+                unsafe { <$law as LaneLaw>::touching(p, g, within, nh) }
+            }
+
+            #[inline(always)]
+            unsafe fn normal(p: &Params, g: &Inside, live: __m256d, nh: &[&Self::NormalHistory; 4]) -> Normal {
+                // SAFETY: the caller's AVX2 context.
+                unsafe { <$law as LaneLaw>::normal(p, g, live, nh) }
+            }
+
+            #[inline(always)]
+            fn stretch(_: &Self::History) -> &[f64; 3] {
+                &NO_STRETCH
+            }
+
+            #[inline(always)]
+            #[allow(unused_variables)]
+            fn keep($h: &mut Self::History, _: [f64; 3], $n: &Normal, $l: usize) {
+                $keep
+            }
+        }
+    };
+}
+
+frictionless!(FrictionlessHertzLaw, HertzLaw, |h, n, l| ());
+frictionless!(FrictionlessLinearLaw, LinearLaw, |h, n, l| h.0 = StiffnessCache::new(n.state[0][l], n.state[1][l]));
+frictionless!(FrictionlessJkrLaw, JkrLaw, |h, n, l| h.0 = JkrHistory { engaged: true, sqrt_a: n.state[0][l] });
 
 /// What the normal part hands on, four lanes of each.
 pub(super) struct Normal {
@@ -157,9 +218,15 @@ pub(super) struct Inside {
 impl LaneLaw for HertzLaw {
     const NO_TENSION: bool = true;
     const WINDOWED: bool = true;
+    type NormalHistory = ();
 
     #[inline(always)]
-    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, _: &[Self::History], _: &[usize; 4]) -> Normal {
+    fn normal_history(h: &Self::History) -> &() {
+        &h.0
+    }
+
+    #[inline(always)]
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, _: &[&(); 4]) -> Normal {
         // SAFETY: register operations only, in the caller's AVX2 context.
         unsafe {
             let zero = _mm256_setzero_pd();
@@ -199,9 +266,15 @@ impl LaneLaw for HertzLaw {
 impl LaneLaw for LinearLaw {
     const NO_TENSION: bool = false;
     const WINDOWED: bool = true;
+    type NormalHistory = StiffnessCache;
 
     #[inline(always)]
-    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal {
+    fn normal_history(h: &Self::History) -> &StiffnessCache {
+        &h.0
+    }
+
+    #[inline(always)]
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, nh: &[&StiffnessCache; 4]) -> Normal {
         // SAFETY: register operations only, in the caller's AVX2 context.
         unsafe {
             // Eq 6's argument X, as `LinearSpring::stiffness_argument`; the stiffness from
@@ -213,7 +286,7 @@ impl LaneLaw for LinearLaw {
             let x = lanes(x);
             let live = _mm256_movemask_pd(live);
             let k: [f64; 4] = std::array::from_fn(|l| {
-                let (cx, ck) = hist[hk[l]].0.get();
+                let (cx, ck) = nh[l].get();
                 if live >> l & 1 == 0 || x[l] == cx { ck } else { 16.0 / 15.0 * x[l].powf(0.2) }
             });
             let kv = _mm256_loadu_pd(k.as_ptr());
@@ -243,9 +316,15 @@ impl LaneLaw for LinearLaw {
 impl LaneLaw for JkrLaw {
     const NO_TENSION: bool = true;
     const WINDOWED: bool = false;
+    type NormalHistory = JkrHistory;
 
     #[inline(always)]
-    unsafe fn touching(p: &Params, g: &Inside, within: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> __m256d {
+    fn normal_history(h: &Self::History) -> &JkrHistory {
+        &h.0
+    }
+
+    #[inline(always)]
+    unsafe fn touching(p: &Params, g: &Inside, within: __m256d, nh: &[&JkrHistory; 4]) -> __m256d {
         // As `Jkr::eval`: a pair without a neck touches from overlap 0 on; a neck holds
         // down to the break overlap (taken lane by lane, where a neck is under tension).
         // SAFETY: register operations only, in the caller's AVX2 context.
@@ -255,7 +334,7 @@ impl LaneLaw for JkrLaw {
             let within = _mm256_movemask_pd(within);
             let mut bits = 0;
             for l in 0..4 {
-                let h = &hist[hk[l]].0;
+                let h = nh[l];
                 let apart = if !h.engaged {
                     overlap[l] < 0.0
                 } else {
@@ -268,7 +347,7 @@ impl LaneLaw for JkrLaw {
     }
 
     #[inline(always)]
-    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, hist: &[Self::History], hk: &[usize; 4]) -> Normal {
+    unsafe fn normal(p: &Params, g: &Inside, live: __m256d, nh: &[&JkrHistory; 4]) -> Normal {
         // SAFETY: register operations only, in the caller's AVX2 context.
         unsafe {
             // The contact radius: Newton on x^4 - c R x - R delta from the last radius or the
@@ -277,8 +356,7 @@ impl LaneLaw for JkrLaw {
             let rd = _mm256_mul_pd(g.r_eff, g.overlap);
             let zero = _mm256_setzero_pd();
             let four = _mm256_set1_pd(4.0);
-            let guess =
-                _mm256_setr_pd(hist[hk[0]].0.sqrt_a, hist[hk[1]].0.sqrt_a, hist[hk[2]].0.sqrt_a, hist[hk[3]].0.sqrt_a);
+            let guess = _mm256_setr_pd(nh[0].sqrt_a, nh[1].sqrt_a, nh[2].sqrt_a, nh[3].sqrt_a);
             let slope = _mm256_sub_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(four, guess), guess), guess), cr);
             let usable = _mm256_and_pd(
                 _mm256_cmp_pd::<_CMP_GT_OQ>(guess, zero),
@@ -415,7 +493,7 @@ pub(super) unsafe fn law4<K: LaneLaw>(
 ) -> u32 {
     let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
     // SAFETY: the caller has AVX2 and FMA.
-    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach, Reach::by_travels::<K>()) };
+    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach, Reach::by_travels::<K>(), K::ROTATES) };
     let p = Params::of(table, &bi, &bj);
     // SAFETY: as above.
     unsafe { contact4::<K>(&g, &p, hist, &q.hk, q.n, dt, out, near) }.left
@@ -443,7 +521,10 @@ pub(super) unsafe fn law8<K: LaneLaw>(
     let travels = Reach::by_travels::<K>();
     // SAFETY (both): the caller has AVX2 and FMA.
     let ((g0, p0), (g1, p1)) = unsafe {
-        (quad_geometry(bodies, &q[0], reach, table, travels), quad_geometry(bodies, &q[1], reach, table, travels))
+        (
+            quad_geometry(bodies, &q[0], reach, table, travels, K::ROTATES),
+            quad_geometry(bodies, &q[1], reach, table, travels, K::ROTATES),
+        )
     };
     let (out0, out1) = out.split_at_mut(4);
     let (near0, near1) = near.split_at_mut(4);
@@ -464,10 +545,11 @@ unsafe fn quad_geometry(
     reach: Reach,
     table: &PairTable,
     travels: bool,
+    rotates: bool,
 ) -> (Geometry4, Params) {
     let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
     // SAFETY: the caller has AVX2 and FMA.
-    (unsafe { pair_geometry(&bi, &bj, q.n, reach, travels) }, Params::of(table, &bi, &bj))
+    (unsafe { pair_geometry(&bi, &bj, q.n, reach, travels, rotates) }, Params::of(table, &bi, &bj))
 }
 
 /// Four contacts of particles with one flat wall (a box face), each the wall as a body of
@@ -576,7 +658,14 @@ struct Geometry4 {
 /// # Safety
 /// AVX2 and FMA.
 #[inline(always)]
-unsafe fn pair_geometry(bi: &[&Body; 4], bj: &[&Body; 4], n: usize, reach: Reach, travels: bool) -> Geometry4 {
+unsafe fn pair_geometry(
+    bi: &[&Body; 4],
+    bj: &[&Body; 4],
+    n: usize,
+    reach: Reach,
+    travels: bool,
+    rotates: bool,
+) -> Geometry4 {
     // SAFETY: each row is 4 doubles of a 32-byte aligned `Body` (repr(C): pos, radius,
     // vel, mass, omega, material and travel).
     let [xi, yi, zi, ri] = unsafe { rows(bi, 0) };
@@ -612,7 +701,14 @@ unsafe fn pair_geometry(bi: &[&Body; 4], bj: &[&Body; 4], n: usize, reach: Reach
         let sx = _mm256_add_pd(_mm256_mul_pd(l_i, wxi), _mm256_mul_pd(l_j, wxj));
         let sy = _mm256_add_pd(_mm256_mul_pd(l_i, wyi), _mm256_mul_pd(l_j, wyj));
         let sz = _mm256_add_pd(_mm256_mul_pd(l_i, wzi), _mm256_mul_pd(l_j, wzj));
-        let (cx, cy, cz) = cross(sx, sy, sz, nx, ny, nz);
+        let (vrx, vry, vrz) = (_mm256_sub_pd(vxi, vxj), _mm256_sub_pd(vyi, vyj), _mm256_sub_pd(vzi, vzj));
+        // Spin adds to the sliding velocity only where bodies turn, as `batch_geometry` has it.
+        let (vrx, vry, vrz) = if rotates {
+            let (cx, cy, cz) = cross(sx, sy, sz, nx, ny, nz);
+            (_mm256_add_pd(vrx, cx), _mm256_add_pd(vry, cy), _mm256_add_pd(vrz, cz))
+        } else {
+            (vrx, vry, vrz)
+        };
         let cap = _mm256_set1_pd(reach.cap);
         // `Reach::of`: min keeps the cap where the sum is NaN, as `f64::min` does.
         let reach = if travels {
@@ -626,9 +722,9 @@ unsafe fn pair_geometry(bi: &[&Body; 4], bj: &[&Body; 4], n: usize, reach: Reach
             nx,
             ny,
             nz,
-            vrx: _mm256_add_pd(_mm256_sub_pd(vxi, vxj), cx),
-            vry: _mm256_add_pd(_mm256_sub_pd(vyi, vyj), cy),
-            vrz: _mm256_add_pd(_mm256_sub_pd(vzi, vzj), cz),
+            vrx,
+            vry,
+            vrz,
             l_i,
             l_j,
             overlap,
@@ -683,9 +779,9 @@ unsafe fn contact4<K: LaneLaw>(
             }
             (_mm256_and_pd(touching, interior), left)
         } else {
-            (K::touching(p, &inside, within, hist, hk), 0)
+            (K::touching(p, &inside, within, &hk.map(|k| K::normal_history(&hist[k]))), 0)
         };
-        let normal = K::normal(p, &inside, live, hist, hk);
+        let normal = K::normal(p, &inside, live, &hk.map(|k| K::normal_history(&hist[k])));
         let f_d = _mm256_mul_pd(_mm256_mul_pd(p.eta_n, normal.scale), vn);
         let f_total = _mm256_add_pd(normal.f_el, f_d);
         let fn_total = if K::NO_TENSION { _mm256_max_pd(f_total, _mm256_min_pd(normal.f_el, zero)) } else { f_total };
@@ -695,7 +791,7 @@ unsafe fn contact4<K: LaneLaw>(
         // Lanes with friction; a frictionless one (the paper's walls) gets no tangential
         // force and an unstretched spring, as `Law::evaluate` has it.
         let sticky = _mm256_cmp_pd::<_CMP_GT_OQ>(p.friction, zero);
-        let (ex, ey, ez, ux, uy, uz) = if _mm256_movemask_pd(_mm256_and_pd(sticky, live)) == 0 {
+        let (ex, ey, ez, ux, uy, uz) = if !K::FRICTION || _mm256_movemask_pd(_mm256_and_pd(sticky, live)) == 0 {
             (zero, zero, zero, zero, zero, zero)
         } else {
             // The tangential spring, dashpot and Coulomb cap (`spring_dashpot_coulomb`).
@@ -969,7 +1065,10 @@ mod tests {
     fn the_windowed_laws_are_those_that_say_so() {
         assert!(windowed::<HertzLaw>() == HertzLaw::WINDOWED && windowed::<LinearLaw>() == LinearLaw::WINDOWED);
         assert!(windowed::<JkrLaw>() == JkrLaw::WINDOWED);
-        assert!(!windowed::<crate::contact::FrictionlessHertzLaw>());
+        assert!(windowed::<FrictionlessHertzLaw>() == FrictionlessHertzLaw::WINDOWED);
+        assert!(windowed::<FrictionlessLinearLaw>() == FrictionlessLinearLaw::WINDOWED);
+        assert!(windowed::<FrictionlessJkrLaw>() == FrictionlessJkrLaw::WINDOWED);
+        assert!(!has_lanes::<crate::contact::Rolled<HertzLaw, crate::contact::Cdt>>());
     }
 
     #[test]
@@ -985,6 +1084,13 @@ mod tests {
         same_bits::<JkrLaw>(0.02, 3e-9, |xi, k| {
             let sqrt_a = [0.0, 4e-4, 1e-6, 1e-3, 6e-4][k % 5];
             (JkrHistory { engaged: k % 3 != 0, sqrt_a }, TangentialHistory { xi })
+        });
+        // Friction off: the same normal parts, no tangential spring.
+        same_bits::<FrictionlessHertzLaw>(0.0, 1e-9, |_, _| ((), ()));
+        same_bits::<FrictionlessLinearLaw>(0.0, 1e-9, |_, _| (StiffnessCache::default(), ()));
+        same_bits::<FrictionlessJkrLaw>(0.02, 3e-9, |_, k| {
+            let sqrt_a = [0.0, 4e-4, 1e-6, 1e-3, 6e-4][k % 5];
+            (JkrHistory { engaged: k % 3 != 0, sqrt_a }, ())
         });
     }
 

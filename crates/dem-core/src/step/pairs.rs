@@ -788,16 +788,19 @@ fn evaluate_batch<L: ContactLaw>(
     let mut done = [false; BATCH];
     #[cfg(target_arch = "x86_64")]
     if wide {
-        use crate::contact::{HertzLaw, JkrLaw, LinearLaw};
-        // SAFETY (both calls): `wide` holds only where `crate::isa::avx2()` said the
+        use crate::contact::{
+            FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw, LinearLaw,
+        };
+        // SAFETY (every call): `wide` holds only where `crate::isa::avx2()` said the
         // processor has AVX2 and FMA.
-        if let Some(hh) = law_lanes::as_law::<L, HertzLaw>(hist) {
-            unsafe { law_lanes::groups::<HertzLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
-        } else if let Some(hh) = law_lanes::as_law::<L, LinearLaw>(hist) {
-            unsafe { law_lanes::groups::<LinearLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
-        } else if let Some(hh) = law_lanes::as_law::<L, JkrLaw>(hist) {
-            unsafe { law_lanes::groups::<JkrLaw>(inp, reach, is, js, hk, hh, out, near, &mut done) };
+        macro_rules! lanes_of {
+            ($($law:ty),*) => {
+                $(if let Some(hh) = law_lanes::as_law::<L, $law>(hist) {
+                    unsafe { law_lanes::groups::<$law>(inp, reach, is, js, hk, hh, out, near, &mut done) };
+                } else)* {}
+            };
         }
+        lanes_of!(HertzLaw, LinearLaw, JkrLaw, FrictionlessHertzLaw, FrictionlessLinearLaw, FrictionlessJkrLaw);
     }
     let one_by_one = |g0: usize,
                       g1: usize,
