@@ -5,7 +5,10 @@
 mod common;
 
 use common::*;
-use dem_core::contact::{Cdt, ContactLaw, Epsd2, HertzLaw, JkrLaw, LinearLaw, Rolled};
+use dem_core::contact::{
+    Cdt, ContactLaw, Epsd2, FrictionlessHertzLaw, FrictionlessJkrLaw, FrictionlessLinearLaw, HertzLaw, JkrLaw,
+    LinearLaw, Rolled,
+};
 use dem_core::effects::{ExponentialGrowth, Gravity, Growth, NoGrowth};
 use dem_core::material::{DampingMapping, Material, WallMaterial};
 use dem_core::particles::Particles;
@@ -65,8 +68,9 @@ fn same_bits_with<L: ContactLaw>(mat: Material, grow: bool) {
     assert!(same, "{}: the {} kernels and the baseline ones give different runs", L::name(), dem_core::isa::name());
 }
 
-/// One test (the choice is process-wide, and tests run side by side): all three laws, both
-/// rolling models, the paper's growth, and whether the wide kernels ran at all.
+/// One test (the choice is process-wide, and tests run side by side): all three laws, their
+/// frictionless forms (whose bodies do not turn), both rolling models, the paper's growth, and
+/// whether the wide kernels ran at all.
 #[test]
 fn wide_kernels_give_the_baseline_bits() {
     #[cfg(target_arch = "x86_64")]
@@ -83,6 +87,10 @@ fn wide_kernels_give_the_baseline_bits() {
     same_bits::<HertzLaw>(0.0, false);
     same_bits::<JkrLaw>(0.0199, false);
     same_bits::<HertzLaw>(0.0, true);
+    same_bits::<FrictionlessLinearLaw>(0.0, false);
+    same_bits::<FrictionlessHertzLaw>(0.0, false);
+    same_bits::<FrictionlessHertzLaw>(0.0, true);
+    same_bits::<FrictionlessJkrLaw>(0.0199, false);
     let rolling = Material { rolling_friction: 0.1, ..paper_material(0.5) };
     same_bits_with::<Rolled<HertzLaw, Epsd2>>(rolling, false);
     same_bits_with::<Rolled<HertzLaw, Cdt>>(rolling, true);

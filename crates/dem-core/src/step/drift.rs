@@ -127,11 +127,12 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                 let mut most = Maxima::default();
                 let mut start = 0;
                 #[cfg(target_arch = "x86_64")]
-                if ROTATE && checked && crate::isa::avx2() {
+                if checked && crate::isa::avx2() {
                     let lanes = Lanes {
                         pos: &mut pos[..],
                         vel: &mut vel[..],
                         omega: &mut omega[..],
+                        omega_pred,
                         bodies: &mut bodies[..],
                         force,
                         torque,
@@ -150,9 +151,9 @@ pub(crate) fn kick_drift_pack<B: BodyForce, const ROTATE: bool, const GROW: bool
                     // SAFETY: `avx2()` checked that this processor has AVX2.
                     (start, most) = unsafe {
                         if inner {
-                            kick_drift_pack4::<GROW, true>(lanes, h, dt, g)
+                            kick_drift_pack4::<ROTATE, GROW, true>(lanes, h, dt, g)
                         } else {
-                            kick_drift_pack4::<GROW, false>(lanes, h, dt, g)
+                            kick_drift_pack4::<ROTATE, GROW, false>(lanes, h, dt, g)
                         }
                     };
                 }

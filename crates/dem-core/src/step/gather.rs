@@ -70,7 +70,7 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                 // With AVX2 the kick runs apart, four particles at a time, after each block's
                 // gather (whose forces are then still in L1): `super::lanes`.
                 #[cfg(target_arch = "x86_64")]
-                let lanes = L::ROTATES && kick.is_some() && crate::isa::avx2();
+                let lanes = kick.is_some() && crate::isa::avx2();
                 #[cfg(not(target_arch = "x86_64"))]
                 let lanes = false;
                 // With lanes, the box faces' contacts too, noted as the particles come and
@@ -194,8 +194,15 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                         let (vel, omega, f, t) =
                             (&mut vel[r.clone()], &mut omega[r.clone()], &force[r.clone()], &torque[r.clone()]);
                         let (im, ii) = (&inv_mass[r.clone()], &inv_inertia[r]);
+                        let gv = B::ON.then_some(g);
                         // SAFETY: `lanes` holds only where `avx2()` found AVX2.
-                        let done = unsafe { super::lanes::kick4(vel, omega, f, t, im, ii, h, B::ON.then_some(g)) };
+                        let done = unsafe {
+                            if L::ROTATES {
+                                super::lanes::kick4::<true>(vel, omega, f, t, im, ii, h, gv)
+                            } else {
+                                super::lanes::kick4::<false>(vel, omega, f, t, im, ii, h, gv)
+                            }
+                        };
                         for l in done..vel.len() {
                             kick_one::<B, L>(&mut vel[l], &mut omega[l], f[l], t[l], im[l], ii[l], h, g);
                         }

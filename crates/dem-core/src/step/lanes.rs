@@ -42,6 +42,8 @@ pub(crate) struct Lanes<'a> {
     pub pos: &'a mut [Vec3],
     pub vel: &'a mut [Vec3],
     pub omega: &'a mut [Vec3],
+    /// Without `ROTATE`: the spins the bodies are packed with (the omegas stay as they are).
+    pub omega_pred: &'a [Vec3],
     pub bodies: &'a mut [Body],
     pub force: &'a [Vec3],
     pub torque: &'a [Vec3],
@@ -63,13 +65,14 @@ pub(crate) struct Lanes<'a> {
 /// `dt` and body acceleration `g` (None: no body force, so none is added), and when `GROW`
 /// sets each radius to its target times the factor after the kick (as `Sphere::new`, with
 /// mass and inverses); returns how many it moved and their maxima (the displacements from
-/// the inner list's recording only with `INNER`). The caller moves the rest one at a time.
+/// the inner list's recording only with `INNER`). Without `ROTATE` (a law whose bodies do not
+/// turn) the spins stay and the bodies carry `omega_pred`. The caller moves the rest one at a time.
 ///
 /// # Safety
 /// The processor must have AVX2 (`crate::isa::avx2`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
+pub(crate) unsafe fn kick_drift_pack4<const ROTATE: bool, const GROW: bool, const INNER: bool>(
     s: Lanes,
     h: f64,
     dt: f64,
@@ -86,7 +89,8 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
             && [s.radius.len(), s.mass.len(), s.inv_mass.len(), s.inv_inertia.len(), s.ref_radius.len()]
                 .iter()
                 .all(|&m| m == n)
-            && s.material.len() == n,
+            && s.material.len() == n
+            && (ROTATE || s.omega_pred.len() == n),
         "one entry per particle in every array"
     );
     let quads = n / 4;
@@ -97,6 +101,7 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
     let (f, t, xr) =
         (s.force.as_ptr() as *const f64, s.torque.as_ptr() as *const f64, s.ref_pos.as_ptr() as *const f64);
     let xi = s.inner_pos.as_ptr() as *const f64;
+    let wp = s.omega_pred.as_ptr() as *const f64;
     let bodies = s.bodies.as_mut_ptr() as *mut f64;
     let (hv, dtv, zero) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_setzero_pd());
     let gp = g.map(|g| pattern(g));
@@ -118,10 +123,14 @@ pub(crate) unsafe fn kick_drift_pack4<const GROW: bool, const INNER: bool>(
                 let xn = _mm256_add_pd(_mm256_loadu_pd(x.add(o)), _mm256_mul_pd(dtv, vn));
                 _mm256_storeu_pd(x.add(o), xn);
                 xs[c] = xn;
-                let dw = _mm256_mul_pd(hii[c], _mm256_loadu_pd(t.add(o)));
-                let wn = _mm256_add_pd(_mm256_loadu_pd(w.add(o)), dw);
-                _mm256_storeu_pd(w.add(o), wn);
-                wps[c] = _mm256_add_pd(wn, dw);
+                wps[c] = if ROTATE {
+                    let dw = _mm256_mul_pd(hii[c], _mm256_loadu_pd(t.add(o)));
+                    let wn = _mm256_add_pd(_mm256_loadu_pd(w.add(o)), dw);
+                    _mm256_storeu_pd(w.add(o), wn);
+                    _mm256_add_pd(wn, dw)
+                } else {
+                    _mm256_loadu_pd(wp.add(o))
+                };
             }
             let (r, m) = if GROW {
                 // Sphere::new, operation for operation.
@@ -223,15 +232,15 @@ unsafe fn displacement4(xs: [__m256d; 3], x_ref: *const f64, r: __m256d, r_ref: 
 }
 
 /// The second half kick of pass 2 (`super::gather`) over the first multiple of four
-/// particles: v += h (f / m + g) (no g when None), omega += (h / I) t, as the one-particle
-/// code computes them. Returns how many it kicked; the caller kicks the rest.
+/// particles: v += h (f / m + g) (no g when None), omega += (h / I) t (with `ROTATE`), as
+/// the one-particle code computes them. Returns how many it kicked; the caller kicks the rest.
 ///
 /// # Safety
 /// The processor must have AVX2 (`crate::isa::avx2`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn kick4(
+pub(crate) unsafe fn kick4<const ROTATE: bool>(
     vel: &mut [Vec3],
     omega: &mut [Vec3],
     force: &[Vec3],
@@ -260,8 +269,10 @@ pub(crate) unsafe fn kick4(
                 let o = k + 4 * c;
                 let ha = _mm256_mul_pd(hv, acceleration(_mm256_loadu_pd(f.add(o)), im[c], gp.map(|g| g[c])));
                 _mm256_storeu_pd(v.add(o), _mm256_add_pd(_mm256_loadu_pd(v.add(o)), ha));
-                let dw = _mm256_mul_pd(hii[c], _mm256_loadu_pd(t.add(o)));
-                _mm256_storeu_pd(w.add(o), _mm256_add_pd(_mm256_loadu_pd(w.add(o)), dw));
+                if ROTATE {
+                    let dw = _mm256_mul_pd(hii[c], _mm256_loadu_pd(t.add(o)));
+                    _mm256_storeu_pd(w.add(o), _mm256_add_pd(_mm256_loadu_pd(w.add(o)), dw));
+                }
             }
         }
     }
@@ -457,6 +468,7 @@ pub(super) mod tests {
         let mut vec3 = |scale: f64| (0..n).map(|_| Vec3::new(next(), next(), next()) * scale).collect::<Vec<_>>();
         let (pos0, vel0, omega0) = (vec3(1e-3), vec3(1e-2), vec3(10.0));
         let (force, torque, ref_pos, inner_pos) = (vec3(1e-6), vec3(1e-11), vec3(1e-3), vec3(1e-3));
+        let omega_pred = vec3(10.0);
         let mut scalar = |scale: f64| (0..n).map(|_| scale * (1.5 + next())).collect::<Vec<_>>();
         let (radius, mass, inv_mass, inv_inertia) = (scalar(1e-5), scalar(1e-11), scalar(1e11), scalar(1e20));
         let (ref_radius, target, density) = (scalar(1e-5), scalar(1.2e-5), scalar(2500.0));
@@ -464,7 +476,8 @@ pub(super) mod tests {
         let material: Vec<u16> = (0..n as u16).collect();
         let (h, dt, g) = (0.5e-8, 1e-8, Vec3::new(0.1, -0.2, -9.81));
         let cases = [(Some(g), false), (None, false), (Some(g), true), (None, true)];
-        for ((gravity, grow), inner) in cases.into_iter().flat_map(|c| [(c, false), (c, true)]) {
+        let cases = cases.into_iter().flat_map(|c| [(c, false), (c, true)]);
+        for (((gravity, grow), inner), rotate) in cases.flat_map(|c| [(c, true), (c, false)]) {
             let (mut pos, mut vel, mut omega) = (pos0.clone(), vel0.clone(), omega0.clone());
             let (mut r, mut m, mut im, mut ii) = (radius.clone(), mass.clone(), inv_mass.clone(), inv_inertia.clone());
             let mut bodies = vec![Body::default(); n];
@@ -472,6 +485,7 @@ pub(super) mod tests {
                 pos: &mut pos,
                 vel: &mut vel,
                 omega: &mut omega,
+                omega_pred: if rotate { &[] } else { &omega_pred },
                 bodies: &mut bodies,
                 force: &force,
                 torque: &torque,
@@ -488,11 +502,15 @@ pub(super) mod tests {
             };
             // SAFETY: AVX2 and FMA checked above.
             let (done, most) = unsafe {
-                match (grow, inner) {
-                    (true, true) => kick_drift_pack4::<true, true>(lanes, h, dt, gravity),
-                    (true, false) => kick_drift_pack4::<true, false>(lanes, h, dt, gravity),
-                    (false, true) => kick_drift_pack4::<false, true>(lanes, h, dt, gravity),
-                    (false, false) => kick_drift_pack4::<false, false>(lanes, h, dt, gravity),
+                match (rotate, grow, inner) {
+                    (true, true, true) => kick_drift_pack4::<true, true, true>(lanes, h, dt, gravity),
+                    (true, true, false) => kick_drift_pack4::<true, true, false>(lanes, h, dt, gravity),
+                    (true, false, true) => kick_drift_pack4::<true, false, true>(lanes, h, dt, gravity),
+                    (true, false, false) => kick_drift_pack4::<true, false, false>(lanes, h, dt, gravity),
+                    (false, true, true) => kick_drift_pack4::<false, true, true>(lanes, h, dt, gravity),
+                    (false, true, false) => kick_drift_pack4::<false, true, false>(lanes, h, dt, gravity),
+                    (false, false, true) => kick_drift_pack4::<false, false, true>(lanes, h, dt, gravity),
+                    (false, false, false) => kick_drift_pack4::<false, false, false>(lanes, h, dt, gravity),
                 }
             };
             assert_eq!(done, 36);
@@ -502,7 +520,7 @@ pub(super) mod tests {
                 let v = vel0[l] + dv;
                 let x = pos0[l] + dt * v;
                 let dw = crate::step::kick::angular(torque[l], inv_inertia[l], h);
-                let w = omega0[l] + dw;
+                let w = if rotate { omega0[l] + dw } else { omega0[l] };
                 assert_eq!((pos[l], vel[l], omega[l]), (x, v, w), "particle {l}");
                 let (radius, mass) = if grow {
                     let s = crate::particles::Sphere::new(density[l], target[l] * 0.7);
@@ -515,7 +533,8 @@ pub(super) mod tests {
                 } else {
                     (radius[l], mass[l])
                 };
-                let body = Body::new(x, radius, v + dv, mass, w + dw, material[l], dt);
+                let spin = if rotate { w + dw } else { omega_pred[l] };
+                let body = Body::new(x, radius, v + dv, mass, spin, material[l], dt);
                 assert!(body.travel > 0.0, "body {l} moves");
                 assert_eq!(bits(&bodies[l]), bits(&body), "body {l}");
                 let displacement = crate::neighbor::displacement;
@@ -535,11 +554,18 @@ pub(super) mod tests {
             // The second half kick, same particles.
             let (mut vel, mut omega) = (vel0.clone(), omega0.clone());
             // SAFETY: AVX2 and FMA checked above.
-            let done = unsafe { kick4(&mut vel, &mut omega, &force, &torque, &inv_mass, &inv_inertia, h, gravity) };
+            let done = unsafe {
+                if rotate {
+                    kick4::<true>(&mut vel, &mut omega, &force, &torque, &inv_mass, &inv_inertia, h, gravity)
+                } else {
+                    kick4::<false>(&mut vel, &mut omega, &force, &torque, &inv_mass, &inv_inertia, h, gravity)
+                }
+            };
             assert_eq!(done, 36);
             for l in 0..done {
                 let dv = scalar_dv(force[l], inv_mass[l], h, gravity);
-                let (v, w) = (vel0[l] + dv, omega0[l] + crate::step::kick::angular(torque[l], inv_inertia[l], h));
+                let dw = crate::step::kick::angular(torque[l], inv_inertia[l], h);
+                let (v, w) = (vel0[l] + dv, if rotate { omega0[l] + dw } else { omega0[l] });
                 assert_eq!(
                     (vel[l].map(f64::to_bits), omega[l].map(f64::to_bits)),
                     (v.map(f64::to_bits), w.map(f64::to_bits))
