@@ -312,10 +312,11 @@ pub(super) fn engaged<H: Default + PartialEq>(wh: &[H; 6]) -> bool {
 /// The unit normal of box face `face`, from the particle towards the wall.
 #[inline(always)]
 pub(super) fn face_normal(face: usize) -> Vec3 {
+    // Each component chosen in a register: written into a zeroed vector by index, the
+    // vector's wide reads waited on that narrow store (a tenth of `wall_forces`).
     let (axis, side) = FACES[face];
-    let mut n = Vec3::zeros();
-    n[axis] = side;
-    n
+    let on = |a: usize| if axis == a { side } else { 0.0 };
+    Vec3::new(on(0), on(1), on(2))
 }
 
 /// Force, torque and force on the plate of a particle's contacts with the walls, for a
