@@ -154,9 +154,9 @@ pub(super) fn pass<L: ContactLaw, B: BodyForce, S: SideWall>(
                         let noted = false;
                         if noted {
                         } else if near_wall(b, &inner) {
-                            let (fw, tw, plate) = wall_forces::<L>(b, inp, &mut wall_history[l]);
-                            (f, t) = (f + fw, t + tw);
-                            plate_force[l] = plate;
+                            let w = wall_forces::<L>(b, inp, &mut wall_history[l]);
+                            (f, t) = (f + w.force, t + w.torque);
+                            plate_force[l] = w.plate;
                             wall_engaged[l] = engaged(&wall_history[l]);
                         } else if wall_engaged[l] {
                             wall_history[l] = Default::default();
@@ -319,14 +319,28 @@ pub(super) fn face_normal(face: usize) -> Vec3 {
     Vec3::new(on(0), on(1), on(2))
 }
 
+/// What [`wall_forces`] returns, through memory: each vector on its own 16-byte boundary, so
+/// that the caller's loads (two components, then one) each read within one of the callee's
+/// stores. (As a tuple, the torque's first two components straddled two stores and their
+/// load waited for both: a tenth of a dense bed's `wall_forces` time.)
+#[repr(C)]
+pub(super) struct WallSums {
+    pub(super) force: Vec3,
+    _pad: f64,
+    pub(super) torque: Vec3,
+    pub(super) plate: f64,
+}
+
 /// Force, torque and force on the plate of a particle's contacts with the walls, for a
 /// particle [`near_wall`]. Out of line: such particles are few, and inlined into pass 2
 /// the law's registers pushed the loop's onto the stack (a dilute step ran 4% slower).
 #[inline(never)]
-pub(super) fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) -> (Vec3, Vec3, f64) {
+pub(super) fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::History; 6]) -> WallSums {
     let (walls, table, dt, reach) = (inp.walls, inp.table, inp.dt, inp.reach);
     let (mut f, mut t, mut plate) = (Vec3::zeros(), Vec3::zeros(), 0.0);
     let (x, r) = (b.pos, b.radius);
+    // Made once, as `WallBatch::note` has it.
+    let blank = L::History::default();
     for (face, &(axis, side)) in FACES.iter().enumerate() {
         if !walls.active[face] {
             continue;
@@ -334,7 +348,7 @@ pub(super) fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::Hi
         let overlap = r - side * (walls.position(face) - x[axis]);
         let h = &mut wh[face];
         if overlap <= -reach {
-            *h = Default::default();
+            *h = blank;
             continue;
         }
         let normal = face_normal(face);
@@ -352,5 +366,5 @@ pub(super) fn wall_forces<L: ContactLaw>(b: &Body, inp: &Inputs, wh: &mut [L::Hi
             }
         }
     }
-    (f, t, plate)
+    WallSums { force: f, _pad: 0.0, torque: t, plate }
 }

@@ -362,7 +362,8 @@ mod tests {
             let mut touching = 0;
             for l in 0..n {
                 let mut h = start[l];
-                let (fw, tw, pw) = wall_forces::<K>(&bodies[l], &inp, &mut h);
+                let w = wall_forces::<K>(&bodies[l], &inp, &mut h);
+                let (fw, tw, pw) = (w.force, w.torque, w.plate);
                 touching += (fw != Vec3::zeros()) as usize;
                 let bits = |v: Vec3| v.map(f64::to_bits);
                 assert_eq!(bits(force[l]), bits(f0[l] + fw), "{name}, round {round}, particle {l}: force");
