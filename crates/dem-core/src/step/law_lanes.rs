@@ -78,8 +78,11 @@ pub(super) unsafe fn groups<K: LaneLaw>(
     done: &mut [bool; BATCH],
 ) {
     let n = is.len();
-    let quad = |g: usize| {
-        let (g0, m) = (4 * g, (n - 4 * g).min(4));
+    // Inlined always: left to the compiler, whether it was depended on where the code
+    // around fell into codegen units, and a call here cost the dense step 5%.
+    #[inline(always)]
+    fn quad_of(is: &[u32], js: &[u32], hk: &[usize; BATCH], g: usize) -> Quad {
+        let (g0, m) = (4 * g, (is.len() - 4 * g).min(4));
         // Lanes beyond the batch repeat its first pair (computed, not written).
         let pick = |l: usize| if l < m { g0 + l } else { g0 };
         Quad {
@@ -88,7 +91,8 @@ pub(super) unsafe fn groups<K: LaneLaw>(
             hk: std::array::from_fn(|l| hk[pick(l)]),
             n: m,
         }
-    };
+    }
+    let quad = |g: usize| quad_of(is, js, hk, g);
     // Two quads side by side where the law's core is short enough for both to overlap in
     // the processor (JKR's, with its Newton loop, measured 5% slower so).
     let left = if n > 4 && K::WINDOWED {
