@@ -334,7 +334,7 @@ impl LaneLaw for JkrLaw {
         // SAFETY: register operations only, in the caller's AVX2 context.
         unsafe {
             let (overlap, r_eff) = (lanes(g.overlap), lanes(g.r_eff));
-            let (w, e) = (lanes(p.work_of_adhesion), lanes(p.e_star));
+            let c = lanes(p.jkr_c);
             let within = _mm256_movemask_pd(within);
             let mut bits = 0;
             for l in 0..4 {
@@ -342,7 +342,7 @@ impl LaneLaw for JkrLaw {
                 let apart = if !h.engaged {
                     overlap[l] < 0.0
                 } else {
-                    overlap[l] < 0.0 && overlap[l] < Jkr::break_overlap_of(w[l], e[l], r_eff[l])
+                    overlap[l] < 0.0 && overlap[l] < Jkr::break_overlap_of(c[l], r_eff[l])
                 };
                 bits |= (((within >> l & 1 == 1) && !apart) as i32) << l;
             }
@@ -495,10 +495,8 @@ pub(super) unsafe fn law4<K: LaneLaw>(
     out: &mut [PairOut],
     near: &mut [bool],
 ) -> u32 {
-    let (bi, bj) = (q.is.map(|i| &bodies[i as usize]), q.js.map(|j| &bodies[j as usize]));
     // SAFETY: the caller has AVX2 and FMA.
-    let g = unsafe { pair_geometry(&bi, &bj, q.n, reach, Reach::by_travels::<K>(), K::ROTATES) };
-    let p = Params::of(table, &bi, &bj);
+    let (g, p) = unsafe { quad_geometry(bodies, q, reach, table, Reach::by_travels::<K>(), K::ROTATES) };
     // SAFETY: as above.
     unsafe { contact4::<K>(&g, &p, hist, &q.hk, q.n, dt, out, near) }.left
 }

@@ -42,14 +42,13 @@ impl Jkr {
 
     /// Overlap at which the neck breaks (negative), m.
     pub fn break_overlap(p: &PairParams, r_eff: f64) -> f64 {
-        Self::break_overlap_of(p.work_of_adhesion, p.e_star, r_eff)
+        Self::break_overlap_of(Self::c(p), r_eff)
     }
 
-    /// [`Jkr::break_overlap`] for work of adhesion `w` and modulus `e_star`.
+    /// [`Jkr::break_overlap`] for c = sqrt(2 pi w / E*) ([`PairParams::jkr_c`]).
     #[inline(always)]
-    pub(crate) fn break_overlap_of(w: f64, e_star: f64, r_eff: f64) -> f64 {
+    pub(crate) fn break_overlap_of(c: f64, r_eff: f64) -> f64 {
         // At d delta/d a = 0: x^3 = c R / 4, delta_c = -3/4 c x.
-        let c = (2.0 * PI * w / e_star).sqrt();
         let x = (c * r_eff / 4.0).cbrt();
         -0.75 * c * x
     }
