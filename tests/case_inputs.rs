@@ -105,9 +105,12 @@ fn ff_from_a_csv_state_keeps_its_velocities() {
 fn protocol_state_round_trips_through_serde() {
     use dem_core::contact::ContactLaw;
     use dem_core::contact::HertzLaw;
+    use dem_core::effects::GrowthLaw;
     use dem_core::material::{DampingMapping, Material, MixingOptions, PairTable, WallMaterial};
     use dem_core::particles::Particles;
-    use dem_core::protocol::{FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, GrowthSchedule, Quiescence};
+    use dem_core::protocol::{
+        FreeFall, FreeFallParams, GrowInPlace, GrowInPlaceParams, GrowthSchedule, Quiescence, Retime, RetimeTrigger,
+    };
     use dem_core::simulation::{Settings, Simulation};
     use dem_core::step_policy::{ContactStep, StepPolicy};
     use dem_core::walls::BoxWalls;
@@ -149,7 +152,7 @@ fn protocol_state_round_trips_through_serde() {
     assert_eq!(back, ff);
     let params = GrowInPlaceParams {
         xi: 0.01,
-        schedule: GrowthSchedule::Exponential { time_constant: 1e-3 },
+        schedule: GrowthSchedule::Exponential { time_constant: 1e-3, retimes: [None; 3] },
         step_policy: StepPolicy::Fixed,
         gravity_during_growth: false,
         growth_gravity_scale: 1.0,
@@ -176,6 +179,26 @@ fn protocol_state_round_trips_through_serde() {
         ..params
     };
     let gp = GrowInPlace::new(staged, vec![1e-5], &sim).unwrap();
+    let back: GrowInPlace = serde_json::from_str(&serde_json::to_string(&gp).unwrap()).unwrap();
+    assert_eq!(back, gp);
+    // Eq 12 with retimes, one of them done: its schedule, its remaining amplitude and the
+    // times they happened come back.
+    let retimed = GrowInPlaceParams {
+        schedule: GrowthSchedule::Exponential {
+            time_constant: 1e-3,
+            retimes: [
+                Some(Retime { when: RetimeTrigger::Contacts(5.0), time_constant: 5e-4 }),
+                Some(Retime { when: RetimeTrigger::Overlap(2e-3), time_constant: 1e-4 }),
+                None,
+            ],
+        },
+        ..params
+    };
+    let mut gp = GrowInPlace::new(retimed, vec![1e-5], &sim).unwrap();
+    if let GrowthLaw::Exponential(g) = &mut gp.growth {
+        g.retime(2e-3, 5e-4);
+    }
+    gp.retimed_at.push(2e-3);
     let back: GrowInPlace = serde_json::from_str(&serde_json::to_string(&gp).unwrap()).unwrap();
     assert_eq!(back, gp);
 }

@@ -222,3 +222,82 @@ fn growth_gravity_scale_multiplies_gravity_while_growing_only() {
     let e = Resolved::new(&lc, &Readers::none()).unwrap_err().to_string();
     assert!(e.contains("protocol.growth_gravity_scale"), "{e}");
 }
+
+#[test]
+fn compressed_growth_ends_sooner_once_the_box_squeezes_the_bed_and_only_then() {
+    // 300 quick spheres grown without gravity to a solid fraction of 0.625: the box squeezes
+    // them from f ~ 0.97 on. Retimed there to T / 8, the growth ends well before eq 12's
+    // T ln(1 / xi), the same on one and two threads; in a box they do not fill
+    // (solid fraction 0.4) the bed is never squeezed and eq 12 runs to its end.
+    let t = 2e-3;
+    let full = t * 100f64.ln();
+    let grow = |height: &str, threads: usize| {
+        let set = [
+            format!("container.size=[0.15e-3, 0.15e-3, {height}]"),
+            format!("protocol.growth_time_constant={t}"),
+            format!("protocol.growth_retimes=[{{ time_constant = {}, from_overlap = 2e-3 }}]", t / 8.0),
+            "protocol.t_end=0.012".into(),
+        ];
+        let set: Vec<&str> = set.iter().map(|s| s.as_str()).collect();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run_quick("hertz_gp2", &set))
+    };
+    let (res, out, _) = grow("0.174e-3", 1);
+    let grown = out.stages.iter().find(|s| s.name == "grow").unwrap();
+    assert!(grown.end_reason.starts_with("full size (eq 12 retimed at"), "{}", grown.end_reason);
+    assert!(grown.sim_time < 0.9 * full, "grew for {} s of eq 12's {full} s", grown.sim_time);
+    assert_eq!(out.final_state.radii, res.radii);
+    let (_, two, _) = grow("0.174e-3", 2);
+    assert_eq!(two.final_state, out.final_state, "bit-identical final state");
+    let (_, loose, _) = grow("0.27e-3", 1);
+    let grown = loose.stages.iter().find(|s| s.name == "grow").unwrap();
+    assert_eq!(grown.end_reason, "full size");
+    assert!((grown.sim_time - full).abs() < 1e-3 * full, "grew for {} s, eq 12: {full} s", grown.sim_time);
+}
+
+/// Keeps every checkpoint with the simulated time it was taken at.
+#[derive(Default)]
+struct Checkpoints(Vec<(f64, dem_core::protocol::EncodedState)>);
+
+impl Observer for Checkpoints {
+    fn checkpoint(&mut self, sim: &dyn SimView, state: &dem_core::protocol::EncodedState) -> Result<()> {
+        self.0.push((sim.time(), state.clone()));
+        Ok(())
+    }
+}
+
+#[test]
+fn a_run_resumed_before_and_after_eq12_is_retimed_ends_bit_identically() {
+    // The retimes (one on contacts, one on the squeeze) are part of the protocol's state:
+    // resumed from a checkpoint taken before either and from one taken after both, the run
+    // ends where the straight run does.
+    let set: Vec<String> = [
+        "container.size=[0.15e-3, 0.15e-3, 0.174e-3]",
+        "protocol.growth_time_constant=2e-3",
+        "protocol.growth_retimes=[{ time_constant = 1e-3, from_contacts = 3.0 }, { time_constant = 2.5e-4, from_overlap = 2e-3 }]",
+        "protocol.t_end=0.012",
+        "output.checkpoint_interval=5e-4",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let lc = load_case_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quick/hertz_gp2.toml"), &set).unwrap();
+    let res = Resolved::new(&lc, &Readers::none()).unwrap();
+    let mut cps = Checkpoints::default();
+    let straight = run_resolved(&res, &lc.case.output, &mut cps).unwrap();
+    let grown = straight.stages.iter().find(|s| s.name == "grow").unwrap();
+    let at: Vec<f64> = grown
+        .end_reason
+        .trim_start_matches("full size (eq 12 retimed at ")
+        .trim_end_matches(" s)")
+        .split(", ")
+        .map(|t| t.parse().unwrap_or_else(|_| panic!("{}", grown.end_reason)))
+        .collect();
+    assert_eq!(at.len(), 2, "{}", grown.end_reason);
+    let before = cps.0.iter().find(|(t, _)| *t < at[0]).expect("a checkpoint before the first retime");
+    let after = cps.0.iter().find(|(t, _)| *t > at[1] + 1e-4).expect("a checkpoint after both");
+    for (_, state) in [before, after] {
+        let resumed = dem_core::case::resume_resolved(&res, &lc.case.output, &mut Centroid::default(), state).unwrap();
+        assert_eq!(resumed.final_state, straight.final_state, "bit-identical final state");
+    }
+}

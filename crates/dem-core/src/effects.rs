@@ -90,27 +90,43 @@ pub struct ExponentialGrowth {
     pub xi: f64,
     /// Time constant T, s.
     pub time_constant: f64,
-    /// Time at which growth starts, s.
+    /// Time at which growth starts (or was retimed), s.
     pub t_start: f64,
+    /// What is left of the size to grow, 1 + xi - f, at `t_start` (1 until retimed).
+    #[serde(default = "one")]
+    pub amplitude: f64,
     finished: bool,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl ExponentialGrowth {
     /// Growth towards `target` radii from `xi` times them, starting at `t_start`.
     pub fn new(target: Vec<f64>, xi: f64, time_constant: f64, t_start: f64) -> Self {
-        ExponentialGrowth { target, xi, time_constant, t_start, finished: false }
+        ExponentialGrowth { target, xi, time_constant, t_start, amplitude: 1.0, finished: false }
     }
 
-    /// Size ratio r / r_target at time `t`.
+    /// Size ratio r / r_target at time `t`: 1 + xi - a exp(-(t - t0) / T), at most 1.
     #[inline]
     pub fn factor(&self, t: f64) -> f64 {
         let s = (t - self.t_start).max(0.0) / self.time_constant;
-        (1.0 + self.xi - (-s).exp()).min(1.0)
+        (1.0 + self.xi - self.amplitude * (-s).exp()).min(1.0)
     }
 
-    /// Time at which every particle is full-size: t0 + T ln(1 / xi).
+    /// Time at which every particle is full-size: t0 + T ln(a / xi).
     pub fn completion_time(&self) -> f64 {
-        self.t_start + self.time_constant * (1.0 / self.xi).ln()
+        self.t_start + self.time_constant * (self.amplitude / self.xi).ln()
+    }
+
+    /// Goes on from time `t` with the time constant `time_constant`: the size goes on from
+    /// where it is, and what is left of it shrinks that much faster (or slower).
+    pub fn retime(&mut self, t: f64, time_constant: f64) {
+        let s = (t - self.t_start).max(0.0) / self.time_constant;
+        self.amplitude *= (-s).exp();
+        self.t_start = t;
+        self.time_constant = time_constant;
     }
 }
 
@@ -242,7 +258,7 @@ impl GrowthLaw {
         let (rate, target) = match self {
             GrowthLaw::Exponential(g) => {
                 let s = (t - g.t_start).max(0.0) / g.time_constant;
-                ((-s).exp() / g.time_constant, &g.target)
+                (g.amplitude * (-s).exp() / g.time_constant, &g.target)
             }
             GrowthLaw::Staged(g) => (g.rate(), &g.target),
         };
@@ -276,6 +292,33 @@ impl Growth for GrowthLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn retimed_eq12_goes_on_from_its_size_and_ends_sooner() {
+        let (xi, t) = (0.01, 2e-3);
+        let mut g = ExponentialGrowth::new(vec![1.0], xi, t, 0.0);
+        let plain = g.clone();
+        let ts = 7e-3;
+        let before = g.factor(ts);
+        g.retime(ts, t / 8.0);
+        assert!((g.factor(ts) - before).abs() < 1e-15, "no jump in size");
+        // What is left to grow, 1 + xi - f, shrinks 8 x faster from then on.
+        let left = |g: &ExponentialGrowth, t: f64| 1.0 + xi - g.factor(t);
+        let dt = 1e-4;
+        let ratio = left(&g, ts + dt) / left(&g, ts);
+        assert!((ratio - (-8.0 * dt / t).exp()).abs() < 1e-12, "{ratio}");
+        // Full size where the remainder is xi: ts + (T / 8) ln(a / xi), a = exp(-ts / T).
+        let end = ts + t / 8.0 * ((-ts / t).exp() / xi).ln();
+        assert!((g.completion_time() - end).abs() < 1e-15);
+        assert!(end < plain.completion_time());
+        assert!((g.factor(end) - 1.0).abs() < 1e-12);
+        let law = GrowthLaw::Exponential(g);
+        let rate = (-ts / t).exp() / (t / 8.0);
+        assert!((law.speed(ts) - rate).abs() < 1e-9 * rate, "{} vs {rate}", law.speed(ts));
+        // Not retimed, eq 12 as before: speed exp(-t / T) / T.
+        let law = GrowthLaw::Exponential(plain);
+        assert_eq!(law.speed(0.0), 1.0 / t);
+    }
 
     #[test]
     fn staged_growth_changes_rate_at_its_thresholds_without_a_jump() {

@@ -280,6 +280,23 @@ impl<L: ContactLaw> Simulation<L> {
             .fold(0.0, f64::max)
     }
 
+    /// How hard the bed is squeezed: the overlaps of the particle pairs over the sums of
+    /// their radii, summed, per particle (a bed of Z contacts per particle, each overlapping
+    /// by e of the sum, gives Z e / 2; a few deep collisions among many free particles, little).
+    pub fn overlap_per_particle(&self) -> f64 {
+        let p = &self.particles;
+        let mut sum = 0.0;
+        for (i, j) in self.core.neighbors().pairs() {
+            let (i, j) = (i as usize, j as usize);
+            let reach = p.radius[i] + p.radius[j];
+            let overlap = reach - (p.pos[j] - p.pos[i]).norm();
+            if overlap > 0.0 {
+                sum += overlap / reach;
+            }
+        }
+        sum / p.len().max(1) as f64
+    }
+
     /// Energy stored in all contacts (particle pairs and walls), J.
     pub fn contact_energy(&self) -> f64 {
         let p = &self.particles;

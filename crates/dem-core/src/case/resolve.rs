@@ -14,7 +14,8 @@ use crate::material::{DampingMapping, Material, MixingOptions, WallMaterial, eff
 use crate::math::{Aabb, Vec3};
 use crate::protocol::packing_limit::{random_close_packing, solid_fraction};
 use crate::protocol::{
-    CompressionTarget, FreeFallParams, FreeRunParams, GrowInPlaceParams, GrowthSchedule, MAX_RSA_FILL,
+    CompressionTarget, FreeFallParams, FreeRunParams, GrowInPlaceParams, GrowthSchedule, MAX_RETIMES, MAX_RSA_FILL,
+    Retime, RetimeTrigger,
 };
 use crate::step_policy::{ContactStep, StepPolicy};
 use crate::timestep::{hertz_contact_duration, linear_contact_duration, rayleigh_time_step};
@@ -311,7 +312,7 @@ impl Resolved {
             };
         super::memory::refuse_beyond_memory(field, radii.len(), samples, available)?;
         // Protocol.
-        let protocol = case.protocol;
+        let protocol = case.protocol.clone();
         let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
         if let Some(p) = protocol.free_fall_params(gravity, r_max, step_policy)? {
             p.validate()?;
@@ -541,13 +542,31 @@ impl Resolved {
                 ),
             },
             growth: match self.protocol {
-                ProtocolSpec::GrowInPlace { growth_time_constant: Some(t), xi, growth_gravity_scale, .. } => {
+                ProtocolSpec::GrowInPlace {
+                    growth_time_constant: Some(t),
+                    xi,
+                    growth_gravity_scale,
+                    ref growth_retimes,
+                    ..
+                } => {
                     let g = if growth_gravity_scale != 1.0 {
                         format!(", gravity x {growth_gravity_scale} while growing")
                     } else {
                         String::new()
                     };
-                    Some(format!("eq 12 from xi = {xi}, T = {t:e} s (full size at {:.4e} s){g}", t * (1.0 / xi).ln()))
+                    let c: String = growth_retimes
+                        .iter()
+                        .map(|r| match (r.from_contacts, r.from_overlap) {
+                            (Some(z), _) => format!(", T = {:e} s from {z} contacts per particle", r.time_constant),
+                            (_, o) => format!(
+                                ", T = {:e} s once squeezed (overlap per particle {} of the radii's sums)",
+                                r.time_constant,
+                                o.unwrap_or(f64::NAN)
+                            ),
+                        })
+                        .collect();
+                    let end = if c.is_empty() { "full size at" } else { "without its retimes full size at" };
+                    Some(format!("eq 12 from xi = {xi}, T = {t:e} s ({end} {:.4e} s){g}{c}", t * (1.0 / xi).ln()))
                 }
                 ProtocolSpec::GrowInPlace { staged_growth: Some(s), xi, .. } => Some(format!(
                     "staged from xi = {xi}: df/dt {} / {} / {} 1/s while dilute / forming (from {} contacts per particle) / jammed (from {})",
@@ -1060,6 +1079,7 @@ impl ProtocolSpec {
             xi,
             growth_time_constant,
             staged_growth,
+            ref growth_retimes,
             gravity_during_growth,
             growth_gravity_scale,
             adaptive_step,
@@ -1068,8 +1088,34 @@ impl ProtocolSpec {
         else {
             return Ok(None);
         };
+        if !growth_retimes.is_empty() && growth_time_constant.is_none() {
+            return Err(DemError::invalid(
+                "protocol.growth_retimes",
+                "retime eq 12: they need growth_time_constant (not staged_growth)",
+            ));
+        }
+        if growth_retimes.len() > MAX_RETIMES {
+            return Err(DemError::invalid(
+                "protocol.growth_retimes",
+                format!("at most {MAX_RETIMES} retimes, got {}", growth_retimes.len()),
+            ));
+        }
+        let mut retimes = [None; MAX_RETIMES];
+        for (k, r) in growth_retimes.iter().enumerate() {
+            let when = match (r.from_contacts, r.from_overlap) {
+                (Some(z), None) => RetimeTrigger::Contacts(z),
+                (None, Some(o)) => RetimeTrigger::Overlap(o),
+                _ => {
+                    return Err(DemError::invalid(
+                        format!("protocol.growth_retimes[{k}]"),
+                        "give one of from_contacts and from_overlap",
+                    ));
+                }
+            };
+            retimes[k] = Some(Retime { when, time_constant: r.time_constant });
+        }
         let schedule = match (growth_time_constant, staged_growth) {
-            (Some(time_constant), None) => GrowthSchedule::Exponential { time_constant },
+            (Some(time_constant), None) => GrowthSchedule::Exponential { time_constant, retimes },
             (None, Some(s)) => GrowthSchedule::Staged {
                 rates: [s.dilute_rate, s.forming_rate, s.jammed_rate],
                 thresholds: [s.forming_from, s.jammed_from],

@@ -352,6 +352,23 @@ pub struct StagedGrowthSpec {
     pub control_interval: u64,
 }
 
+/// One of GP's eq 12 retimes: from the state given (one of `from_contacts`, `from_overlap`)
+/// on, eq 12 goes on with this time constant.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RetimeSpec {
+    /// Eq 12's T from then on, s.
+    pub time_constant: f64,
+    /// Once the bed has this many touching contacts per particle.
+    #[serde(default)]
+    pub from_contacts: Option<f64>,
+    /// Once the box squeezes the bed: the pairs' overlaps over the sums of their radii,
+    /// summed and divided by the number of particles, reach this (a bed of Z contacts per
+    /// particle each overlapping by e of the sum: Z e / 2).
+    #[serde(default)]
+    pub from_overlap: Option<f64>,
+}
+
 fn default_forming_from() -> f64 {
     0.5
 }
@@ -385,7 +402,7 @@ impl Default for NeighborSpec {
 }
 
 /// The packing protocol.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum ProtocolSpec {
     /// FF: generate, settle, compress with the top plate, relax.
@@ -429,6 +446,10 @@ pub enum ProtocolSpec {
         /// The staged schedule instead of eq 12.
         #[serde(default)]
         staged_growth: Option<StagedGrowthSpec>,
+        /// Eq 12's time constant changed as the bed forms, in order (with
+        /// `growth_time_constant`).
+        #[serde(default)]
+        growth_retimes: Vec<RetimeSpec>,
         /// Gravity during growth (GP1) or only after it (GP2).
         #[serde(default = "yes")]
         gravity_during_growth: bool,

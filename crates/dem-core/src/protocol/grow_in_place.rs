@@ -30,6 +30,9 @@ pub enum Schedule {
     Exponential {
         /// T, s.
         time_constant: f64,
+        /// Eq 12's retimes, in order (None: T throughout).
+        #[serde(default)]
+        retimes: [Option<Retime>; MAX_RETIMES],
     },
     /// Linear in the size ratio at the rate of the bed's stage (see [`StagedGrowth`]).
     Staged {
@@ -40,6 +43,37 @@ pub enum Schedule {
         /// Steps between two looks at the bed.
         control_interval: u64,
     },
+}
+
+/// Retimes of eq 12 a schedule may hold.
+pub const MAX_RETIMES: usize = 3;
+
+/// Steps between two looks at the bed for eq 12's retimes.
+pub const RETIME_INTERVAL: u64 = 100;
+
+/// What the bed must reach for eq 12 to be retimed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RetimeTrigger {
+    /// Touching contacts per particle (a formed adhesive neck counts).
+    Contacts(f64),
+    /// The pairs' overlaps over the sums of their radii, summed, per particle
+    /// ([`Simulation::overlap_per_particle`]): the box squeezes the bed.
+    Overlap(f64),
+}
+
+/// Eq 12 goes on with the time constant `time_constant` once the bed reaches `when` (and
+/// every retime before it has happened); the size goes on from where it is, what is left
+/// of it shrinks at the new pace. Once squeezed by the box the bed is a formed structure
+/// that the growth only compresses, at eq 12's slowest rates (its tail approaches full size
+/// at xi / T): the growth may then go faster without moving the particles' arrangement
+/// (`benches/results/2026-12-22-jkr-gp1-retime.md`). Never back.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Retime {
+    /// When.
+    pub when: RetimeTrigger,
+    /// T from then on, s.
+    pub time_constant: f64,
 }
 
 /// Parameters of GP.
@@ -77,8 +111,30 @@ impl GrowInPlaceParams {
             return Err(DemError::invalid("protocol.xi", format!("must lie in (0, 1], got {}", self.xi)));
         }
         match self.schedule {
-            Schedule::Exponential { time_constant } => {
-                require_positive("protocol.growth_time_constant", time_constant)?
+            Schedule::Exponential { time_constant, retimes } => {
+                require_positive("protocol.growth_time_constant", time_constant)?;
+                for (k, r) in retimes.iter().enumerate() {
+                    let Some(r) = r else { continue };
+                    let field = |name: &str| format!("protocol.growth_retimes[{k}].{name}");
+                    require_positive(&field("time_constant"), r.time_constant)?;
+                    match r.when {
+                        RetimeTrigger::Contacts(z) if !(z >= 0.0 && z.is_finite()) => {
+                            return Err(DemError::invalid(
+                                field("from_contacts"),
+                                format!("must be a number of contacts per particle >= 0, got {z}"),
+                            ));
+                        }
+                        RetimeTrigger::Overlap(o) if !(o > 0.0 && o < 1.0) => {
+                            return Err(DemError::invalid(
+                                field("from_overlap"),
+                                format!(
+                                    "must lie in (0, 1) (overlaps over the sums of the radii, per particle), got {o}"
+                                ),
+                            ));
+                        }
+                        _ => {}
+                    }
+                }
             }
             Schedule::Staged { rates, thresholds, control_interval } => {
                 for (r, name) in rates.iter().zip(["dilute_rate", "forming_rate", "jammed_rate"]) {
@@ -135,6 +191,9 @@ pub struct GrowInPlace {
     /// Step at which the staged schedule next looks at the bed.
     #[serde(default)]
     pub next_control: u64,
+    /// Times at which eq 12 was retimed, s, in the schedule's order.
+    #[serde(default)]
+    pub retimed_at: Vec<f64>,
 }
 
 impl GrowInPlace {
@@ -146,7 +205,7 @@ impl GrowInPlace {
             return Err(DemError::invalid("particles", "one target radius per particle is needed"));
         }
         let growth = match params.schedule {
-            Schedule::Exponential { time_constant } => {
+            Schedule::Exponential { time_constant, .. } => {
                 GrowthLaw::Exponential(ExponentialGrowth::new(target, params.xi, time_constant, sim.time))
             }
             Schedule::Staged { rates, thresholds, .. } => {
@@ -160,6 +219,7 @@ impl GrowInPlace {
             base_dt: sim.dt,
             next_dt_update: sim.steps,
             next_control: sim.steps,
+            retimed_at: Vec::new(),
         })
     }
 }
@@ -196,6 +256,25 @@ impl Protocol for GrowInPlace {
                     }
                     max = max.min(self.next_control - sim.steps);
                 }
+                if let (GrowthLaw::Exponential(eq12), Schedule::Exponential { retimes, .. }) =
+                    (&mut self.growth, self.params.schedule)
+                    && let Some(Some(next)) = retimes.get(self.retimed_at.len())
+                {
+                    if sim.steps >= self.next_control {
+                        let reached = match next.when {
+                            RetimeTrigger::Contacts(z) => {
+                                2.0 * sim.contact_count() as f64 / sim.particles.len().max(1) as f64 >= z
+                            }
+                            RetimeTrigger::Overlap(o) => sim.overlap_per_particle() >= o,
+                        };
+                        if reached {
+                            eq12.retime(sim.time, next.time_constant);
+                            self.retimed_at.push(sim.time);
+                        }
+                        self.next_control = next_multiple(sim.steps, RETIME_INTERVAL);
+                    }
+                    max = max.min(self.next_control - sim.steps);
+                }
                 max = max.min(super::update_step(sim, &self.params.step_policy, g, self.growth.speed(sim.time))?);
                 if self.params.adaptive_step {
                     // dt follows the size, updated every `dt_period` steps (the size changes
@@ -217,7 +296,13 @@ impl Protocol for GrowInPlace {
                     sim.dt = self.base_dt;
                 }
                 self.growth.done().then(|| {
-                    self.clock.next_stage(Stage::Settle, sim, "full size", self.params.quiescence.check_interval)
+                    let reason = if self.retimed_at.is_empty() {
+                        "full size".to_string()
+                    } else {
+                        let at: Vec<String> = self.retimed_at.iter().map(|t| format!("{t:.4e}")).collect();
+                        format!("full size (eq 12 retimed at {} s)", at.join(", "))
+                    };
+                    self.clock.next_stage(Stage::Settle, sim, &reason, self.params.quiescence.check_interval)
                 })
             }
             Stage::Settle => {

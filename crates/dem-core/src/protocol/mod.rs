@@ -21,7 +21,9 @@ mod runner;
 
 pub use free_fall::{CompressionTarget, FreeFall, FreeFallParams, POROSITY_TOLERANCE};
 pub use free_run::{FreeRun, FreeRunParams};
-pub use grow_in_place::{GrowInPlace, GrowInPlaceParams, Schedule as GrowthSchedule};
+pub use grow_in_place::{
+    GrowInPlace, GrowInPlaceParams, MAX_RETIMES, Retime, RetimeTrigger, Schedule as GrowthSchedule,
+};
 pub use placement::{MAX_RSA_FILL, place_random, place_random_in};
 pub use quiescence::{Quiescence, QuietTracker};
 pub use runner::{EncodedState, Observer, RunState, RunnerClock, Schedule, SimView, run};
