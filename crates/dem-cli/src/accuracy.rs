@@ -38,6 +38,9 @@ const ADHESIVE_LAWS: [&str; 3] = ["jkr", "hertz", "linear"];
 /// The protocols of the `protocol` knob, for a free-fall case: FF is the reference; GP1
 /// and GP2 grow in the box FF of the same seed ended in.
 const PROTOCOLS: [&str; 3] = ["ff", "gp1", "gp2"];
+/// Overlap per particle from which the `squeeze` knob calls the bed squeezed (the fast JKR
+/// presets' setting).
+const SQUEEZED_FROM: f64 = 2e-3;
 /// Growth time constant of the GP settings of the `protocol` knob, s.
 const PROTOCOL_GROWTH_T: f64 = 2e-3;
 
@@ -55,6 +58,9 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             // The paper's growth k times faster: T / k, and for GP1 gravity x k^2 while growing.
             "time_scale" if gp => Knob::numeric("time_scale", &[1.0, 2.0, 4.0, 8.0, 16.0], "k (T / k, gravity x k^2)"),
             "time_scale" => continue,
+            // Eq 12 k times faster once the box squeezes the bed (1: not retimed).
+            "squeeze" if gp => Knob::numeric("squeeze", &[1.0, 2.0, 4.0, 8.0, 16.0], "k (T / k once squeezed)"),
+            "squeeze" => continue,
             "step_policy" => Knob::categorical(
                 "step_policy",
                 &["fixed", "contacts_20", "contacts_10", "contacts_6"],
@@ -79,8 +85,8 @@ fn knobs(names: &[String], gp: bool, adhesive: bool) -> Result<Vec<Knob>, CliErr
             }
             other => {
                 return Err(CliError::input(format!(
-                    "--knobs: unknown knob {other:?} (dt, growth, seed_size, growth_step, time_scale, step_policy, rest, \
-                     stiffness, skin, rolling, law, protocol)"
+                    "--knobs: unknown knob {other:?} (dt, growth, seed_size, growth_step, time_scale, squeeze, \
+                     step_policy, rest, stiffness, skin, rolling, law, protocol)"
                 )));
             }
         });
@@ -126,6 +132,21 @@ fn with_knob(
                 let g0 = p.get("growth_gravity_scale").and_then(|x| x.as_float()).unwrap_or(1.0);
                 set(&mut t, "protocol", "growth_gravity_scale", (g0 * v * v).into(), &[]);
             }
+        }
+        "squeeze" => {
+            // The case's own retimes give way to this one.
+            let mut p = sub(&mut t, "protocol");
+            let t0 = p.get("growth_time_constant").and_then(|x| x.as_float()).ok_or_else(|| {
+                CliError::input("--knobs squeeze: the case needs protocol.growth_time_constant (eq 12)")
+            })?;
+            p.remove("growth_retimes");
+            if v != 1.0 {
+                let mut r = toml::Table::new();
+                r.insert("from_overlap".into(), SQUEEZED_FROM.into());
+                r.insert("time_constant".into(), (t0 / v).into());
+                p.insert("growth_retimes".into(), toml::Value::Array(vec![toml::Value::Table(r)]));
+            }
+            t.insert("protocol".into(), toml::Value::Table(p));
         }
         "step_policy" => {
             if let Some(n) = label.strip_prefix("contacts_") {

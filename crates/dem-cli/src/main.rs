@@ -171,9 +171,10 @@ enum StudyCommand {
         /// Output folder.
         #[arg(long, default_value = "out/accuracy")]
         out: PathBuf,
-        /// Knobs to sweep (comma separated): dt, growth, seed_size, growth_step and time_scale
-        /// (GP cases: time constant, initial size ratio xi, adaptive or fixed dt while growing,
-        /// the growth k times faster with gravity x k^2), step_policy (the case's step or the
+        /// Knobs to sweep (comma separated): dt, growth, seed_size, growth_step, time_scale and
+        /// squeeze (GP cases: time constant, initial size ratio xi, adaptive or fixed dt while
+        /// growing, the growth k times faster with gravity x k^2, eq 12 k times faster once the
+        /// box squeezes the bed), step_policy (the case's step or the
         /// contacts'), rest (the largest speed of a bed at rest), stiffness, skin, rolling (the
         /// rolling-resistance coefficient mu_r, 0 to 0.2), law, protocol
         /// (FF cases: GP1 and GP2 in the box FF of the same seed ended in).

@@ -480,17 +480,24 @@ fn seed_size_and_growth_step_knobs_sweep_a_gp_case() {
 
 #[test]
 fn time_scale_step_policy_and_rest_knobs_sweep_a_gp_case() {
-    let knobs = "time_scale,step_policy,rest";
+    let knobs = "time_scale,squeeze,step_policy,rest";
     let (d, report) = accuracy_sweep("accuracy_fast_knobs", "cases/quick/hertz_gp1.toml", knobs);
-    for needle in
-        ["## time_scale", "## step_policy", "## rest", "Reference 1", "Reference fixed", "| contacts_10 |", "| 16 |"]
-    {
+    for needle in [
+        "## time_scale",
+        "## squeeze",
+        "## step_policy",
+        "## rest",
+        "Reference 1",
+        "Reference fixed",
+        "| contacts_10 |",
+        "| 16 |",
+    ] {
         assert!(report.contains(needle), "no {needle:?} in the report");
     }
     let rows: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("accuracy.json")).unwrap()).unwrap();
     let rows = rows.as_array().unwrap();
-    assert_eq!(rows.len(), 5 + 4 + 3);
+    assert_eq!(rows.len(), 5 + 5 + 4 + 3);
     assert!(rows.iter().all(|r| r["err_cn"].as_f64().is_some_and(f64::is_finite)), "{rows:?}");
     // The growth 16 x faster takes less time than the paper's (same seeds, same particles).
     let wall = |l: &str| {
