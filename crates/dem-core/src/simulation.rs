@@ -267,34 +267,32 @@ impl<L: ContactLaw> Simulation<L> {
             .count()
     }
 
+    /// Touching contacts per particle, Z (each contact counts for both its particles).
+    pub fn contacts_per_particle(&self) -> f64 {
+        2.0 * self.contact_count() as f64 / self.particles.len().max(1) as f64
+    }
+
+    /// Overlap (negative: gap) and sum of radii of every listed particle pair, m.
+    fn pair_overlaps(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let p = &self.particles;
+        self.core.neighbors().pairs().map(|(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            let reach = p.radius[i] + p.radius[j];
+            (reach - (p.pos[j] - p.pos[i]).norm(), reach)
+        })
+    }
+
     /// Largest particle-particle overlap, m (0 when none).
     pub fn max_overlap(&self) -> f64 {
-        let p = &self.particles;
-        self.core
-            .neighbors()
-            .pairs()
-            .map(|(i, j)| {
-                let (i, j) = (i as usize, j as usize);
-                p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).norm()
-            })
-            .fold(0.0, f64::max)
+        self.pair_overlaps().map(|(overlap, _)| overlap).fold(0.0, f64::max)
     }
 
     /// How hard the bed is squeezed: the overlaps of the particle pairs over the sums of
     /// their radii, summed, per particle (a bed of Z contacts per particle, each overlapping
     /// by e of the sum, gives Z e / 2; a few deep collisions among many free particles, little).
     pub fn overlap_per_particle(&self) -> f64 {
-        let p = &self.particles;
-        let mut sum = 0.0;
-        for (i, j) in self.core.neighbors().pairs() {
-            let (i, j) = (i as usize, j as usize);
-            let reach = p.radius[i] + p.radius[j];
-            let overlap = reach - (p.pos[j] - p.pos[i]).norm();
-            if overlap > 0.0 {
-                sum += overlap / reach;
-            }
-        }
-        sum / p.len().max(1) as f64
+        let sum: f64 = self.pair_overlaps().filter(|&(overlap, _)| overlap > 0.0).map(|(o, reach)| o / reach).sum();
+        sum / self.particles.len().max(1) as f64
     }
 
     /// Energy stored in all contacts (particle pairs and walls), J.

@@ -556,13 +556,14 @@ impl Resolved {
                     };
                     let c: String = growth_retimes
                         .iter()
-                        .map(|r| match (r.from_contacts, r.from_overlap) {
-                            (Some(z), _) => format!(", T = {:e} s from {z} contacts per particle", r.time_constant),
-                            (_, o) => format!(
-                                ", T = {:e} s once squeezed (overlap per particle {} of the radii's sums)",
-                                r.time_constant,
-                                o.unwrap_or(f64::NAN)
-                            ),
+                        .filter_map(|r| match r.trigger()? {
+                            RetimeTrigger::Contacts(z) => {
+                                Some(format!(", T = {:e} s from {z} contacts per particle", r.time_constant))
+                            }
+                            RetimeTrigger::Overlap(o) => Some(format!(
+                                ", T = {:e} s once squeezed (overlap per particle {o} of the radii's sums)",
+                                r.time_constant
+                            )),
                         })
                         .collect();
                     let end = if c.is_empty() { "full size at" } else { "without its retimes full size at" };
@@ -1102,16 +1103,9 @@ impl ProtocolSpec {
         }
         let mut retimes = [None; MAX_RETIMES];
         for (k, r) in growth_retimes.iter().enumerate() {
-            let when = match (r.from_contacts, r.from_overlap) {
-                (Some(z), None) => RetimeTrigger::Contacts(z),
-                (None, Some(o)) => RetimeTrigger::Overlap(o),
-                _ => {
-                    return Err(DemError::invalid(
-                        format!("protocol.growth_retimes[{k}]"),
-                        "give one of from_contacts and from_overlap",
-                    ));
-                }
-            };
+            let when = r.trigger().ok_or_else(|| {
+                DemError::invalid(format!("protocol.growth_retimes[{k}]"), "give one of from_contacts and from_overlap")
+            })?;
             retimes[k] = Some(Retime { when, time_constant: r.time_constant });
         }
         let schedule = match (growth_time_constant, staged_growth) {

@@ -3,7 +3,7 @@
 //! README.md documents the same fields for users.
 
 use crate::material::{DampingMapping, Material, WallMaterial};
-use crate::protocol::Quiescence;
+use crate::protocol::{Quiescence, RetimeTrigger};
 use serde::{Deserialize, Serialize};
 
 /// A complete case.
@@ -367,6 +367,17 @@ pub struct RetimeSpec {
     /// particle each overlapping by e of the sum: Z e / 2).
     #[serde(default)]
     pub from_overlap: Option<f64>,
+}
+
+impl RetimeSpec {
+    /// The state it waits for; None unless exactly one of `from_contacts`, `from_overlap`.
+    pub fn trigger(&self) -> Option<RetimeTrigger> {
+        match (self.from_contacts, self.from_overlap) {
+            (Some(z), None) => Some(RetimeTrigger::Contacts(z)),
+            (None, Some(o)) => Some(RetimeTrigger::Overlap(o)),
+            _ => None,
+        }
+    }
 }
 
 fn default_forming_from() -> f64 {

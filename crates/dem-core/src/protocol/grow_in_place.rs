@@ -250,7 +250,7 @@ impl Protocol for GrowInPlace {
                     (&mut self.growth, self.params.schedule)
                 {
                     if sim.steps >= self.next_control {
-                        let z = 2.0 * sim.contact_count() as f64 / sim.particles.len().max(1) as f64;
+                        let z = sim.contacts_per_particle();
                         st.control(sim.time, z);
                         self.next_control = next_multiple(sim.steps, control_interval);
                     }
@@ -262,9 +262,7 @@ impl Protocol for GrowInPlace {
                 {
                     if sim.steps >= self.next_control {
                         let reached = match next.when {
-                            RetimeTrigger::Contacts(z) => {
-                                2.0 * sim.contact_count() as f64 / sim.particles.len().max(1) as f64 >= z
-                            }
+                            RetimeTrigger::Contacts(z) => sim.contacts_per_particle() >= z,
                             RetimeTrigger::Overlap(o) => sim.overlap_per_particle() >= o,
                         };
                         if reached {
